@@ -1,0 +1,77 @@
+"""Registries of the solver's physics slots.
+
+Each slot maps a public configuration name (the value a user types, e.g. ``kernel=quintic``)
+to the small integer code that the compiled step branches on.  This module is the single
+source of the list of valid names: the Hydra config groups, the validation messages and the
+solver all read it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class Registry:
+    """An ordered name -> code table for one physics slot, with notes per entry."""
+
+    slot: str
+    entries: dict[str, int]
+    notes: dict[str, str] = field(default_factory=dict)
+
+    def code(self, name: str) -> int:
+        """Return the integer code of ``name``, or raise a ValueError listing valid names."""
+        try:
+            return self.entries[name]
+        except KeyError:
+            raise ValueError(
+                f"{self.slot}={name!r} is not known; allowed: {', '.join(self.names)}"
+            ) from None
+
+    def name(self, code: int) -> str:
+        for key, value in self.entries.items():
+            if value == code:
+                return key
+        raise ValueError(f"{self.slot} code {code} is not known")
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(self.entries)
+
+
+KERNELS = Registry(
+    "kernel",
+    {"quadratic": 0, "cubic": 1, "wendland": 2, "quintic": 3},
+    {
+        "quadratic": "Johnson et al. 1996, paper Eq. (10); constant second derivative",
+        "cubic": "cubic B-spline, Monaghan 1988, paper Eq. (11)",
+        "wendland": "Wendland C2, Wendland 1995, paper Eq. (12)",
+        "quintic": "quintic spline, Schoenberg 1946 / Morris et al. 1997, paper Eq. (13), support 3h",
+    },
+)
+
+EOS = Registry(
+    "eos",
+    {"ideal_gas": 0, "linear": 1, "background": 2},
+    {
+        "ideal_gas": "P = Cs^2 rho, paper Eq. (3)",
+        "linear": "P = Cs^2 (rho - rho0), paper Eq. (4)",
+        "background": "P = P0 + Cs^2 (rho - rho0), P0 = beta Cs^2 rho0, paper Eq. (5)",
+    },
+)
+
+VISCOSITIES = Registry(
+    "viscosity",
+    {"morris": 0, "shao_lo": 1, "takeda": 2, "incompressible": 3},
+    {
+        "morris": "Morris et al. 1997, paper Eq. (6)",
+        "shao_lo": "Shao and Lo 2003, paper Eq. (7)",
+        "takeda": "Takeda et al. 1994, paper Eq. (8) with v_ba (sign misprint fixed)",
+        "incompressible": "paper Eq. (9) with v_ba (sign misprint fixed)",
+    },
+)
+
+#: Particle kinds, stored as int8 in the particle arrays.
+FLUID, BOUNDARY, INFLOW, OUTFLOW, DEAD = 0, 1, 2, 3, 4
+KIND_NAMES = {FLUID: "fluid", BOUNDARY: "boundary", INFLOW: "inflow", OUTFLOW: "outflow", DEAD: "dead"}
+
+REGISTRIES = {"kernel": KERNELS, "eos": EOS, "viscosity": VISCOSITIES}

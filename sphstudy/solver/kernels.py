@@ -1,0 +1,104 @@
+"""Smoothing kernels of the paper, Eqs. (10)-(13), as small compiled scalar functions.
+
+Every kernel is written as W(r, h) = sigma_d / h^d * f(q), q = r / h, with the dimensionless
+shape f and the normalisation sigma_d.  The hot loop needs F = (1/r) dW/dr (so that
+grad_a W_ab = F x_ab) and, for the Takeda and incompressible viscosities, d2W/dr2.
+
+Normalisations were checked by integrating each kernel (tests/test_kernels.py).  Two printed
+constants are wrong: the 2D quintic spline needs 7/(478 pi), not 7/(47 pi); the 3D Wendland C2
+in the form (1 - q/2)^4 (2q + 1) needs 21/(16 pi), not 7/(8 pi).
+"""
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from ..registry import KERNELS
+
+QUADRATIC, CUBIC, WENDLAND, QUINTIC = (KERNELS.code(n) for n in ("quadratic", "cubic", "wendland", "quintic"))
+
+#: support radius in units of h, indexed by kernel code
+SUPPORT = np.array([2.0, 2.0, 2.0, 3.0])
+
+#: sigma_d indexed [kernel code, dim - 1]
+SIGMA = np.array(
+    [
+        [1.0, 2.0 / math.pi, 5.0 / (4.0 * math.pi)],
+        [2.0 / 3.0, 10.0 / (7.0 * math.pi), 1.0 / math.pi],
+        [3.0 / 4.0, 7.0 / (4.0 * math.pi), 21.0 / (16.0 * math.pi)],
+        [1.0 / 120.0, 7.0 / (478.0 * math.pi), 1.0 / (120.0 * math.pi)],
+    ]
+)
+
+
+@nb.njit(cache=True, inline="always")
+def shape(code, q):
+    """Dimensionless kernel shape f(q) and its derivatives f'(q), f''(q); zero outside the support.
+
+    quadratic: paper Eq. (10) (Johnson et al. 1996); cubic: Eq. (11) (Monaghan 1988);
+    wendland: Eq. (12) (Wendland 1995, C2); quintic: Eq. (13) (Schoenberg 1946, Morris et al. 1997).
+    The piecewise splines are written as sums of truncated powers max(k - q, 0)^p, which equal
+    the printed pieces and compile without data-dependent branches (q is random from pair to
+    pair, so branches on it mispredict).
+    """
+    if code == 0:
+        inside = 1.0 if q < 2.0 else 0.0
+        return inside * (0.1875 * q * q - 0.75 * q + 0.75), inside * (0.375 * q - 0.75), inside * 0.375
+    elif code == 1:
+        t2 = max(2.0 - q, 0.0)
+        t1 = max(1.0 - q, 0.0)
+        return 0.25 * t2 * t2 * t2 - t1 * t1 * t1, -0.75 * t2 * t2 + 3.0 * t1 * t1, 1.5 * t2 - 6.0 * t1
+    elif code == 2:
+        t = max(1.0 - 0.5 * q, 0.0)
+        t2 = t * t
+        return t2 * t2 * (2.0 * q + 1.0), -5.0 * q * t2 * t, t2 * (10.0 * q - 5.0)
+    t3 = max(3.0 - q, 0.0)
+    t2 = max(2.0 - q, 0.0)
+    t1 = max(1.0 - q, 0.0)
+    s3 = t3 * t3
+    s2 = t2 * t2
+    s1 = t1 * t1
+    f = s3 * s3 * t3 - 6.0 * s2 * s2 * t2 + 15.0 * s1 * s1 * t1
+    d1 = -5.0 * s3 * s3 + 30.0 * s2 * s2 - 75.0 * s1 * s1
+    d2 = 20.0 * s3 * t3 - 120.0 * s2 * t2 + 300.0 * s1 * t1
+    return f, d1, d2
+
+
+@nb.njit(cache=True, inline="always")
+def grad_factor(code, q):
+    """f'(q) / q, the shape of F = (1/r) dW/dr.
+
+    Finite as q -> 0 for the cubic, Wendland C2 and quintic spline (f'(0) = 0); the Wendland
+    form needs no division.  Singular at q = 0 for the quadratic.
+    """
+    if code == 2:
+        t = max(1.0 - 0.5 * q, 0.0)
+        return -5.0 * t * t * t
+    return shape(code, q)[1] / q
+
+
+@nb.njit(cache=True)
+def kernel_w(code, r, h, dim):
+    """W(r, h), dW/dr and d2W/dr2 for kernel ``code`` in ``dim`` dimensions (paper Eqs. (10)-(13))."""
+    sigma = SIGMA[code, dim - 1] / h**dim
+    f, d1, d2 = shape(code, r / h)
+    return sigma * f, sigma * d1 / h, sigma * d2 / (h * h)
+
+
+def evaluate(name: str, r, h: float = 1.0, dim: int = 2):
+    """Vectorised W, dW/dr, d2W/dr2 for a kernel given by name; for plots and tests."""
+    code = KERNELS.code(name)
+    r = np.asarray(r, dtype=float)
+    out = np.empty((3,) + r.shape)
+    flat = r.ravel()
+    for i, value in enumerate(flat):
+        w, d1, d2 = kernel_w(code, value, h, dim)
+        out[0].flat[i], out[1].flat[i], out[2].flat[i] = w, d1, d2
+    return out[0], out[1], out[2]
+
+
+def support_radius(name: str, h: float) -> float:
+    """Kernel support radius (2h, or 3h for the quintic spline)."""
+    return float(SUPPORT[KERNELS.code(name)] * h)
