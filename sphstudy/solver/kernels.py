@@ -33,7 +33,7 @@ SIGMA = np.array(
 )
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, error_model="numpy")
 def shape(code, q):
     """Dimensionless kernel shape f(q) and its derivatives f'(q), f''(q); zero outside the support.
 
@@ -66,7 +66,7 @@ def shape(code, q):
     return f, d1, d2
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, error_model="numpy")
 def grad_factor(code, q):
     """f'(q) / q, the shape of F = (1/r) dW/dr.
 

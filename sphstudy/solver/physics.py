@@ -7,7 +7,7 @@ from __future__ import annotations
 import numba as nb
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, error_model="numpy")
 def pressure(eos_code, rho, rho0, cs, p0):
     """Pressure from density.
 
@@ -22,7 +22,7 @@ def pressure(eos_code, rho, rho0, cs, p0):
     return p0 + cs * cs * (rho - rho0)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, error_model="numpy")
 def viscous_pair(visc_code, dim, m_b, vol_b, rho_a, rho_b, mu, mu_over_rho_a, vx, vy, rx, ry, r2, f_grad, d2w):
     """Viscous acceleration of particle a due to b, for v_ab = (vx, vy), x_ab = (rx, ry).
 

@@ -1,0 +1,280 @@
+"""Run configuration: the public parameters, their validation, and every derived value.
+
+``RunConfig`` is the schema of the top-level keys a user sets (``kernel=quintic re=60`` ...).
+``validate`` rejects bad input before any compute, naming the parameter, the value and what is
+allowed.  ``derive`` turns a valid config into a frozen ``Case`` holding every physical and
+numerical value of the run, computed in this one place (nondimensional units D = U = rho0 = 1).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields
+
+from .registry import EOS, KERNELS, VISCOSITIES
+from .solver.kernels import SUPPORT
+
+DOMAINS = ("square", "rectangle")
+BACKENDS = ("numba",)
+
+
+class ConfigError(ValueError):
+    """A configuration value that is not allowed: names the parameter, the value and the rule."""
+
+    def __init__(self, parameter: str, value, allowed: str):
+        self.parameter, self.value, self.allowed = parameter, value, allowed
+        super().__init__(f"{parameter}={value!r} is not allowed: {allowed}")
+
+
+@dataclass
+class Numerics:
+    """Numerical choices the paper leaves open (DESIGN.md), each a parameter."""
+
+    # modified Verlet: an Euler step every this many steps (Monaghan 1994).  40 is common, but the
+    # leapfrog parasitic mode grows under the viscous term: at D/dx = 10, Re = 20 fluid pairs merged in
+    # front of the cylinder by t* = 4 with 40 (smallest pair distance 0.03 dx); 10 was stable there.
+    euler_period: int = 10
+    beta_max: float = 1.5  # cap of the mirrored no-slip velocity factor (Morris et al. 1997)
+    c_cfl: float = 0.25  # paper Eq. (14)
+    c_visc: float = 0.125  # paper Eq. (15)
+    c_force: float = 0.25  # paper Eq. (16)
+    sample_every: float = 0.05  # t* between two samples of the force history
+    checkpoint_every_s: float = 60.0  # wall seconds between two checkpoints
+    snapshot_times: list = field(default_factory=list)  # t* at which to keep a field snapshot
+
+
+@dataclass
+class Steady:
+    """When a run may stop before t_end: the answer is known (paper Section 4.2, Cd(t) plateaus)."""
+
+    enabled: bool = True
+    t_min: float = 5.0  # never stop before this t*
+    window: float = 4.0  # t* window of the running mean of Cd
+    tol: float = 0.005  # relative change of the running mean between two windows
+    periods: int = 4  # where the lift oscillates: average Cd over this many whole shedding periods
+    cl_threshold: float = 0.02  # Cl amplitude above which the wake counts as shedding
+
+
+@dataclass
+class Limits:
+    """Bounds past which a run is declared unstable (the reason and t* are recorded)."""
+
+    max_density_error: float = 0.2  # max |rho - rho0| / rho0 over fluid particles
+    penetration: float = 0.5  # fluid deeper than this many dx inside the cylinder surface
+    min_pair_ratio: float = 0.1  # clumping: smallest fluid pair distance / dx below this
+    dt_collapse: float = 1e-3  # dt below this fraction of the first step's dt
+
+
+@dataclass
+class RunConfig:
+    """The public parameters of one cylinder run (paper Section 4)."""
+
+    kernel: str = "quintic"
+    viscosity: str = "morris"
+    eos: str = "background"
+    alpha: float = 1.1  # h / dx
+    beta: float = 0.07  # P0 / (Cs^2 rho0)
+    lam: float = 10.0  # Cs / U
+    domain: str = "square"
+    side: float = 8.0  # domain length L in D
+    shift: float = 0.0  # upstream shift of the cylinder in D
+    resolution: int = 12  # D / dx
+    re: float = 20.0
+    t_end: float = 30.0  # in t* = t U / D
+    backend: str = "numba"
+    numerics: Numerics = field(default_factory=Numerics)
+    steady: Steady = field(default_factory=Steady)
+    limits: Limits = field(default_factory=Limits)
+
+
+#: the parameters a study sweeps; they become coordinates of the study dataset
+SWEPT = ("kernel", "viscosity", "eos", "alpha", "beta", "lam", "domain", "side", "shift", "resolution", "re")
+
+
+@dataclass(frozen=True)
+class Case:
+    """Every value of one run, derived from a RunConfig by ``derive`` (units: D = U = rho0 = 1)."""
+
+    config: dict
+    kernel: str
+    viscosity: str
+    eos: str
+    diameter: float
+    velocity: float
+    rho0: float
+    re: float
+    nu: float
+    mu: float
+    cs: float
+    mach: float
+    p0: float
+    dx: float
+    h: float
+    support: float
+    particle_mass: float
+    length: float
+    width: float
+    nx: int
+    ny: int
+    buffer_layers: int
+    buffer_width: float
+    body_layers: int
+    center: tuple
+    radius: float
+    dt_cfl: float
+    dt_viscous: float
+    dt_expected: float
+    dt_criterion: float | str
+    neighbours: float
+    t_end: float
+    numerics: dict
+    steady: dict
+    limits: dict
+
+    def derived(self) -> dict:
+        """The derived scalars, flat (for file attributes and logs)."""
+        skip = {"config", "numerics", "steady", "limits"}
+        out = {}
+        for f in fields(self):
+            if f.name in skip:
+                continue
+            value = getattr(self, f.name)
+            out[f.name] = list(value) if isinstance(value, tuple) else value
+        return out
+
+
+def _as_plain(cfg) -> dict:
+    """A RunConfig, a dict, or an OmegaConf DictConfig, as a plain nested dict."""
+    if isinstance(cfg, RunConfig):
+        return asdict(cfg)
+    try:
+        from omegaconf import DictConfig, OmegaConf
+
+        if isinstance(cfg, DictConfig):
+            return OmegaConf.to_container(cfg, resolve=True)
+    except ImportError:  # pragma: no cover
+        pass
+    return dict(cfg)
+
+
+def _number(params: dict, key: str, kind=float):
+    value = params[key]
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(key, value, f"must be a number ({kind.__name__})")
+    if kind is int and float(value) != int(value):
+        raise ConfigError(key, value, "must be a whole number")
+    if not math.isfinite(float(value)):
+        raise ConfigError(key, value, "must be finite")
+    return kind(value)
+
+
+def validate(cfg) -> dict:
+    """Check every public parameter; return the plain config dict or raise ConfigError."""
+    params = _as_plain(cfg)
+    defaults = asdict(RunConfig())
+    unknown = set(params) - set(defaults) - {"hydra"}
+    if unknown:
+        key = sorted(unknown)[0]
+        raise ConfigError(key, params[key], f"unknown parameter; allowed: {', '.join(defaults)}")
+    merged = {**defaults, **{k: v for k, v in params.items() if k in defaults}}
+    for sub in ("numerics", "steady", "limits"):
+        merged[sub] = {**defaults[sub], **(params.get(sub) or {})}
+    for key, reg in (("kernel", KERNELS), ("viscosity", VISCOSITIES), ("eos", EOS)):
+        if merged[key] not in reg.names:
+            raise ConfigError(key, merged[key], f"one of {', '.join(reg.names)}")
+    if merged["domain"] not in DOMAINS:
+        raise ConfigError("domain", merged["domain"], f"one of {', '.join(DOMAINS)}")
+    if merged["backend"] not in BACKENDS:
+        raise ConfigError("backend", merged["backend"], f"one of {', '.join(BACKENDS)}")
+    alpha = _number(merged, "alpha")
+    if alpha <= 0:
+        raise ConfigError("alpha", alpha, "h/dx must be > 0")
+    if _number(merged, "beta") < 0:
+        raise ConfigError("beta", merged["beta"], "P0/(Cs^2 rho0) must be >= 0")
+    if _number(merged, "lam") < 1:
+        raise ConfigError("lam", merged["lam"], "Cs/U must be >= 1 (the paper uses 5-20)")
+    if _number(merged, "re") <= 0:
+        raise ConfigError("re", merged["re"], "the Reynolds number must be > 0")
+    if _number(merged, "t_end") <= 0:
+        raise ConfigError("t_end", merged["t_end"], "t* at the end must be > 0")
+    side = _number(merged, "side")
+    shift = _number(merged, "shift")
+    resolution = _number(merged, "resolution", int)
+    support_over_dx = float(SUPPORT[KERNELS.code(merged["kernel"])]) * alpha
+    if resolution < math.ceil(support_over_dx):
+        raise ConfigError(
+            "resolution", resolution,
+            f"D/dx must be at least the kernel support in spacings, {math.ceil(support_over_dx)} for "
+            f"kernel={merged['kernel']} alpha={alpha} (a body narrower than the support is not resolved)",
+        )
+    if side <= 0:
+        raise ConfigError("side", side, "the domain length in D must be > 0")
+    buffer_layers = math.ceil(support_over_dx - 1e-9)
+    dx = 1.0 / resolution
+    length = side
+    width = side if merged["domain"] == "square" else side / 2.0
+    buffer_w = buffer_layers * dx
+    margin = support_over_dx * dx
+    need_len = 2 * buffer_w + 2 * margin + 1.0
+    if length + 1e-12 < need_len:
+        raise ConfigError(
+            "side", side,
+            f"domain too small: it must hold the cylinder, one kernel support of fluid on each side and both "
+            f"buffers ({buffer_layers} layers each): length >= {need_len:.3f} D",
+        )
+    if width + 1e-12 < 1.0 + 2 * margin:
+        raise ConfigError("side", side, f"domain too narrow for the cylinder and its lateral images: width >= "
+                          f"{1.0 + 2 * margin:.3f} D")
+    xc = length / 2.0 - shift
+    lo, hi = xc - 0.5 - margin, xc + 0.5 + margin
+    if lo < buffer_w - 1e-12 or hi > length - buffer_w + 1e-12:
+        allowed = (length / 2.0 - buffer_w - 0.5 - margin)
+        raise ConfigError("shift", shift, f"puts the cylinder (with one kernel support of fluid) into a buffer; "
+                          f"|shift| <= {allowed:.3f} D for this domain")
+    numerics = merged["numerics"]
+    if _number(numerics, "euler_period", int) < 1:
+        raise ConfigError("numerics.euler_period", numerics["euler_period"], "must be >= 1")
+    if _number(numerics, "sample_every") <= 0:
+        raise ConfigError("numerics.sample_every", numerics["sample_every"], "must be > 0")
+    merged["resolution"] = resolution
+    for key in ("alpha", "beta", "lam", "side", "shift", "re", "t_end"):
+        merged[key] = float(merged[key])
+    return merged
+
+
+def derive(cfg) -> Case:
+    """Derive every value of a run from its config (after ``validate``), in one place.
+
+    nu = U D / Re; Cs = lam U; P0 = beta Cs^2 rho0 (paper Section 4.2; 'beta Cs rho0' of Section
+    4.2.4 is dimensionally wrong); h = alpha dx; m = rho0 dx^2; time steps from paper Eqs. (14)-(15).
+    """
+    p = validate(cfg)
+    diameter = velocity = rho0 = 1.0
+    dx = diameter / p["resolution"]
+    h = p["alpha"] * dx
+    support = float(SUPPORT[KERNELS.code(p["kernel"])]) * h
+    nu = velocity * diameter / p["re"]
+    cs = p["lam"] * velocity
+    p0 = p["beta"] * cs * cs * rho0 if p["eos"] == "background" else 0.0
+    length = p["side"] * diameter
+    width = length if p["domain"] == "square" else length / 2.0
+    nx = max(int(round(length / dx)), 1)
+    ny = max(int(round(width / dx)), 1)
+    buffer_layers = math.ceil(support / dx - 1e-9)
+    num = p["numerics"]
+    dt_cfl = num["c_cfl"] * h / cs
+    dt_visc = num["c_visc"] * h * h / nu
+    radius = diameter / 2.0
+    return Case(
+        config=p,
+        kernel=p["kernel"], viscosity=p["viscosity"], eos=p["eos"],
+        diameter=diameter, velocity=velocity, rho0=rho0, re=velocity * diameter / nu, nu=nu, mu=rho0 * nu,
+        cs=cs, mach=velocity / cs, p0=p0, dx=dx, h=h, support=support, particle_mass=rho0 * dx * dx,
+        length=nx * dx, width=ny * dx, nx=nx, ny=ny,
+        buffer_layers=buffer_layers, buffer_width=buffer_layers * dx,
+        body_layers=min(buffer_layers, int(math.ceil(radius / dx))),
+        center=(nx * dx / 2.0 - p["shift"] * diameter, ny * dx / 2.0), radius=radius,
+        dt_cfl=dt_cfl, dt_viscous=dt_visc, dt_expected=min(dt_cfl, dt_visc),
+        dt_criterion="cfl" if dt_cfl <= dt_visc else "viscous",
+        neighbours=math.pi * (support / dx) ** 2,
+        t_end=p["t_end"], numerics=dict(num), steady=dict(p["steady"]), limits=dict(p["limits"]),
+    )

@@ -1,0 +1,324 @@
+"""One cylinder run: scene, time loop, force observer, stability checks, steady-state stop, checkpoints.
+
+``run_case(case)`` returns a ``RunResult``; it never raises for a run that goes unstable: the
+status, reason and t* are recorded and the history up to then is kept (a blow-up is data).
+"""
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from .config import Case
+from .registry import DEAD, FLUID, INFLOW, OUTFLOW
+from .scene import cylinder_scene
+from .solver.boundaries import update_buffers
+from .solver.core import Solver, SolverSettings
+
+#: the time series every run records, with units (nondimensional unless said)
+SERIES = {
+    "t": "t* = t U / D",
+    "cd": "total drag coefficient Fx / (rho0 U^2 D / 2)",
+    "cd_pressure": "pressure part of Cd",
+    "cd_viscous": "viscous part of Cd",
+    "cl": "total lift coefficient Fy / (rho0 U^2 D / 2)",
+    "cl_pressure": "pressure part of Cl",
+    "cl_viscous": "viscous part of Cl",
+    "max_density_error": "max |rho - rho0| / rho0 over fluid particles",
+    "kinetic_energy": "kinetic energy of the fluid, rho0 U^2 D^2 units per unit span",
+    "n_fluid": "number of fluid particles",
+    "dt": "time step, D / U units",
+    "penetration": "smallest (distance to cylinder centre - R) over fluid particles, in dx (negative: inside)",
+    "min_pair_ratio": "smallest fluid-fluid pair distance / dx (particle disorder, clumping)",
+    "mass_flux_in": "mass per unit time entering the fluid at the inflow threshold, rho0 U D units",
+    "mass_flux_out": "mass per unit time leaving the fluid at the outflow threshold, rho0 U D units",
+}
+
+
+@dataclass
+class RunResult:
+    series: dict
+    status: str  # "ok" or "unstable"
+    reason: str  # why it stopped: steady rule, t_end, or the instability
+    t_stop: float
+    t_fail: float  # t* of the instability, NaN when stable
+    stop_rule: str
+    wall_s: float
+    compile_s: float
+    particle_steps: int
+    steps: int
+    n_particles: int
+    threads: int
+    steady: dict = field(default_factory=dict)
+    scene: dict = field(default_factory=dict)
+    snapshots: list = field(default_factory=list)
+
+
+def steady_state(t, cd, cl, rule: dict) -> dict | None:
+    """Decide whether Cd(t) is steady and return its mean and uncertainty, else None.
+
+    Non-shedding wake: the running mean of Cd over the last ``window`` of t* differs from that of
+    the window before by less than ``tol`` (relative).  Shedding wake (Cl amplitude above
+    ``cl_threshold``): Cd averaged over the last ``periods`` whole lift periods differs from the
+    average over the ``periods`` before by less than ``tol``; the Strouhal number comes from the
+    mean lift period.  The uncertainty is the difference between the two averages.
+    """
+    t = np.asarray(t)
+    if len(t) < 8 or t[-1] < rule["t_min"]:
+        return None
+    cd = np.asarray(cd)
+    cl = np.asarray(cl)
+    recent = t >= t[-1] - 2 * rule["window"]
+    cl_rec = cl[recent]
+    amp = 0.5 * (cl_rec.max() - cl_rec.min()) if cl_rec.size else 0.0
+    if amp > rule["cl_threshold"]:
+        centred = cl - np.mean(cl_rec)
+        up = np.nonzero((centred[:-1] < 0) & (centred[1:] >= 0))[0]
+        k = int(rule["periods"])
+        if len(up) < 2 * k + 1:
+            return None
+        # linear interpolation of the upward zero crossings
+        tc = t[up] - centred[up] * (t[up + 1] - t[up]) / (centred[up + 1] - centred[up])
+        a, m, b = tc[-2 * k - 1], tc[-k - 1], tc[-1]
+        first = cd[(t >= a) & (t < m)].mean()
+        last = cd[(t >= m) & (t < b)].mean()
+        if abs(last - first) > rule["tol"] * abs(last):
+            return None
+        period = (b - m) / k
+        sel = (t >= m) & (t < b)
+        return {"rule": f"periodic: Cd over {k} whole lift periods changed < {rule['tol']:g}",
+                "cd": float(last), "cd_uncertainty": float(abs(last - first)), "strouhal": float(1.0 / period),
+                "cl_amplitude": float(0.5 * (cl[sel].max() - cl[sel].min())), "window": (float(m), float(b))}
+    w = rule["window"]
+    if t[-1] - t[0] < 2 * w:
+        return None
+    last_sel = t > t[-1] - w
+    prev_sel = (t > t[-1] - 2 * w) & ~last_sel
+    last, first = cd[last_sel].mean(), cd[prev_sel].mean()
+    if abs(last - first) > rule["tol"] * abs(last):
+        return None
+    return {"rule": f"mean: running mean of Cd over {w:g} t* changed < {rule['tol']:g}",
+            "cd": float(last), "cd_uncertainty": float(abs(last - first)), "strouhal": float("nan"),
+            "cl_amplitude": float(amp), "window": (float(t[-1] - w), float(t[-1]))}
+
+
+class CylinderRun:
+    """The state of one run; can checkpoint to and resume from an .npz file."""
+
+    def __init__(self, case: Case):
+        self.case = case
+        self.scene = cylinder_scene(case)
+        num = case.numerics
+        settings = SolverSettings(
+            kernel=case.kernel, viscosity=case.viscosity, eos=case.eos, h=case.h, cs=case.cs, nu=case.nu,
+            rho0=case.rho0, p0=case.p0, beta_max=num["beta_max"], euler_period=int(num["euler_period"]),
+            c_cfl=num["c_cfl"], c_visc=num["c_visc"], c_force=num["c_force"],
+        )
+        self.solver = Solver(settings, self.scene.box, self.scene.particles)
+        self.series = {k: [] for k in SERIES}
+        self.next_sample = 0.0
+        self.mass_in = 0.0
+        self.mass_out = 0.0
+        self.last_sample_time = 0.0
+        self.dt_first = 0.0
+        self.particle_steps = 0
+        self.snapshots = []
+
+    # -- checkpoints ---------------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        p, s = self.scene.particles, self.solver
+        d = {name: getattr(p, name)[: p.n] for name in ("pos", "vel", "rho", "mass", "kind", "normal", "depth", "body")}
+        d.update(vel_prev=s.vel_prev[: p.n], rho_prev=s.rho_prev[: p.n],
+                 scalars=np.array([s.time, s.steps, s.dt, self.next_sample, self.mass_in, self.mass_out,
+                                   self.last_sample_time, self.dt_first, self.particle_steps], dtype=float))
+        for key, values in self.series.items():
+            d["series_" + key] = np.asarray(values, dtype=float)
+        return d
+
+    def save_checkpoint(self, path: Path) -> None:
+        tmp = path.with_name(path.name + ".tmp.npz")
+        np.savez(tmp, **self.state_dict())
+        os.replace(tmp, path)
+
+    def load_checkpoint(self, path: Path) -> None:
+        with np.load(path) as d:
+            p, s = self.scene.particles, self.solver
+            n = len(d["pos"])
+            p.n = 0
+            p.ensure_capacity(n + 1)
+            s.resize_history()
+            for name in ("pos", "vel", "rho", "mass", "kind", "normal", "depth", "body"):
+                arr = getattr(p, name)
+                arr[:n] = d[name]
+                if name == "kind":
+                    arr[n:] = DEAD
+            p.n = n
+            s.vel_prev[:n] = d["vel_prev"]
+            s.rho_prev[:n] = d["rho_prev"]
+            sc = d["scalars"]
+            s.time, s.steps, s.dt = float(sc[0]), int(sc[1]), float(sc[2])
+            self.next_sample, self.mass_in, self.mass_out = float(sc[3]), float(sc[4]), float(sc[5])
+            self.last_sample_time, self.dt_first, self.particle_steps = float(sc[6]), float(sc[7]), int(sc[8])
+            self.series = {k: list(d["series_" + k]) for k in SERIES}
+
+    # -- the loop ----------------------------------------------------------------------------------
+    def advance(self) -> None:
+        """One solver step plus the buffer role changes."""
+        p, s, sc = self.scene.particles, self.solver, self.scene
+        s.step()
+        if self.dt_first == 0.0:
+            self.dt_first = s.dt
+        self.particle_steps += p.n
+        n_inflow_max = self.case.ny + 1
+        if p.pos.shape[0] < p.n + n_inflow_max:
+            p.ensure_capacity(n_inflow_max)
+            s.resize_history()
+        n_new, m_in, m_out, removed = update_buffers(
+            p.pos, p.vel, p.rho, s.vel_prev, s.rho_prev, p.mass, p.kind, p.n, sc.x_in, sc.x_out, sc.x_end,
+            sc.buffer_width, self.case.velocity, self.case.rho0)
+        p.n = n_new
+        self.mass_in += m_in
+        self.mass_out += m_out
+        if removed and np.count_nonzero(p.kind[: p.n] == DEAD) > 0.05 * p.n:
+            self.compact()
+
+    def compact(self) -> None:
+        p, s = self.scene.particles, self.solver
+        n = p.n
+        keep = p.kind[:n] != DEAD
+        m = int(np.count_nonzero(keep))
+        for arr in (p.pos, p.vel, p.normal, s.vel_prev, p.rho, p.mass, p.depth, s.rho_prev, p.body, p.kind):
+            arr[:m] = arr[:n][keep]
+        p.kind[m:n] = DEAD
+        p.n = m
+
+    def sample(self) -> None:
+        """Record the force on the cylinder (paper Section 2.4.1) and the diagnostics."""
+        c, p, s = self.case, self.scene.particles, self.solver
+        n = p.n
+        fpx, fpy, fvx, fvy = s.body_force()
+        q = 0.5 * c.rho0 * c.velocity**2 * c.diameter
+        fluid = p.kind[:n] == FLUID
+        rho = p.rho[:n][fluid]
+        vel = p.vel[:n][fluid]
+        pos = p.pos[:n][fluid]
+        t_star = s.time * c.velocity / c.diameter
+        elapsed = max(s.time - self.last_sample_time, 1e-300)
+        r = np.hypot(pos[:, 0] - c.center[0], pos[:, 1] - c.center[1]) if len(pos) else np.array([np.inf])
+        min_r2 = s.min_r2[:n][fluid]
+        values = {
+            "t": t_star, "cd": (fpx + fvx) / q, "cd_pressure": fpx / q, "cd_viscous": fvx / q,
+            "cl": (fpy + fvy) / q, "cl_pressure": fpy / q, "cl_viscous": fvy / q,
+            "max_density_error": float(np.max(np.abs(rho - c.rho0)) / c.rho0) if len(rho) else 0.0,
+            "kinetic_energy": float(0.5 * np.sum(p.mass[:n][fluid] * np.sum(vel * vel, axis=1))),
+            "n_fluid": float(len(rho)), "dt": s.dt,
+            "penetration": float((r.min() - c.radius) / c.dx),
+            "min_pair_ratio": float(np.sqrt(min_r2.min()) / c.dx) if len(min_r2) else np.inf,
+            "mass_flux_in": self.mass_in / elapsed, "mass_flux_out": self.mass_out / elapsed,
+        }
+        for k, v in values.items():
+            self.series[k].append(float(v))
+        self.mass_in = self.mass_out = 0.0
+        self.last_sample_time = s.time
+
+    def check(self) -> str | None:
+        """Return the instability reason of the last sample, or None (classes used by the stability study)."""
+        lim = self.case.limits
+        last = {k: v[-1] for k, v in self.series.items() if v}
+        if not all(math.isfinite(last[k]) for k in ("cd", "cl", "max_density_error", "kinetic_energy")):
+            return "nan: non-finite force, density or energy"
+        if last["max_density_error"] > lim["max_density_error"]:
+            return f"density: max |rho - rho0|/rho0 = {last['max_density_error']:.3g} > {lim['max_density_error']}"
+        if last["penetration"] < -lim["penetration"]:
+            return f"penetration: fluid {-last['penetration']:.2f} dx inside the cylinder surface"
+        if last["min_pair_ratio"] < lim["min_pair_ratio"]:
+            return f"clumping: smallest fluid pair distance {last['min_pair_ratio']:.3f} dx < {lim['min_pair_ratio']}"
+        if self.dt_first > 0 and self.solver.dt < lim["dt_collapse"] * self.dt_first:
+            return f"dt_collapse: dt = {self.solver.dt:.3g} < {lim['dt_collapse']} x first dt"
+        return None
+
+    def snapshot(self) -> dict:
+        p = self.scene.particles
+        n = p.n
+        keep = (p.kind[:n] == FLUID) | (p.kind[:n] == INFLOW) | (p.kind[:n] == OUTFLOW)
+        return {"t": self.solver.time * self.case.velocity / self.case.diameter,
+                "pos": p.pos[:n][keep].copy(), "vel": p.vel[:n][keep].copy(), "rho": p.rho[:n][keep].copy()}
+
+
+def run_case(case: Case, progress=None, checkpoint: Path | None = None, stop_when_steady: bool | None = None
+             ) -> RunResult:
+    """Run one cylinder case to steady state, t_end, or instability.
+
+    ``progress(t_star, cd, eta_s)`` is called at each sample.  With ``checkpoint`` the run saves
+    its state there every ``numerics.checkpoint_every_s`` wall seconds and resumes from it if it exists.
+    """
+    t_wall0 = time.perf_counter()
+    run = CylinderRun(case)
+    if checkpoint is not None and Path(checkpoint).exists():
+        run.load_checkpoint(Path(checkpoint))
+    rule = case.steady
+    if stop_when_steady is None:
+        stop_when_steady = bool(rule["enabled"])
+    sample_dt = case.numerics["sample_every"] * case.diameter / case.velocity
+    snap_times = sorted(float(t) for t in case.numerics.get("snapshot_times", []) or [])
+    t_end = case.t_end * case.diameter / case.velocity
+    status, reason, t_fail, steady = "ok", "t_end", float("nan"), {}
+    compile_s = 0.0
+    last_ckpt = time.perf_counter()
+    s = run.solver
+    if not run.series["t"]:
+        run.sample()  # t* = 0, before the first step (the impulsive start)
+    t_loop0 = time.perf_counter()
+    first = True
+    while s.time < t_end - 1e-12:
+        t0 = time.perf_counter()
+        run.advance()
+        if first:
+            compile_s = time.perf_counter() - t0
+            first = False
+        if s.time >= run.next_sample + sample_dt - 1e-12:
+            run.next_sample += sample_dt
+            run.sample()
+            why = run.check()
+            if why is not None:
+                status, reason = "unstable", why
+                t_fail = run.series["t"][-1]
+                break
+            if snap_times and run.series["t"][-1] >= snap_times[0] - 1e-9:
+                snap_times.pop(0)
+                run.snapshots.append(run.snapshot())
+            if stop_when_steady:
+                found = steady_state(run.series["t"], run.series["cd"], run.series["cl"], rule)
+                if found is not None:
+                    steady = found
+                    reason = "steady"
+                    break
+            if progress is not None:
+                done = s.time / t_end
+                spent = time.perf_counter() - t_loop0
+                eta = spent * (1 - done) / max(done, 1e-9)
+                progress(run.series["t"][-1], run.series["cd"][-1], eta)
+            if checkpoint is not None and time.perf_counter() - last_ckpt > case.numerics["checkpoint_every_s"]:
+                run.save_checkpoint(Path(checkpoint))
+                last_ckpt = time.perf_counter()
+    if status == "ok" and not steady:
+        loose = dict(rule, tol=max(rule["tol"], 1.0), t_min=0.0)
+        found = steady_state(run.series["t"], run.series["cd"], run.series["cl"], loose)
+        if found is not None:
+            steady = dict(found, rule="t_end reached before the steady rule held; " + found["rule"].split(":")[0])
+    series = {k: np.asarray(v, dtype=float) for k, v in run.series.items()}
+    sc = run.scene
+    return RunResult(
+        series=series, status=status, reason=reason, t_stop=float(series["t"][-1]), t_fail=t_fail,
+        stop_rule=steady.get("rule", reason), wall_s=time.perf_counter() - t_wall0, compile_s=compile_s,
+        particle_steps=int(run.particle_steps), steps=int(s.steps), n_particles=int(sc.particles.n),
+        threads=numba.get_num_threads(), steady=steady,
+        scene={"n_body": sc.n_body, "body_area_error": sc.body_area_error, "hole_area_error": sc.hole_area_error,
+               "n_initial": int(sc.particles.n)},
+        snapshots=run.snapshots,
+    )
