@@ -33,13 +33,22 @@ class Numerics:
     # leapfrog parasitic mode grows under the viscous term: at D/dx = 10, Re = 20 fluid pairs merged in
     # front of the cylinder by t* = 4 with 40 (smallest pair distance 0.03 dx); 10 was stable there.
     euler_period: int = 10
-    beta_max: float = 1.5  # cap of the mirrored no-slip velocity factor (Morris et al. 1997)
+    # cap of the mirrored no-slip velocity factor beta = 1 + d_b / d_a (Morris et al. 1997 use 1.5 with
+    # their first boundary layer on the wall).  Here the wall lies dx/2 above the first layer, so the
+    # first fluid layer has beta >= 2 and a cap of 1.5 always binds: Poiseuille then slips (4.5 % error at
+    # 20 across, 0.4 % with 10) and the cylinder's viscous Cd drops 11 % (Re 20, D/dx 10).  10 only guards
+    # fluid that comes very close to the wall.
+    beta_max: float = 10.0
     c_cfl: float = 0.25  # paper Eq. (14)
-    c_visc: float = 0.125  # paper Eq. (15)
+    # paper Eq. (15) prints 0.125; with modified Verlet the leapfrog's parasitic mode grows on the viscous
+    # term by about (1 + lambda dt) per step, lambda ~ 5.6 nu / h^2 (quintic, h = 1.1 dx): Poiseuille blew
+    # up within 30 steps at 0.125 and after 2000 at 0.0375, and was stable at 0.025.
+    c_visc: float = 0.025
     c_force: float = 0.25  # paper Eq. (16)
     sample_every: float = 0.05  # t* between two samples of the force history
     checkpoint_every_s: float = 60.0  # wall seconds between two checkpoints
     snapshot_times: list = field(default_factory=list)  # t* at which to keep a field snapshot
+    final_snapshot: bool = True  # keep the fields at the end of the run (paper Fig. 12)
 
 
 @dataclass
@@ -47,7 +56,7 @@ class Steady:
     """When a run may stop before t_end: the answer is known (paper Section 4.2, Cd(t) plateaus)."""
 
     enabled: bool = True
-    t_min: float = 5.0  # never stop before this t*
+    t_min: float = 10.0  # never stop before this t*
     window: float = 4.0  # t* window of the running mean of Cd
     tol: float = 0.005  # relative change of the running mean between two windows
     periods: int = 4  # where the lift oscillates: average Cd over this many whole shedding periods

@@ -62,11 +62,11 @@ class RunResult:
 def steady_state(t, cd, cl, rule: dict) -> dict | None:
     """Decide whether Cd(t) is steady and return its mean and uncertainty, else None.
 
-    Non-shedding wake: the running mean of Cd over the last ``window`` of t* differs from that of
-    the window before by less than ``tol`` (relative).  Shedding wake (Cl amplitude above
+    Non-shedding wake: the means of Cd over the last three windows of ``window`` t* lie within
+    ``tol`` (relative) of each other (two windows alone were fooled by a transient overshoot).  Shedding wake (Cl amplitude above
     ``cl_threshold``): Cd averaged over the last ``periods`` whole lift periods differs from the
     average over the ``periods`` before by less than ``tol``; the Strouhal number comes from the
-    mean lift period.  The uncertainty is the difference between the two averages.
+    mean lift period.  The uncertainty is the spread of the averages compared.
     """
     t = np.asarray(t)
     if len(t) < 8 or t[-1] < rule["t_min"]:
@@ -95,15 +95,15 @@ def steady_state(t, cd, cl, rule: dict) -> dict | None:
                 "cd": float(last), "cd_uncertainty": float(abs(last - first)), "strouhal": float(1.0 / period),
                 "cl_amplitude": float(0.5 * (cl[sel].max() - cl[sel].min())), "window": (float(m), float(b))}
     w = rule["window"]
-    if t[-1] - t[0] < 2 * w:
+    if t[-1] - t[0] < 3 * w:
         return None
-    last_sel = t > t[-1] - w
-    prev_sel = (t > t[-1] - 2 * w) & ~last_sel
-    last, first = cd[last_sel].mean(), cd[prev_sel].mean()
-    if abs(last - first) > rule["tol"] * abs(last):
+    means = [cd[(t > t[-1] - (k + 1) * w) & (t <= t[-1] - k * w)].mean() for k in range(3)]
+    last = means[0]
+    spread = max(means) - min(means)
+    if spread > rule["tol"] * abs(last):
         return None
-    return {"rule": f"mean: running mean of Cd over {w:g} t* changed < {rule['tol']:g}",
-            "cd": float(last), "cd_uncertainty": float(abs(last - first)), "strouhal": float("nan"),
+    return {"rule": f"mean: running mean of Cd over {w:g} t* changed < {rule['tol']:g} across 3 windows",
+            "cd": float(last), "cd_uncertainty": float(spread), "strouhal": float("nan"),
             "cl_amplitude": float(amp), "window": (float(t[-1] - w), float(t[-1]))}
 
 
@@ -311,6 +311,8 @@ def run_case(case: Case, progress=None, checkpoint: Path | None = None, stop_whe
         found = steady_state(run.series["t"], run.series["cd"], run.series["cl"], loose)
         if found is not None:
             steady = dict(found, rule="t_end reached before the steady rule held; " + found["rule"].split(":")[0])
+    if case.numerics.get("final_snapshot", True):
+        run.snapshots.append(run.snapshot())
     series = {k: np.asarray(v, dtype=float) for k, v in run.series.items()}
     sc = run.scene
     return RunResult(

@@ -145,7 +145,8 @@ def test_reference_sees_the_mirrored_wall():
     assert np.abs(a - b).max() > 1e-3 * np.abs(a).max()
 
 
-@pytest.mark.parametrize("kernel,viscosity,eos", [("quintic", "morris", "background"), ("wendland", "takeda", "ideal_gas"),
+@pytest.mark.parametrize("kernel,viscosity,eos", [("quintic", "morris", "background"),
+                                                  ("wendland", "takeda", "ideal_gas"),
                                                   ("cubic", "incompressible", "linear")])
 def test_thread_count_does_not_change_results(kernel, viscosity, eos):
     if numba.config.NUMBA_NUM_THREADS < 2:

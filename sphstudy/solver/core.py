@@ -11,7 +11,7 @@ from .kernels import SUPPORT
 #: cells are support / CELL_REACH wide; 2 scans 5 x 5 cells, about 30% fewer candidate pairs than 3 x 3
 CELL_REACH = 2
 
-from .step import build_cells, gather_sorted, pair_sums, scatter_rhs
+from .step import build_cells, gather_sorted, pair_sums
 
 
 @dataclass(frozen=True)
@@ -178,9 +178,9 @@ class Solver:
         order, cell_start, cell_sorted, _ = build_cells(p.pos, p.kind, p.n, self._lo, self._ncell, self._cell_size)
         sorted_fields = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
                                       e_code, s.rho0, s.cs, s.p0)
-        acc_p, acc_v, drho, min_r2 = pair_sums(*sorted_fields, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic,
-                                               self._len, k_code, v_code, s.h, s.support, s.mu, s.beta_max)
-        scatter_rhs(order, acc_p, acc_v, drho, min_r2, self.acc_p, self.acc_v, self.drho, self.min_r2)
+        pair_sums(*sorted_fields, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic,
+                  self._len, k_code, v_code, s.h, s.support, s.mu, s.beta_max,
+                  order, self.acc_p, self.acc_v, self.drho, self.min_r2)
         np.add(self.acc_p, self.acc_v, out=self.acc)
         if s.body_accel[0] or s.body_accel[1]:
             fluid = p.kind[: p.n] == FLUID

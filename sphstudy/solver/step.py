@@ -2,25 +2,39 @@
 
 One set of compiled functions serves all kernel x viscosity x EOS combinations, selected by small
 integer codes, and caches on disk (``cache=True``), which a closure-per-combination factory
-cannot do.  The codes are tested once per particle, outside the loops over its neighbours, and
-each branch runs a loop written for one kernel or one viscosity (the code is a constant there
-after inlining, so LLVM folds the other cases away and can vectorise).  Testing the codes
-inside the pair loop, as a first version did, kept that loop scalar and full of branches.
+cannot do.  The codes are tested once per particle, outside the loops over its neighbours; each
+branch runs a loop in which LLVM knows the code's value and folds the other cases out of the
+inlined kernel / viscosity functions, so the loops are branch-free and vectorise.  Testing the
+codes (and the particle kinds, and r < support) inside one pair loop, as the first version did,
+kept that loop scalar and full of branches: measured, that cost ~13 ns per pair.
 
 Work is a gather: each particle sums over its neighbours into locals and writes its own
 entries once, so results do not depend on the number of threads.
 
-Per particle the pair work runs in three short passes over small scratch arrays that stay in
-L1 cache:
-  1. candidates: the particles of the 5 x 5 cells around the particle's cell, with periodic
-     shifts applied, are copied once per cell into contiguous arrays (shared by all particles
-     of the cell); each particle then computes r^2 to every candidate and appends those inside
-     the support *without a branch* (the store is unconditional and the count grows by the
-     comparison), since about half the candidates are outside and a branch on that mispredicts;
+Per particle the pair work runs in three short passes over scratch arrays that stay in L1:
+  1. neighbours: the particles of the 5 x 5 cells around the particle's cell, with periodic
+     shifts applied, are copied once per cell into contiguous arrays (shared by the particles
+     of the cell); each particle computes r^2 to every candidate and appends those inside the
+     support *without a branch* (the store is unconditional and the count grows by the
+     comparison): about half the candidates are outside, and a branch on that mispredicts;
   2. kernel: F = (1/r) dW/dr (and d2W/dr2 where the viscosity needs it) for all neighbours,
      one loop per kernel;
-  3. physics: Eqs. (1) and (2), one loop per viscosity; particles whose neighbourhood is all
-     FLUID take a loop with no per-pair tests of particle kind, the others the general loop.
+  3. physics: Eqs. (1) and (2).  Particles whose neighbourhood is all FLUID take a loop with
+     no per-pair tests of kind (with the Morris viscosity in a loop of its own), the others
+     the general loop with the no-slip factor.
+
+Why the code is laid out as it is (each measured):
+  * all array work of a particle is in one function (``_pair_block``): calling a compiled
+    function with array arguments increments and decrements their reference counts, atomic
+    operations on counters shared by the threads, and made two threads slower than one;
+  * scratch arrays are allocated outside the particle loop: an array variable reassigned in a
+    loop costs reference-count updates every iteration;
+  * indices are unsigned where they come from arrays: a signed index gets negative-index
+    wraparound code on every access;
+  * the fields are one (n, 8) array: with eight separate arrays the pair loop ran out of
+    registers and kept its accumulators on the stack;
+  * error_model="numpy" in the pair loop and the scalar kernel / viscosity functions: Python's
+    model puts a division-by-zero test (and an exception path) on every division.
 
 Particle kinds (sphstudy.registry): FLUID particles carry Eqs. (1) and (2); BOUNDARY particles
 (walls, the cylinder) are fixed in place but carry Eq. (1) and Eq. (2) so that the force on the
@@ -42,7 +56,11 @@ FLUID, BOUNDARY, INFLOW, OUTFLOW, DEAD = 0, 1, 2, 3, 4
 FASTMATH = {"nsz", "arcp", "contract", "reassoc"}
 
 #: particles per parallel work item; each item allocates its own scratch arrays once
-BLOCK = 256
+BLOCK = 512
+
+#: columns of the cell-ordered field array made by gather_sorted
+X, Y, VX, VY, RHO, P_RHO2, VOL, MASS = range(8)
+NFIELD = 8
 
 
 @nb.njit(cache=True)
@@ -87,117 +105,55 @@ def build_cells(pos, kind, n, lo, ncell, cell_size):
     return order, cell_start, cell_sorted, n_live
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def gather_sorted(order, pos, vel, rho, mass, kind, normal, depth, eos_code, rho0, cs, p0):
     """Copy the particle fields into cell order, for contiguous access in the pair loop,
     with the per-particle factors of the pair sums precomputed: P / rho^2 and the volume m / rho.
 
-    Vectors are split into separate x and y arrays (structure of arrays), so that the candidate
-    loop of ``pair_sums`` reads unit-stride 1D arrays.  Returns
-    (x, y, vx, vy, rho, P/rho^2, volume, mass, kind, normal_x, normal_y, depth), the leading
-    arguments of ``pair_sums``.
+    Returns (fields, kind, wall), the leading arguments of ``pair_sums``: ``fields[k]`` holds
+    (x, y, vx, vy, rho, P / rho^2, m / rho, m) of the k-th particle in cell order (columns X ...
+    MASS), one 64-byte row, so a neighbour's data is one cache line and the pair loop needs one
+    base pointer instead of eight (with eight separate arrays the loop ran out of registers);
+    ``wall[k]`` holds (normal x, normal y, depth), read only next to BOUNDARY particles.
+
+    Serial on purpose: the copy is bound by memory traffic (a second thread gained little) and
+    a parallel function costs about a second more of first compile.
     """
     n = order.shape[0]
-    sx = np.empty(n)
-    sy = np.empty(n)
-    svx = np.empty(n)
-    svy = np.empty(n)
-    srho = np.empty(n)
-    sp = np.empty(n)
-    svol = np.empty(n)
-    smass = np.empty(n)
+    fields = np.empty((n, NFIELD))
     skind = np.empty(n, dtype=np.int8)
-    snx = np.empty(n)
-    sny = np.empty(n)
-    sdepth = np.empty(n)
-    for k in nb.prange(n):
+    wall = np.empty((n, 3))
+    for k in range(n):
         i = order[k]
-        sx[k] = pos[i, 0]
-        sy[k] = pos[i, 1]
-        svx[k] = vel[i, 0]
-        svy[k] = vel[i, 1]
         r = rho[i]
-        srho[k] = r
-        sp[k] = pressure(eos_code, r, rho0, cs, p0) / (r * r)
-        svol[k] = mass[i] / r
-        smass[k] = mass[i]
+        fields[k, X] = pos[i, 0]
+        fields[k, Y] = pos[i, 1]
+        fields[k, VX] = vel[i, 0]
+        fields[k, VY] = vel[i, 1]
+        fields[k, RHO] = r
+        fields[k, P_RHO2] = pressure(eos_code, r, rho0, cs, p0) / (r * r)
+        fields[k, VOL] = mass[i] / r
+        fields[k, MASS] = mass[i]
         skind[k] = kind[i]
-        snx[k] = normal[i, 0]
-        sny[k] = normal[i, 1]
-        sdepth[k] = depth[i]
-    return sx, sy, svx, svy, srho, sp, svol, smass, skind, snx, sny, sdepth
-
-
-@nb.njit(cache=True, inline="always")
-def _cell_segments(c, nx, ny, reach, per_x, per_y, lx, ly, cell_start, seg_lo, seg_hi, seg_sx, seg_sy):
-    """The ranges of sorted particles in the (2 reach + 1)^2 cells around cell c, with the
-    periodic shift to add to their positions; returns the number of ranges.
-
-    The cells of one row are contiguous in cell order, so a row is one range, or two where it
-    wraps around a periodic x axis.  Ranges come row by row, the unwrapped one first.
-    """
-    cy = c // nx
-    cx = c - cy * nx
-    ns = 0
-    for oy in range(-reach, reach + 1):
-        jy = cy + oy
-        shift_y = 0.0
-        if jy < 0:
-            if not per_y:
-                continue
-            jy += ny
-            shift_y = -ly
-        elif jy >= ny:
-            if not per_y:
-                continue
-            jy -= ny
-            shift_y = ly
-        row = jy * nx
-        lo1 = cx - reach
-        hi1 = cx + reach
-        wrap = 0
-        lo2 = 0
-        hi2 = -1
-        sh2 = 0.0
-        if per_x:
-            if lo1 < 0:
-                wrap = 1
-                lo2, hi2, sh2 = lo1 + nx, nx - 1, -lx
-                lo1 = 0
-            elif hi1 >= nx:
-                wrap = 1
-                lo2, hi2, sh2 = 0, hi1 - nx, lx
-                hi1 = nx - 1
-        else:
-            lo1 = max(lo1, 0)
-            hi1 = min(hi1, nx - 1)
-        seg_lo[ns] = cell_start[row + lo1]
-        seg_hi[ns] = cell_start[row + hi1 + 1]
-        seg_sx[ns] = 0.0
-        seg_sy[ns] = shift_y
-        ns += 1
-        if wrap:
-            seg_lo[ns] = cell_start[row + lo2]
-            seg_hi[ns] = cell_start[row + hi2 + 1]
-            seg_sx[ns] = sh2
-            seg_sy[ns] = shift_y
-            ns += 1
-    return ns
+        wall[k, 0] = normal[i, 0]
+        wall[k, 1] = normal[i, 1]
+        wall[k, 2] = depth[i]
+    return fields, skind, wall
 
 
 @nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _pair_block(a0, a1, sx, sy, svx, svy, srho, sp_over_rho2, svol, smass, skind, snx, sny, sdepth,
-                cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, visc_code, h,
-                support, mu, beta_max, acc_p, acc_v, drho, min_r2):
+def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, reach, periodic, box_len,
+                kernel_code, visc_code, h, support, mu, beta_max, order, acc_p, acc_v, drho, min_r2):
     """Eqs. (1) and (2) for the sorted particles a0 <= a < a1 (one parallel work item).
 
     Everything that touches arrays is written out in this one function on purpose: a call to
     another compiled function that takes arrays increments and decrements their reference counts
     (atomic operations on counters shared by all threads), which cost more than the pair work
-    and made two threads slower than one.  Only scalar functions (kernel shapes, viscous
-    terms) are called; LLVM inlines them and folds their code branches where the code is a
-    literal.  error_model="numpy" drops the division-by-zero checks (r = 0 never reaches a
-    division: such pairs are not selected).
+    and made two threads slower than one; and each layer of compiled functions that holds this
+    loop generates its machine code again, which lengthens the first compile.  Only scalar
+    functions (kernel shapes, viscous terms) are called; LLVM inlines them.  error_model="numpy"
+    drops the division-by-zero checks (r = 0 never reaches a division: such pairs are not
+    selected).
     """
     nx, ny = ncell[0], ncell[1]
     lx, ly = box_len[0], box_len[1]
@@ -209,200 +165,288 @@ def _pair_block(a0, a1, sx, sy, svx, svy, srho, sp_over_rho2, svol, smass, skind
     support2 = support * support
     need_d2 = visc_code >= 2
     nseg_max = 2 * (2 * reach + 1)
-    seg_lo = np.empty(nseg_max, dtype=np.int64)
-    seg_hi = np.empty(nseg_max, dtype=np.int64)
+    # unsigned, so that the particle indices they bound need no negative-index wraparound
+    seg_lo = np.empty(nseg_max, dtype=np.uint64)
+    seg_hi = np.empty(nseg_max, dtype=np.uint64)
     seg_sx = np.empty(nseg_max)
     seg_sy = np.empty(nseg_max)
-    # candidates of the current cell: shifted positions and sorted index (unsigned, so that
-    # indexing with it needs no negative-index wraparound) ...
-    cap = 64
-    cx = np.empty(cap)
-    cy = np.empty(cap)
-    cb = np.empty(cap, dtype=np.uint64)
-    # ... and the neighbour list of the current particle
-    nbr = np.empty(cap, dtype=np.uint64)
-    nrx = np.empty(cap)
-    nry = np.empty(cap)
-    nr2 = np.empty(cap)
-    fg = np.empty(cap)
-    d2 = np.zeros(cap)
-    cur = -1
-    ncand = 0
-    all_fluid = True
-    for a in range(a0, a1):
-        kind_a = skind[a]
-        if kind_a == INFLOW or kind_a == OUTFLOW:
-            continue
-        c = cell_sorted[a]
-        if c != cur:
-            cur = c
-            ns = _cell_segments(c, nx, ny, reach, per_x, per_y, lx, ly, cell_start, seg_lo, seg_hi,
-                                seg_sx, seg_sy)
-            ncand = 0
-            for s in range(ns):
-                ncand += seg_hi[s] - seg_lo[s]
-            if ncand > cap:
-                cap = max(ncand, 2 * cap)
-                cx = np.empty(cap)
-                cy = np.empty(cap)
-                cb = np.empty(cap, dtype=np.uint64)
-                nbr = np.empty(cap, dtype=np.uint64)
-                nrx = np.empty(cap)
-                nry = np.empty(cap)
-                nr2 = np.empty(cap)
-                fg = np.empty(cap)
-                d2 = np.zeros(cap)
-            k = 0
-            kinds_or = 0
-            for s in range(ns):
-                shx = seg_sx[s]
-                shy = seg_sy[s]
-                for b in range(seg_lo[s], seg_hi[s]):
-                    # x_b + shift, the same rounding as x_a - (x_b + shift) in one expression
-                    cx[k] = sx[b] + shx
-                    cy[k] = sy[b] + shy
-                    cb[k] = b
-                    kinds_or |= skind[b]
-                    k += 1
-            all_fluid = kinds_or == FLUID
-        is_fluid_a = kind_a == FLUID
-        xa = sx[a]
-        ya = sy[a]
-
-        # pass 1: neighbours, 0 < r^2 < support^2 (r = 0 is the particle itself), appended
-        # without a branch; a BOUNDARY particle sees only the fluid
-        m = 0
-        if is_fluid_a:
-            for k in range(ncand):
-                rx = xa - cx[k]
-                ry = ya - cy[k]
-                r2 = rx * rx + ry * ry
-                nbr[m] = cb[k]
-                nrx[m] = rx
-                nry[m] = ry
-                nr2[m] = r2
-                m += (r2 < support2) & (r2 != 0.0)
-        else:
-            for k in range(ncand):
-                rx = xa - cx[k]
-                ry = ya - cy[k]
-                r2 = rx * rx + ry * ry
-                b = cb[k]
-                nbr[m] = b
-                nrx[m] = rx
-                nry[m] = ry
-                nr2[m] = r2
-                m += (r2 < support2) & (r2 != 0.0) & (skind[b] == FLUID)
-
-        # pass 2: F = (1/r) dW/dr and, for Eqs. (8)-(9), d2W/dr2; one loop per kernel
-        # (paper Eqs. (10)-(13)) with the code a literal, so each loop is branch-free
-        if kernel_code == 3:
-            for j in range(m):
-                fg[j] = norm_f * grad_factor(3, np.sqrt(nr2[j]) * inv_h)
-        elif kernel_code == 2:
-            for j in range(m):
-                fg[j] = norm_f * grad_factor(2, np.sqrt(nr2[j]) * inv_h)
-        elif kernel_code == 1:
-            for j in range(m):
-                fg[j] = norm_f * grad_factor(1, np.sqrt(nr2[j]) * inv_h)
-        else:
-            for j in range(m):
-                fg[j] = norm_f * grad_factor(0, np.sqrt(nr2[j]) * inv_h)
-        if need_d2:
-            for j in range(m):
-                d2[j] = norm_d2 * shape(kernel_code, np.sqrt(nr2[j]) * inv_h)[2]
-
-        # pass 3: Eq. (1) and Eq. (2)
-        vxa = svx[a]
-        vya = svy[a]
-        rho_a = srho[a]
-        pa_term = sp_over_rho2[a]
-        mu_over_rho_a = mu / rho_a
-        sum_div = 0.0
-        apx = 0.0
-        apy = 0.0
-        avx = 0.0
-        avy = 0.0
-        r2min = np.inf
-        if is_fluid_a and all_fluid:
-            # all neighbours FLUID: no per-pair tests of kind
-            for j in range(m):
-                b = nbr[j]
-                rx = nrx[j]
-                ry = nry[j]
-                r2 = nr2[j]
-                f_grad = fg[j]
-                gx = f_grad * rx
-                gy = f_grad * ry
-                m_b = smass[b]
-                vx = vxa - svx[b]
-                vy = vya - svy[b]
-                vol_b = svol[b]
-                sum_div += vol_b * (vx * gx + vy * gy)
-                pcoef = m_b * (pa_term + sp_over_rho2[b])
-                apx -= pcoef * gx
-                apy -= pcoef * gy
-                r2min = min(r2min, r2)
-                dvx, dvy = viscous_pair(visc_code, 2, m_b, vol_b, rho_a, srho[b], mu, mu_over_rho_a,
-                                        vx, vy, rx, ry, r2, f_grad, d2[j])
-                avx += dvx
-                avy += dvy
-        else:
-            for j in range(m):
-                b = nbr[j]
-                rx = nrx[j]
-                ry = nry[j]
-                r2 = nr2[j]
-                f_grad = fg[j]
-                kind_b = skind[b]
-                gx = f_grad * rx
-                gy = f_grad * ry
-                m_b = smass[b]
-                vx = vxa - svx[b]
-                vy = vya - svy[b]
-                vol_b = svol[b]
-                sum_div += vol_b * (vx * gx + vy * gy)
-                pcoef = m_b * (pa_term + sp_over_rho2[b])
-                apx -= pcoef * gx
-                apy -= pcoef * gy
-                if kind_b == BOUNDARY or not is_fluid_a:
-                    if is_fluid_a:
-                        d_wall = sdepth[b]
-                        d_fluid = rx * snx[b] + ry * sny[b] - d_wall
+    cap = 128
+    start = a0
+    while start < a1:
+        # Scratch arrays are (re)allocated only here, outside the particle loop: an array
+        # variable reassigned inside a loop costs reference-count updates every iteration.
+        # A cell with more than ``cap`` candidates ends the particle loop, which resumes at that
+        # particle with arrays twice as long.
+        # Candidates of the current cell, copied once per cell and shared by its particles:
+        # shifted positions and sorted index (unsigned indices need no negative-index
+        # wraparound code) ...
+        cx = np.empty(cap)
+        cy = np.empty(cap)
+        cb = np.empty(cap, dtype=np.uint64)
+        # ... and the neighbour list of the current particle: candidate index, r_ab^2, F_ab and
+        # d2W/dr2.  x_ab and y_ab are recomputed from the candidate arrays where needed (the
+        # same subtraction, so the same value): two stores fewer per candidate.
+        nbr = np.empty(cap, dtype=np.uint64)
+        nr2 = np.empty(cap)
+        fg = np.empty(cap)
+        d2 = np.zeros(cap)
+        cur = -1
+        ncand = 0
+        all_fluid = True
+        resume = -1
+        for a in range(start, a1):
+            kind_a = skind[a]
+            if kind_a == INFLOW or kind_a == OUTFLOW:
+                i = order[a]
+                drho[i] = 0.0
+                acc_p[i, 0] = 0.0
+                acc_p[i, 1] = 0.0
+                acc_v[i, 0] = 0.0
+                acc_v[i, 1] = 0.0
+                min_r2[i] = np.inf
+                continue
+            c = cell_sorted[a]
+            if c != cur:
+                # Candidate ranges of the (2 reach + 1)^2 cells around c.  The cells of one row are
+                # contiguous in cell order, so a row is one range, or two where it wraps around a
+                # periodic x axis; ranges come row by row, the unwrapped one first (the order of
+                # the first version's loops, so the sums add up in the same order).
+                ccy = c // nx
+                ccx = c - ccy * nx
+                ns = 0
+                for oy in range(-reach, reach + 1):
+                    jy = ccy + oy
+                    shift_y = 0.0
+                    if jy < 0:
+                        if not per_y:
+                            continue
+                        jy += ny
+                        shift_y = -ly
+                    elif jy >= ny:
+                        if not per_y:
+                            continue
+                        jy -= ny
+                        shift_y = ly
+                    row = jy * nx
+                    lo1 = ccx - reach
+                    hi1 = ccx + reach
+                    wrap = False
+                    lo2 = 0
+                    hi2 = -1
+                    sh2 = 0.0
+                    if per_x:
+                        if lo1 < 0:
+                            wrap = True
+                            lo2, hi2, sh2 = lo1 + nx, nx - 1, -lx
+                            lo1 = 0
+                        elif hi1 >= nx:
+                            wrap = True
+                            lo2, hi2, sh2 = 0, hi1 - nx, lx
+                            hi1 = nx - 1
                     else:
-                        d_wall = sdepth[a]
-                        d_fluid = -(rx * snx[a] + ry * sny[a]) - d_wall
-                    beta = beta_max
-                    if d_fluid > 0.0:
-                        beta = min(beta_max, 1.0 + d_wall / d_fluid)
-                    vx *= beta
-                    vy *= beta
-                elif kind_b == FLUID and r2 < r2min:
-                    r2min = r2
-                dvx, dvy = viscous_pair(visc_code, 2, m_b, vol_b, rho_a, srho[b], mu, mu_over_rho_a,
-                                        vx, vy, rx, ry, r2, f_grad, d2[j])
-                avx += dvx
-                avy += dvy
-        drho[a] = rho_a * sum_div
-        acc_p[a, 0] = apx
-        acc_p[a, 1] = apy
-        acc_v[a, 0] = avx
-        acc_v[a, 1] = avy
-        min_r2[a] = r2min
+                        lo1 = max(lo1, 0)
+                        hi1 = min(hi1, nx - 1)
+                    seg_lo[ns] = cell_start[row + lo1]
+                    seg_hi[ns] = cell_start[row + hi1 + 1]
+                    seg_sx[ns] = 0.0
+                    seg_sy[ns] = shift_y
+                    ns += 1
+                    if wrap:
+                        seg_lo[ns] = cell_start[row + lo2]
+                        seg_hi[ns] = cell_start[row + hi2 + 1]
+                        seg_sx[ns] = sh2
+                        seg_sy[ns] = shift_y
+                        ns += 1
+                ncand = 0
+                for s in range(ns):
+                    ncand += seg_hi[s] - seg_lo[s]
+                if ncand > cap:
+                    resume = a
+                    break
+                cur = c
+                k = np.uint64(0)
+                kinds_or = 0
+                for s in range(ns):
+                    shx = seg_sx[s]
+                    shy = seg_sy[s]
+                    for b in range(seg_lo[s], seg_hi[s]):
+                        # x_b + shift, the same rounding as x_a - (x_b + shift) in one expression
+                        cx[k] = fields[b, X] + shx
+                        cy[k] = fields[b, Y] + shy
+                        cb[k] = b
+                        kinds_or |= skind[b]
+                        k += np.uint64(1)
+                all_fluid = kinds_or == FLUID
+            is_fluid_a = kind_a == FLUID
+            xa = fields[a, X]
+            ya = fields[a, Y]
+
+            # pass 1: neighbours, 0 < r^2 < support^2 (r = 0 is the particle itself), appended
+            # without a branch; a BOUNDARY particle sees only the fluid
+            m = 0
+            if is_fluid_a:
+                for k in range(np.uint64(ncand)):
+                    rx = xa - cx[k]
+                    ry = ya - cy[k]
+                    r2 = rx * rx + ry * ry
+                    nbr[m] = k
+                    nr2[m] = r2
+                    m += (r2 < support2) & (r2 != 0.0)
+            else:
+                for k in range(np.uint64(ncand)):
+                    rx = xa - cx[k]
+                    ry = ya - cy[k]
+                    r2 = rx * rx + ry * ry
+                    nbr[m] = k
+                    nr2[m] = r2
+                    m += (r2 < support2) & (r2 != 0.0) & (skind[cb[k]] == FLUID)
+
+            # pass 2: F = (1/r) dW/dr and, for Eqs. (8)-(9), d2W/dr2; one loop per kernel
+            # (paper Eqs. (10)-(13)).  Inside each branch LLVM knows the value of kernel_code and
+            # folds the other kernels out of the inlined grad_factor, so each loop is branch-free
+            # and vectorises; passing literals instead would compile grad_factor once per kernel.
+            if kernel_code == 3:
+                for j in range(m):
+                    fg[j] = norm_f * grad_factor(kernel_code, np.sqrt(nr2[j]) * inv_h)
+            elif kernel_code == 2:
+                for j in range(m):
+                    fg[j] = norm_f * grad_factor(kernel_code, np.sqrt(nr2[j]) * inv_h)
+            elif kernel_code == 1:
+                for j in range(m):
+                    fg[j] = norm_f * grad_factor(kernel_code, np.sqrt(nr2[j]) * inv_h)
+            else:
+                for j in range(m):
+                    fg[j] = norm_f * grad_factor(kernel_code, np.sqrt(nr2[j]) * inv_h)
+            if need_d2:
+                for j in range(m):
+                    d2[j] = norm_d2 * shape(kernel_code, np.sqrt(nr2[j]) * inv_h)[2]
+
+            # pass 3: Eq. (1) and Eq. (2)
+            vxa = fields[a, VX]
+            vya = fields[a, VY]
+            rho_a = fields[a, RHO]
+            pa_term = fields[a, P_RHO2]
+            mu_over_rho_a = mu / rho_a
+            sum_div = 0.0
+            apx = 0.0
+            apy = 0.0
+            avx = 0.0
+            avy = 0.0
+            r2min = np.inf
+            if is_fluid_a and all_fluid:
+                # All neighbours FLUID: no per-pair tests of kind.  The Morris viscosity, the
+                # paper's choice, gets a loop of its own; in it LLVM knows visc_code == 0 and
+                # drops the other cases of viscous_pair, which also frees the registers the
+                # loop needs (the generic loop keeps its accumulators on the stack).
+                # min r^2 is a separate loop: a min is exact, so its order does not matter.
+                for j in range(m):
+                    r2min = min(r2min, nr2[j])
+                if visc_code == 0:
+                    for j in range(m):
+                        k = nbr[j]
+                        b = cb[k]
+                        rx = xa - cx[k]
+                        ry = ya - cy[k]
+                        f_grad = fg[j]
+                        gx = f_grad * rx
+                        gy = f_grad * ry
+                        m_b = fields[b, MASS]
+                        vx = vxa - fields[b, VX]
+                        vy = vya - fields[b, VY]
+                        vol_b = fields[b, VOL]
+                        sum_div += vol_b * (vx * gx + vy * gy)
+                        pcoef = m_b * (pa_term + fields[b, P_RHO2])
+                        apx -= pcoef * gx
+                        apy -= pcoef * gy
+                        dvx, dvy = viscous_pair(visc_code, 2, m_b, vol_b, rho_a, fields[b, RHO], mu,
+                                                mu_over_rho_a, vx, vy, rx, ry, nr2[j], f_grad, 0.0)
+                        avx += dvx
+                        avy += dvy
+                else:
+                    for j in range(m):
+                        k = nbr[j]
+                        b = cb[k]
+                        rx = xa - cx[k]
+                        ry = ya - cy[k]
+                        f_grad = fg[j]
+                        gx = f_grad * rx
+                        gy = f_grad * ry
+                        m_b = fields[b, MASS]
+                        vx = vxa - fields[b, VX]
+                        vy = vya - fields[b, VY]
+                        vol_b = fields[b, VOL]
+                        sum_div += vol_b * (vx * gx + vy * gy)
+                        pcoef = m_b * (pa_term + fields[b, P_RHO2])
+                        apx -= pcoef * gx
+                        apy -= pcoef * gy
+                        dvx, dvy = viscous_pair(visc_code, 2, m_b, vol_b, rho_a, fields[b, RHO], mu,
+                                                mu_over_rho_a, vx, vy, rx, ry, nr2[j], f_grad, d2[j])
+                        avx += dvx
+                        avy += dvy
+            else:
+                for j in range(m):
+                    k = nbr[j]
+                    b = cb[k]
+                    rx = xa - cx[k]
+                    ry = ya - cy[k]
+                    r2 = nr2[j]
+                    f_grad = fg[j]
+                    kind_b = skind[b]
+                    gx = f_grad * rx
+                    gy = f_grad * ry
+                    m_b = fields[b, MASS]
+                    vx = vxa - fields[b, VX]
+                    vy = vya - fields[b, VY]
+                    vol_b = fields[b, VOL]
+                    sum_div += vol_b * (vx * gx + vy * gy)
+                    pcoef = m_b * (pa_term + fields[b, P_RHO2])
+                    apx -= pcoef * gx
+                    apy -= pcoef * gy
+                    if kind_b == BOUNDARY or not is_fluid_a:
+                        if is_fluid_a:
+                            d_wall = wall[b, 2]
+                            d_fluid = rx * wall[b, 0] + ry * wall[b, 1] - d_wall
+                        else:
+                            d_wall = wall[a, 2]
+                            d_fluid = -(rx * wall[a, 0] + ry * wall[a, 1]) - d_wall
+                        beta = beta_max
+                        if d_fluid > 0.0:
+                            beta = min(beta_max, 1.0 + d_wall / d_fluid)
+                        vx *= beta
+                        vy *= beta
+                    elif kind_b == FLUID and r2 < r2min:
+                        r2min = r2
+                    dvx, dvy = viscous_pair(visc_code, 2, m_b, vol_b, rho_a, fields[b, RHO], mu, mu_over_rho_a,
+                                            vx, vy, rx, ry, r2, f_grad, d2[j])
+                    avx += dvx
+                    avy += dvy
+            i = order[a]
+            drho[i] = rho_a * sum_div
+            acc_p[i, 0] = apx
+            acc_p[i, 1] = apy
+            acc_v[i, 0] = avx
+            acc_v[i, 1] = avy
+            min_r2[i] = r2min
+        if resume < 0:
+            break
+        start = resume
+        cap = 2 * cap
 
 
 @nb.njit(cache=True, parallel=True)
-def pair_sums(sx, sy, svx, svy, srho, sp_over_rho2, svol, smass, skind, snx, sny, sdepth, cell_start,
-              cell_sorted, ncell, reach, periodic, box_len, kernel_code, visc_code, h, support, mu, beta_max):
-    """Continuity, paper Eq. (1), and momentum, paper Eq. (2), for every particle in cell order.
+def pair_sums(fields, skind, wall, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code,
+              visc_code, h, support, mu, beta_max, order, acc_p, acc_v, drho, min_r2):
+    """Continuity, paper Eq. (1), and momentum, paper Eq. (2), for every live particle.
 
-    The leading arguments are the cell-ordered fields from ``gather_sorted``.  Cells are at least
+    The leading arguments are the cell-ordered fields from ``gather_sorted``; ``order`` is the
+    particle index of each sorted particle (from ``build_cells``).  Cells are at least
     support / reach wide, so the neighbours of a particle lie within ``reach`` cells in each
     direction.
 
-    Returns (acc_p, acc_v, drho, min_r2): pressure and viscous accelerations, d rho / dt, and the
-    smallest squared distance from each fluid particle to another fluid particle (a clumping
-    measure).  INFLOW/OUTFLOW rows are zero.
+    Writes, in particle order (row order[k] for the k-th sorted particle; rows of DEAD particles
+    are untouched), the pressure and viscous accelerations acc_p, acc_v, d rho / dt into drho,
+    and into min_r2 the smallest squared distance from each fluid particle to another fluid
+    particle (a clumping measure; +inf for the other kinds).  INFLOW/OUTFLOW rows are zero.
 
     No-slip at BOUNDARY particles: for the viscous term only, the relative velocity of fluid a and
     boundary b is beta (v_a - v_b) with beta = min(beta_max, 1 + d_b / d_a), d_b the depth of b
@@ -411,23 +455,22 @@ def pair_sums(sx, sy, svx, svy, srho, sp_over_rho2, svol, smass, skind, snx, sny
 
     The parallel loop runs over blocks of particles and only calls ``_pair_block``: the loop
     body the parallel compiler must analyse stays tiny, which keeps the first compile short.
+    Writing the results straight to particle order saves a scatter pass (and its compile).
     """
-    n = sx.shape[0]
-    acc_p = np.zeros((n, 2))
-    acc_v = np.zeros((n, 2))
-    drho = np.zeros(n)
-    min_r2 = np.full(n, np.inf)
+    n = fields.shape[0]
     nblock = (n + BLOCK - 1) // BLOCK
     for blk in nb.prange(nblock):
-        _pair_block(blk * BLOCK, min(n, (blk + 1) * BLOCK), sx, sy, svx, svy, srho, sp_over_rho2, svol, smass,
-                    skind, snx, sny, sdepth, cell_start, cell_sorted, ncell, reach, periodic, box_len,
-                    kernel_code, visc_code, h, support, mu, beta_max, acc_p, acc_v, drho, min_r2)
-    return acc_p, acc_v, drho, min_r2
+        _pair_block(blk * BLOCK, min(n, (blk + 1) * BLOCK), fields, skind, wall, cell_start, cell_sorted, ncell,
+                    reach, periodic, box_len, kernel_code, visc_code, h, support, mu, beta_max, order,
+                    acc_p, acc_v, drho, min_r2)
 
 
 @nb.njit(cache=True, parallel=True)
 def scatter_rhs(order, acc_p, acc_v, drho, min_r2, out_acc_p, out_acc_v, out_drho, out_min_r2):
-    """Write cell-ordered results back to particle order (rows of dead particles are untouched)."""
+    """Write cell-ordered results back to particle order (rows of dead particles are untouched).
+
+    No longer used by the solver (``pair_sums`` writes in particle order); kept for callers that
+    hold cell-ordered arrays.  It compiles only if called."""
     for k in nb.prange(order.shape[0]):
         i = order[k]
         out_acc_p[i, 0] = acc_p[k, 0]

@@ -1,0 +1,269 @@
+"""Benchmark of the paper's time step: ``python -m sphstudy.bench``.
+
+Times ``Solver.step()`` (sphstudy.solver.core) in a periodic unit box: cell-list rebuild,
+continuity (paper Eq. (1)), momentum (Eq. (2)) with pressure and the Morris et al. (1997)
+viscosity (Eq. (6)), the ``background`` equation of state (Eq. (5)), time-step choice and one
+modified-Verlet step (Monaghan 1994).  Particles start on a square lattice (spacing dx = 1 / n,
+N = n^2) jittered by 5% of dx, with small random velocities (rms 0.01); h = 1.1 dx, Cs = 10,
+nu = 0.01, P0 = 7.
+
+Columns:
+  rate      particle-steps per second, best of ``--repeat`` timings of ``--steps`` steps
+            (the median is in the JSON rows); after one untimed warm-up step
+  neigh     share of the step time spent in the neighbour search: build_cells (counting sort
+            into cells) plus gather_sorted (copy into cell order), timed inside the steps
+  mem       bytes per particle at the peak of a step: the persistent arrays of Particles and
+            Solver (their nbytes) plus the growth of the resident set during one step (peak
+            VmHWM after resetting it through /proc/self/clear_refs, minus VmRSS before), measured
+            in a fresh subprocess; Numba allocates its temporaries outside Python's allocator,
+            so tracemalloc would not see them
+  compile   first call in a fresh subprocess with an empty NUMBA_CACHE_DIR: import plus the
+            first step of a small box, i.e. compiling every function of the step
+  cached    the same in a second subprocess that finds the cache from the first
+Compile and cached times do not depend on N or the thread count (one compiled step serves every
+kernel); they are measured once per kernel.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+DEFAULT_KERNELS = ("quintic", "wendland")
+DEFAULT_SIZES = (60000, 250000)
+DEFAULT_THREADS = (1, 2)
+
+
+def make_solver(kernel: str, n_target: int, seed: int = 0):
+    """Jittered periodic lattice of about ``n_target`` particles (n = round(sqrt(n_target)))."""
+    import numpy as np
+
+    from .solver.core import Box, Particles, Solver, SolverSettings
+
+    n1 = max(int(round(n_target ** 0.5)), 8)
+    dx = 1.0 / n1
+    xs = (np.arange(n1) + 0.5) * dx
+    X, Y = np.meshgrid(xs, xs)
+    pos = np.c_[X.ravel(), Y.ravel()]
+    n = len(pos)
+    rng = np.random.default_rng(seed)
+    pos += rng.normal(0.0, 0.05 * dx, pos.shape)
+    vel = rng.normal(0.0, 0.01, pos.shape)
+    particles = Particles(pos=pos, vel=vel, rho=np.ones(n), mass=np.full(n, dx * dx), kind=np.zeros(n))
+    settings = SolverSettings(kernel=kernel, viscosity="morris", eos="background", h=1.1 * dx, cs=10.0,
+                              nu=0.01, p0=7.0)
+    return Solver(settings, Box((0.0, 0.0), (1.0, 1.0), (True, True)), particles)
+
+
+def persistent_bytes(sol) -> int:
+    """Bytes of the arrays that live across steps (particle fields, Verlet history, right-hand side)."""
+    import numpy as np
+
+    total = 0
+    for obj in (sol.p, sol):
+        for value in vars(obj).values():
+            if isinstance(value, np.ndarray):
+                total += value.nbytes
+    return total
+
+
+def _status_kb(field: str) -> int:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith(field + ":"):
+                return int(line.split()[1])
+    raise KeyError(field)
+
+
+class _Timed:
+    """Wraps a function of sphstudy.solver.core and adds its wall time to a counter."""
+
+    def __init__(self, fn):
+        self.fn = fn
+        self.seconds = 0.0
+
+    def __call__(self, *args):
+        t0 = time.perf_counter()
+        out = self.fn(*args)
+        self.seconds += time.perf_counter() - t0
+        return out
+
+
+def time_kernel_size(kernel: str, n_target: int, threads: list[int], steps: int, repeat: int) -> list[dict]:
+    """Rate and neighbour-search share for one (kernel, N) at each thread count."""
+    import numba
+
+    from .solver import core
+
+    sol = make_solver(kernel, n_target)
+    n = sol.p.n
+    sol.step()  # warm-up: compile or load from cache, first-touch the arrays
+    rows = []
+    timed = {name: _Timed(getattr(core, name)) for name in ("build_cells", "gather_sorted")}
+    for name, wrapper in timed.items():
+        setattr(core, name, wrapper)
+    try:
+        for nthreads in threads:
+            numba.set_num_threads(nthreads)
+            sol.step()
+            rates = []
+            share = []
+            for _ in range(repeat):
+                for wrapper in timed.values():
+                    wrapper.seconds = 0.0
+                t0 = time.perf_counter()
+                for _ in range(steps):
+                    sol.step()
+                wall = time.perf_counter() - t0
+                rates.append(n * steps / wall)
+                share.append(sum(w.seconds for w in timed.values()) / wall)
+            best = max(range(repeat), key=lambda i: rates[i])
+            rows.append(dict(kernel=kernel, N=n, threads=nthreads, steps=steps, repeat=repeat,
+                             rate=rates[best], rate_median=statistics.median(rates),
+                             neigh_share=share[best], threading_layer=numba.threading_layer()))
+    finally:
+        for name, wrapper in timed.items():
+            setattr(core, name, wrapper.fn)
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    return rows
+
+
+# ----------------------------------------------------------------------------- subprocesses
+
+def _child_start(kernel: str) -> dict:
+    """Import plus first step of a small box (compiles or loads the cache)."""
+    t0 = time.perf_counter()
+    from .solver import core  # noqa: F401  (the import is part of what is timed)
+
+    t1 = time.perf_counter()
+    sol = make_solver(kernel, 1600)
+    t2 = time.perf_counter()
+    sol.step()
+    t3 = time.perf_counter()
+    return dict(import_s=t1 - t0, setup_s=t2 - t1, first_step_s=t3 - t2, total_s=t3 - t0)
+
+
+def _child_mem(kernel: str, n_target: int) -> dict:
+    """Persistent bytes plus resident-set growth during one step, per particle."""
+    import gc
+
+    make_solver(kernel, 1600).step()  # load the compiled code before measuring
+    sol = make_solver(kernel, n_target)
+    n = sol.p.n
+    gc.collect()
+    rss0 = _status_kb("VmRSS")
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")  # reset the peak resident set size (VmHWM) to the current one
+        method = "VmHWM after clear_refs"
+    except OSError:
+        method = "VmHWM since start (clear_refs not writable: an upper bound)"
+    sol.step()
+    peak = _status_kb("VmHWM")
+    growth = max(peak - rss0, 0) * 1024
+    persistent = persistent_bytes(sol)
+    return dict(N=n, persistent_bytes=persistent, step_growth_bytes=growth,
+                bytes_per_particle=(persistent + growth) / n, method=method)
+
+
+def _run_child(args: list[str], env: dict) -> dict:
+    cmd = [sys.executable, "-m", "sphstudy.bench", *args]
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
+    if out.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed:\n{out.stderr[-2000:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def startup_times(kernel: str) -> dict:
+    """First-call compile time (fresh cache) and cached start-up time, each in a subprocess."""
+    cache = tempfile.mkdtemp(prefix="sphstudy-bench-cache-")
+    try:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        cold = _run_child(["--_child", "start", "--kernels", kernel], env)
+        warm = _run_child(["--_child", "start", "--kernels", kernel], env)
+    finally:
+        shutil.rmtree(cache, ignore_errors=True)
+    return dict(compile_s=cold["total_s"], compile_first_step_s=cold["first_step_s"],
+                cached_start_s=warm["total_s"], cached_first_step_s=warm["first_step_s"])
+
+
+# ----------------------------------------------------------------------------- main
+
+def _format(rows: list[dict]) -> str:
+    head = f"{'kernel':<10} {'N':>8} {'thr':>3} {'rate [M/s]':>10} {'median':>7} {'neigh':>6} " \
+           f"{'mem [B/p]':>9} {'compile [s]':>11} {'cached [s]':>10}"
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        mem = r.get("bytes_per_particle")
+        comp = r.get("compile_s")
+        cached = r.get("cached_start_s")
+        lines.append(
+            f"{r['kernel']:<10} {r['N']:>8d} {r['threads']:>3d} "
+            f"{r['rate'] / 1e6:>10.2f} {r['rate_median'] / 1e6:>7.2f} "
+            f"{100 * r['neigh_share']:>5.1f}% "
+            f"{(f'{mem:.0f}' if mem is not None else '-'):>9} "
+            f"{(f'{comp:.1f}' if comp is not None else '-'):>11} "
+            f"{(f'{cached:.2f}' if cached is not None else '-'):>10}"
+        )
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m sphstudy.bench", description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    ap.add_argument("--kernels", nargs="+", default=list(DEFAULT_KERNELS))
+    ap.add_argument("--sizes", nargs="+", type=int, default=list(DEFAULT_SIZES), help="target particle counts")
+    ap.add_argument("--threads", nargs="+", type=int, default=list(DEFAULT_THREADS))
+    ap.add_argument("--steps", type=int, default=10, help="steps per timing")
+    ap.add_argument("--repeat", type=int, default=3, help="timings per row (best is reported)")
+    ap.add_argument("--json", action="store_true", help="print one JSON object per row instead of a table")
+    ap.add_argument("--no-startup", action="store_true", help="skip the compile / cached start-up subprocesses")
+    ap.add_argument("--no-memory", action="store_true", help="skip the memory subprocesses")
+    ap.add_argument("--_child", choices=("start", "mem"), help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+
+    if args._child == "start":
+        print(json.dumps(_child_start(args.kernels[0])))
+        return 0
+    if args._child == "mem":
+        print(json.dumps(_child_mem(args.kernels[0], args.sizes[0])))
+        return 0
+
+    import numba
+
+    from .registry import KERNELS
+
+    for k in args.kernels:
+        KERNELS.code(k)
+    available = numba.config.NUMBA_NUM_THREADS
+    threads = [t for t in args.threads if 1 <= t <= available]
+    for t in sorted(set(args.threads) - set(threads)):
+        print(f"skipping threads={t}: Numba has {available} threads (NUMBA_NUM_THREADS)", file=sys.stderr)
+
+    rows = []
+    for kernel in args.kernels:
+        startup = {} if args.no_startup else startup_times(kernel)
+        for size in args.sizes:
+            mem = {} if args.no_memory else _run_child(["--_child", "mem", "--kernels", kernel, "--sizes", str(size)],
+                                                         dict(os.environ))
+            for row in time_kernel_size(kernel, size, threads, args.steps, args.repeat):
+                row.update(startup)
+                if mem:
+                    row.update(bytes_per_particle=mem["bytes_per_particle"], persistent_bytes=mem["persistent_bytes"],
+                               step_growth_bytes=mem["step_growth_bytes"], memory_method=mem["method"])
+                rows.append(row)
+                if args.json:
+                    print(json.dumps(row), flush=True)
+    if not args.json:
+        print(_format(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

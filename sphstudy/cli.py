@@ -1,0 +1,372 @@
+"""``python -m sphstudy``: compose a run (or a sweep) with Hydra, check it, run it or skip it.
+
+One job = one run folder ``<output>/runs/<hash>/`` named by the hash of the resolved physics
+config (:func:`sphstudy.io.config_hash`).  A job whose complete run file exists computes nothing
+and says so in one line; a job with a checkpoint resumes from it.  Every launcher (basic, joblib,
+``hydra/launcher=dask``) calls the same task function, :func:`execute`.
+
+Bad input never reaches a launcher: :func:`preflight` composes and validates every job of the
+command line first (``-m`` sweeps expanded), prints ``sphstudy: error: <parameter>=<value> is
+not allowed: <rule>`` to stderr and exits 2, before Hydra creates a directory.
+
+Where the configs are: the top-level ``conf/`` of a source checkout (editable install) is the
+source of truth; a built wheel carries the same files as package data ``sphstudy/conf/``
+(``sphstudy/conf`` is a symlink to ``../conf`` in the tree, followed when the wheel is built).
+"""
+from __future__ import annotations
+
+import json
+import os
+import socket
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from hydra.core.config_store import ConfigStore
+
+from .config import RunConfig
+from .registry import REGISTRIES
+
+#: keys of the composed config that are not physics (never part of the run hash)
+APP_KEYS = ("output", "progress")
+
+
+def conf_dir() -> Path:
+    """The directory holding ``config.yaml``: top-level ``conf/`` of a checkout, else package data."""
+    here = Path(__file__).resolve().parent
+    for candidate in (here.parent / "conf", here / "conf"):
+        if (candidate / "config.yaml").is_file():
+            return candidate
+    raise FileNotFoundError(f"no conf/config.yaml next to {here} (checked {here.parent / 'conf'} and {here / 'conf'})")
+
+
+@dataclass
+class StudyConfig(RunConfig):
+    """The Hydra schema: the physics of one run (``RunConfig``) plus where and how to write it."""
+
+    output: str = "results"  # run folders land in <output>/runs/<hash>/
+    progress: bool = True  # tqdm bar per run (shown only when stderr is a terminal)
+
+
+ConfigStore.instance().store(name="sphstudy_schema", node=StudyConfig)
+
+
+# -- config groups generated from the registries ------------------------------------------------
+def group_file_text(slot: str, name: str) -> str:
+    """The text of ``conf/<slot>/<name>.yaml``: sets the top-level key ``slot`` to ``name``."""
+    note = REGISTRIES[slot].notes.get(name, "")
+    return (f"# @package _global_\n"
+            f"# generated from sphstudy.registry.REGISTRIES[{slot!r}] by sphstudy.cli.write_conf_groups(); "
+            f"do not edit\n"
+            f"# {note}\n"
+            f"{slot}: {name}\n")
+
+
+def write_conf_groups(root: Path | None = None) -> list[Path]:
+    """(Re)write one config group per registry slot, one file per registered name; drop stale files."""
+    root = Path(root) if root is not None else conf_dir()
+    written = []
+    for slot, reg in REGISTRIES.items():
+        group = root / slot
+        group.mkdir(parents=True, exist_ok=True)
+        for stale in group.glob("*.yaml"):
+            if stale.stem not in reg.names:
+                stale.unlink()
+        for name in reg.names:
+            path = group / f"{name}.yaml"
+            text = group_file_text(slot, name)
+            if not path.exists() or path.read_text() != text:
+                path.write_text(text)
+            written.append(path)
+    return written
+
+
+# -- splitting a composed config ------------------------------------------------------------------
+def _plain(cfg) -> dict:
+    from omegaconf import DictConfig, OmegaConf
+
+    if isinstance(cfg, DictConfig):
+        return OmegaConf.to_container(cfg, resolve=True)
+    return dict(cfg)
+
+
+def split(cfg) -> tuple[dict, dict]:
+    """(physics, app): the RunConfig part of a composed config and the output options."""
+    plain = _plain(cfg)
+    plain.pop("hydra", None)
+    app = {k: plain.pop(k) for k in APP_KEYS if k in plain}
+    return plain, app
+
+
+# -- the task ---------------------------------------------------------------------------------------
+def _label() -> str:
+    """The overrides of this job as typed (``re=40 alpha=1.2``), or '' outside Hydra."""
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        over = [o for o in HydraConfig.get().overrides.task
+                if not o.lstrip("+~").startswith(("hydra", *(f"{k}=" for k in APP_KEYS)))]
+        return " ".join(over)
+    except Exception:  # noqa: BLE001 - not inside a Hydra job
+        return ""
+
+
+def _pid_alive(pid: int, started: float | None = None) -> bool:
+    """Whether process ``pid`` of this host is alive (not a zombie) and is the one that wrote the lock."""
+    try:
+        import psutil
+    except ImportError:  # pragma: no cover - psutil comes with dask.distributed
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        except PermissionError:
+            return True
+        return True
+    try:
+        proc = psutil.Process(pid)
+        if proc.status() == psutil.STATUS_ZOMBIE:
+            return False
+        return started is None or proc.create_time() <= float(started) + 1.0  # not a recycled pid
+    except (psutil.NoSuchProcess, psutil.AccessDenied, psutil.ZombieProcess):
+        return False
+
+
+def _fmt(x, spec=".4f") -> str:
+    try:
+        x = float(x)
+    except (TypeError, ValueError):
+        return "-"
+    return "-" if x != x else format(x, spec)
+
+
+def _progress_bar(case, label: str, enabled: bool):
+    """A tqdm bar over t* for one run, or None; tqdm shows nothing when stderr is not a terminal."""
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=case.t_end, desc=label or "run", unit="t*", leave=False, disable=None, file=sys.stderr,
+                bar_format="{desc}: {percentage:3.0f}%|{bar}| t*={n:.2f}/{total:g} [{elapsed}{postfix}]")
+
+
+def execute(cfg, label: str | None = None) -> dict:
+    """Run one job or skip it: the task function of every launcher.
+
+    ``cfg`` is a composed config (DictConfig or dict: physics keys plus ``output``/``progress``).
+    Returns a dict with the run folder, whether it was skipped, status and steady Cd.
+    """
+    from . import io
+    from .config import derive
+    from .run import run_case
+
+    physics, app = split(cfg)
+    case = derive(physics)  # raises ConfigError before anything is written
+    output = Path(app.get("output", "results"))
+    digest = io.config_hash(case.config)
+    folder = io.run_dir(output, digest)
+    run_file = folder / io.RUN_FILE
+    label = _label() if label is None else label
+    tag = f"{digest}" + (f" ({label})" if label else "")
+    if io.is_complete(run_file):
+        info = io.read_summary(run_file)
+        print(f"sphstudy: skip {tag}: complete result exists, {run_file} "
+              f"[{info['status']}, Cd = {_fmt(info['steady_cd'])}]", flush=True)
+        return dict(info, run_dir=str(folder), hash=digest, skipped=True)
+    lock = folder / io.LOCK_FILE
+    host = socket.gethostname()
+    if lock.exists():
+        try:
+            owner = json.loads(lock.read_text())
+        except (OSError, ValueError):
+            owner = {}
+        pid = int(owner.get("pid", -1))
+        if owner.get("host") == host and pid not in (-1, os.getpid()) and _pid_alive(pid, owner.get("started")):
+            print(f"sphstudy: skip {tag}: running in process {pid} on {host} ({lock})", flush=True)
+            return dict(run_dir=str(folder), hash=digest, skipped=True, status="running")
+    if run_file.exists():
+        print(f"sphstudy: redo {tag}: {run_file} is incomplete or unreadable", flush=True)
+        run_file.unlink()
+    folder.mkdir(parents=True, exist_ok=True)
+    io.write_text_atomic(lock, json.dumps({"host": host, "pid": os.getpid(), "started": time.time()}))
+    io.write_config(folder, case.config)
+    checkpoint = folder / io.CHECKPOINT_FILE
+    resumed_from = io.checkpoint_time(checkpoint)
+    if resumed_from is not None:
+        print(f"sphstudy: resume {tag} from its checkpoint at t* = {resumed_from:.3f}", flush=True)
+    threads = os.environ.get("SPHSTUDY_NUMBA_THREADS")
+    if threads:
+        import numba
+
+        numba.set_num_threads(min(int(threads), numba.config.NUMBA_NUM_THREADS))
+    bar = _progress_bar(case, digest if not label else label, bool(app.get("progress", True)))
+
+    def progress(t_star, cd, eta_s):
+        if bar is not None:
+            bar.update(min(t_star, case.t_end) - bar.n)
+            bar.set_postfix_str(f"Cd={cd:.4f}, ETA {max(eta_s, 0.0):.0f} s", refresh=True)
+
+    try:
+        result = run_case(case, progress=progress, checkpoint=checkpoint)
+    finally:
+        if bar is not None:
+            bar.close()
+    io.write_run(folder, case, result, resumed_from=resumed_from)
+    for leftover in (checkpoint, lock):
+        leftover.unlink(missing_ok=True)
+    st = result.steady
+    if st:
+        answer = (f"Cd = {_fmt(st.get('cd'))} +- {_fmt(st.get('cd_uncertainty'), '.2g')}, "
+                  f"St = {_fmt(st.get('strouhal'), '.3f')}")
+    elif result.status == "ok":
+        start, end, kind = io.steady_window(result, case.config)
+        sel = io.in_window(result.series["t"], start, end, kind)
+        mean = _fmt(result.series["cd"][sel].mean())
+        answer = f"not steady, mean Cd over t* in ({max(start, 0.0):.2f}, {end:.2f}] = {mean}"
+    else:
+        answer = f"at t* = {result.t_fail:.3f}"
+    print(f"sphstudy: {result.status} {tag}: {answer}; stopped at t* = {result.t_stop:.3f} ({result.reason}; "
+          f"rule: {result.stop_rule}), {result.wall_s:.1f} s -> {run_file}", flush=True)
+    return dict(run_dir=str(folder), hash=digest, skipped=False, status=result.status, reason=result.reason,
+                steady_cd=st.get("cd", float("nan")), t_stop=result.t_stop)
+
+
+# -- bad input, before Hydra creates anything --------------------------------------------------------
+_VALUE_FLAGS = {"-c", "--cfg", "-p", "--package", "-cp", "--config-path", "-cn", "--config-name",
+                "-cd", "--config-dir", "-i", "--info", "-sc", "--shell-completion"}
+_NO_PREFLIGHT = {"-h", "--help", "--hydra-help", "--version", "-c", "--cfg", "-i", "--info", "-sc",
+                 "--shell-completion", "--experimental-rerun", "-cp", "--config-path", "-cn", "--config-name",
+                 "-cd", "--config-dir"}
+
+
+def _job_overrides(args: list[str]) -> tuple[list[str], bool] | None:
+    """The config overrides of a command line and whether it is a multirun; None: leave it to Hydra."""
+    overrides, multirun, skip_next = [], False, False
+    for arg in args:
+        if skip_next:
+            skip_next = False
+            continue
+        flag = arg.split("=", 1)[0]
+        if flag in _NO_PREFLIGHT:
+            return None
+        if arg in ("-m", "--multirun"):
+            multirun = True
+        elif arg.startswith("-"):
+            skip_next = flag in _VALUE_FLAGS and "=" not in arg
+        elif not arg.lstrip("+~").startswith("hydra"):
+            overrides.append(arg)
+    return overrides, multirun
+
+
+def _schema_keys(section: str) -> list[str]:
+    """The keys the schema allows at ``section`` ('' for the top level, 'numerics', ...)."""
+    from dataclasses import fields, is_dataclass
+
+    node = StudyConfig
+    for part in filter(None, section.split(".")):
+        sub = {f.name: f for f in fields(node)}.get(part)
+        factory = getattr(sub, "default_factory", None) if sub is not None else None
+        node = factory() if callable(factory) else None
+        if not is_dataclass(node):
+            return []
+    return [f.name for f in fields(node)]
+
+
+def _composition_error(exc: Exception, combo: list[str]):
+    """Turn a Hydra/OmegaConf composition error into a ConfigError naming parameter, value and rule."""
+    from hydra.errors import MissingConfigException
+    from omegaconf.errors import ConfigAttributeError, ConfigKeyError, ValidationError
+
+    from .config import ConfigError
+
+    values = {}
+    for o in combo:
+        key, _, value = o.lstrip("+~").partition("=")
+        values[key] = value
+    if isinstance(exc, MissingConfigException) and exc.missing_cfg_file and "/" in str(exc.missing_cfg_file):
+        slot, _, name = str(exc.missing_cfg_file).rpartition("/")
+        if slot in REGISTRIES:
+            return ConfigError(slot, name, f"one of {', '.join(REGISTRIES[slot].names)}")
+        return ConfigError(slot, name, f"one of {', '.join(exc.options or [])}")
+    chain, e = [], exc
+    while e is not None and len(chain) < 10:
+        chain.append(e)
+        e = e.__cause__ or e.__context__
+    for e in chain:
+        key = getattr(e, "full_key", None)
+        if isinstance(e, ValidationError) and key:
+            msg = str(e).splitlines()[0]
+            kind = msg.rsplit("converted to ", 1)[-1].lower() if "converted to " in msg else None
+            return ConfigError(str(key), values.get(str(key), getattr(e, "value", None)),
+                               f"must be of type {kind}" if kind else f"wrong type ({msg})")
+        if isinstance(e, ConfigKeyError | ConfigAttributeError) and key:
+            section, _, _ = str(key).rpartition(".")
+            known = _schema_keys(section)
+            return ConfigError(str(key), values.get(str(key)), f"unknown parameter; allowed: {', '.join(known)}")
+    first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    return ConfigError(" ".join(combo) or "config", "?", first)
+
+
+def preflight(args: list[str]) -> int:
+    """Compose and validate every job of a command line; raise ConfigError on the first bad one.
+
+    Returns the number of jobs checked (0 when the command line is left to Hydra, e.g. ``--help``).
+    """
+    from hydra import compose, initialize_config_dir
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    from .config import validate
+
+    parsed = _job_overrides(args)
+    if parsed is None:
+        return 0
+    overrides, multirun = parsed
+    try:
+        items = OverridesParser.create().parse_overrides(overrides)
+    except HydraException:
+        return 0  # a syntax error: Hydra's own message says where
+    if not multirun and any(o.is_sweep_override() for o in items):
+        return 0  # Hydra explains that a sweep needs -m
+    combos = BasicSweeper.split_arguments(items, None)[0] if multirun else [overrides]
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3", job_name="sphstudy"):
+        for combo in combos:
+            try:
+                cfg = compose(config_name="config", overrides=list(combo))
+            except (HydraException, OmegaConfBaseException) as exc:
+                raise _composition_error(exc, list(combo)) from None
+            validate(split(cfg)[0])
+    return len(combos)
+
+
+# -- entry point -----------------------------------------------------------------------------------
+def task(cfg) -> dict:
+    """The function every launcher calls per job (module level, so it pickles by reference)."""
+    return execute(cfg)
+
+
+def _hydra_task():
+    import hydra
+
+    return hydra.main(config_path=str(conf_dir()), config_name="config", version_base="1.3")(task)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Console entry point (``sphstudy ...`` and ``python -m sphstudy ...``)."""
+    from .config import ConfigError
+
+    args = list(sys.argv[1:] if argv is None else argv)
+    try:
+        preflight(args)
+    except ConfigError as exc:
+        print(f"sphstudy: error: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
+    sys.argv = [sys.argv[0], *args]
+    _hydra_task()()
+
+
+if __name__ == "__main__":
+    main()

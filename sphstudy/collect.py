@@ -1,0 +1,47 @@
+"""``python -m sphstudy.collect DIR [-o OUT]``: every run.nc under DIR -> one study dataset.
+
+The study dataset has dims ``run`` x ``sample`` (NaN padded), the swept parameters as coordinates
+along ``run`` and the per-run scalars as variables along ``run``; it is written atomically
+(default ``DIR/study.nc``).  Runs that are incomplete (no run file yet: running, killed, or not
+started), corrupt (unreadable or without ``complete = 1``) or unstable are listed.
+Read it with ``sphstudy.open_study(path)``; ``sphstudy.summary(ds)`` gives one row per run.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from . import io
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m sphstudy.collect", description=__doc__.splitlines()[0])
+    ap.add_argument("dir", type=Path, help="directory searched (recursively) for run folders, e.g. results/")
+    ap.add_argument("-o", "--output", type=Path, default=None, help="study file (default DIR/study.nc)")
+    args = ap.parse_args(argv)
+    if not args.dir.is_dir():
+        print(f"sphstudy.collect: error: {args.dir} is not a directory", file=sys.stderr)
+        return 2
+    study, report = io.collect(args.dir)
+    for kind, what in (("incomplete", "no run file (running, killed or not started)"),
+                       ("corrupt", "unreadable or incomplete run file (it will be redone)"),
+                       ("unstable", "status unstable")):
+        for path in report[kind]:
+            extra = ""
+            if kind == "unstable":
+                info = io.read_summary(path)
+                extra = f": {info.get('reason')} at t* = {info.get('t_fail')}"
+            print(f"{kind}: {path} ({what}){extra}")
+    if study is None:
+        print(f"sphstudy.collect: error: no complete run file under {args.dir}", file=sys.stderr)
+        return 1
+    out = args.output or args.dir / io.STUDY_FILE
+    io.write_study(study, out)
+    print(f"collected {study.sizes['run']} runs ({len(report['unstable'])} unstable, {len(report['corrupt'])} "
+          f"corrupt, {len(report['incomplete'])} incomplete) into {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,531 @@
+"""Artefacts: the paper's tables and figures, the speed-accuracy chart and the stability map.
+
+    python -m sphstudy.report table1 --fidelity quick
+    python -m sphstudy.report all --fidelity quick
+
+Each artefact runs what is missing of its studies through the same run-or-skip task as the
+sweeps (finished runs are reused through their hash), collects the study's runs into one dataset,
+and writes Markdown + CSV tables (with the paper's value and the relative difference beside ours)
+or PNG figures under ``results/report/<fidelity>/``.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from .studies import FIDELITIES, load_studies
+
+ARTEFACTS = ("table1", "table2", "table3", "fig1", "fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "fig10",
+             "fig11", "fig12", "pareto", "stability")
+FIGURE_STUDY = {"fig4": "kernel", "fig5": "alpha", "fig6": "viscosity", "fig7": "beta", "fig8": "lam",
+                "fig9": "domain", "fig10": "resolution"}
+ARTEFACT_STUDIES = {"table1": ["viscosity"], "table2": ["domain"], "table3": ["reynolds"], "fig1": [],
+                    "fig11": ["reynolds"], "fig12": ["reynolds"], "stability": ["stability"],
+                    "pareto": ["kernel", "alpha", "viscosity", "beta", "lam", "domain", "resolution", "reynolds"],
+                    **{k: [v] for k, v in FIGURE_STUDY.items()}}
+
+
+def reference_table(name: str):
+    """The packaged reference CSV (``paper_values`` or ``cd_reference``) as a DataFrame."""
+    import pandas as pd
+
+    with resources.files("sphstudy.data").joinpath(f"{name}.csv").open() as fh:
+        return pd.read_csv(fh)
+
+
+# -- running and collecting ----------------------------------------------------------------------------
+def ensure_runs(cases: list[dict], root: Path, progress: bool = True) -> list[str]:
+    """Run (or skip, when complete) every case; return their run hashes in order."""
+    from . import io
+    from .cli import execute
+    from .config import derive
+
+    hashes = []
+    for i, cfg in enumerate(cases):
+        digest = io.config_hash(derive(cfg).config)
+        hashes.append(digest)
+        if io.is_complete(io.run_dir(root, digest) / io.RUN_FILE):
+            continue
+        execute(dict(cfg, output=str(root), progress=progress), label=f"{i + 1}/{len(cases)}")
+    return hashes
+
+
+def study_frame(study_names: list[str], fidelity: str, root: Path, run: bool = True):
+    """(dataset, summary DataFrame) of the runs of the named studies, each row tagged with its study."""
+    import pandas as pd
+
+    from . import io
+    from .config import derive
+
+    studies = load_studies()
+    wanted = {}
+    for name in study_names:
+        cases = studies[name].cases(fidelity)
+        hashes = ensure_runs(cases, root) if run else [io.config_hash(derive(c).config) for c in cases]
+        for h in hashes:
+            wanted.setdefault(h, name)
+    ds, _ = io.collect(root)
+    if ds is None:
+        return None, pd.DataFrame()
+    keep = [r for r in ds["run"].values if str(r) in wanted]
+    ds = ds.sel(run=keep)
+    df = io.summary(ds)
+    df["study"] = [wanted[r] for r in df["run"]]
+    df["threads"] = ds["threads"].values if "threads" in ds else 1
+    return ds, df
+
+
+def _series(ds, run_id, key="cd"):
+    r = ds.sel(run=run_id)
+    n = int(r["n_samples"].values)
+    return r["t"].values[:n], r[key].values[:n]
+
+
+def _write_table(df, out: Path, title: str, note: str = "") -> Path:
+    out.parent.mkdir(parents=True, exist_ok=True)
+    df.to_csv(out.with_suffix(".csv"), index=False)
+    lines = [f"# {title}", ""]
+    if note:
+        lines += [note, ""]
+    cols = list(df.columns)
+    lines.append("| " + " | ".join(cols) + " |")
+    lines.append("|" + "---|" * len(cols))
+    for _, row in df.iterrows():
+        cells = []
+        for c in cols:
+            v = row[c]
+            cells.append(f"{v:.4g}" if isinstance(v, float) and math.isfinite(v) else ("" if v is None else str(v)))
+        lines.append("| " + " | ".join(cells) + " |")
+    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    return out.with_suffix(".md")
+
+
+def _rel(ours, theirs):
+    return 100.0 * (ours - theirs) / theirs if theirs and math.isfinite(theirs) else math.nan
+
+
+# -- tables --------------------------------------------------------------------------------------------
+def table1(fidelity, root, out):
+    """Paper Table 1: total and viscous Cd for each viscosity formula (Section 4.2.3)."""
+    import pandas as pd
+
+    _, df = study_frame(["viscosity"], fidelity, root)
+    paper = reference_table("paper_values").query("item == 'table1'").set_index("viscosity")
+    rows = []
+    for visc in ("morris", "shao_lo", "takeda", "incompressible"):
+        r = df[df.viscosity == visc]
+        cd = float(r.cd.iloc[0]) if len(r) else math.nan
+        cdv = float(r.cd_viscous.iloc[0]) if len(r) else math.nan
+        p_cd, p_cdv = float(paper.loc[visc, "cd_total"]), float(paper.loc[visc, "cd_viscous"])
+        rows.append({"viscosity": visc, "cd": cd, "cd_paper": p_cd, "cd_diff_%": _rel(cd, p_cd),
+                     "cd_viscous": cdv, "cd_viscous_paper": p_cdv, "cd_viscous_diff_%": _rel(cdv, p_cdv),
+                     "cd_pressure": float(r.cd_pressure.iloc[0]) if len(r) else math.nan,
+                     "status": r.status.iloc[0] if len(r) else "missing",
+                     "t_stop": float(r.t_stop.iloc[0]) if len(r) else math.nan,
+                     "wall_s": float(r.wall_s.iloc[0]) if len(r) else math.nan})
+    return [_write_table(pd.DataFrame(rows), out / "table1", f"Table 1 ({fidelity} fidelity)",
+                         _fidelity_note("viscosity", fidelity))]
+
+
+def table2(fidelity, root, out):
+    """Paper Table 2: Cd against the side of the square domain (Section 4.2.6), plus shape and shift."""
+    import pandas as pd
+
+    _, df = study_frame(["domain"], fidelity, root)
+    paper = reference_table("paper_values")
+    target = 1.41
+    rows = []
+    for _, r in df.sort_values(["re", "domain", "shift", "side"]).iterrows():
+        match = paper[(paper.item.isin(["table2", "shape", "shift"])) & (paper.re == r.re)
+                      & (paper.domain_shape == r.domain) & (paper.side_over_d == r.side)]
+        if r["shift"] != 0:
+            match = match[match.item == "shift"]
+        else:
+            match = match[match.item != "shift"]
+        p_cd = float(match.cd_total.iloc[0]) if len(match) else math.nan
+        rows.append({"re": r.re, "domain": r.domain, "side": r.side, "shift": r["shift"], "resolution": r.resolution,
+                     "cd": r.cd, "cd_uncertainty": r.cd_uncertainty, "cd_paper": p_cd, "diff_vs_paper_%": _rel(r.cd, p_cd),
+                     "diff_vs_1.41_%": _rel(r.cd, target) if r.re == 60 else math.nan,
+                     "status": r.status, "t_stop": r.t_stop, "wall_s": r.wall_s})
+    return [_write_table(pd.DataFrame(rows), out / "table2", f"Table 2 ({fidelity} fidelity)",
+                         _fidelity_note("domain", fidelity) + " 'diff_vs_1.41' is against the paper's target (Anderson 2007).")]
+
+
+def table3_frame(df, tol=0.02):
+    """Paper Table 3, computed: for each Re the smallest D/dx on the ladder whose steady Cd differs
+    from the next finer one by less than ``tol`` (relative)."""
+    import pandas as pd
+
+    paper = reference_table("paper_values").query("item == 'table3'").set_index("re")
+    rows = []
+    for re, group in df[df.status == "ok"].groupby("re"):
+        g = group.sort_values("resolution")
+        res, cds = g.resolution.to_numpy(), g.cd.to_numpy()
+        chosen = math.nan
+        for k in range(len(res) - 1):
+            if abs(cds[k] - cds[k + 1]) < tol * abs(cds[k + 1]):
+                chosen = res[k]
+                break
+        rows.append({"re": re, "ladder": " ".join(str(int(v)) for v in res),
+                     "cd_ladder": " ".join(f"{v:.3f}" for v in cds),
+                     "resolution": chosen, "resolution_paper": float(paper.resolution.get(re, math.nan)),
+                     "cd_at_resolution": float(cds[list(res).index(chosen)]) if math.isfinite(chosen) else math.nan})
+    return pd.DataFrame(rows)
+
+
+def table3(fidelity, root, out, tol=0.02):
+    _, df = study_frame(["reynolds"], fidelity, root)
+    frame = table3_frame(df, tol)
+    return [_write_table(frame, out / "table3", f"Table 3 ({fidelity} fidelity)",
+                         _fidelity_note("reynolds", fidelity)
+                         + f" Smallest D/dx whose Cd is within {100 * tol:g}% of the next finer one; NaN: not converged on this ladder.")]
+
+
+def _fidelity_note(study_name, fidelity):
+    study = load_studies()[study_name]
+    doc = f"Study `{study.name}` (paper Section {study.section}) at `{fidelity}` fidelity."
+    if fidelity != "paper":
+        doc += f" Changes from the paper's setup: {study.quick}."
+    return doc
+
+
+# -- figures -------------------------------------------------------------------------------------------
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def fig1(fidelity, root, out):
+    """Paper Fig. 1: the kernels, dW/dq, d2W/dq2 and the 2D Laplacian against q (h = 1)."""
+    from .solver.kernels import evaluate
+
+    plt = _plt()
+    q = np.linspace(1e-3, 3.0, 600)
+    fig, axes = plt.subplots(1, 4, figsize=(16, 3.6))
+    for name in ("quadratic", "cubic", "wendland", "quintic"):
+        w, d1, d2 = evaluate(name, q, 1.0, 2)
+        for ax, y in zip(axes, (w, d1, d2, d2 + d1 / q), strict=True):
+            ax.plot(q, y, label=name)
+    for ax, title in zip(axes, ("W", "dW/dr", "d2W/dr2", "Laplacian (2D)"), strict=True):
+        ax.set_title(title)
+        ax.set_xlabel("q = r/h")
+        ax.axhline(0, color="k", lw=0.5)
+    axes[0].legend()
+    fig.tight_layout()
+    path = out / "fig1.png"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return [path]
+
+
+def cd_history_figure(name, fidelity, root, out):
+    """Paper Figs. 4-10: Cd against t* for each value of the stage's parameter."""
+    plt = _plt()
+    study = load_studies()[FIGURE_STUDY[name]]
+    ds, df = study_frame([study.name], fidelity, root)
+    groups = [("", df)]
+    if study.name == "resolution":
+        groups = [(f"Re = {re:g}", g) for re, g in df.groupby("re")]
+    if study.name == "domain":
+        groups = [("square, Re 60", df[(df.domain == "square") & (df.re == 60)]),
+                  ("shape and shift", df[(df.domain == "rectangle") | (df.re != 60)])]
+    fig, axes = plt.subplots(1, len(groups), figsize=(6.5 * len(groups), 4.2), squeeze=False)
+    for ax, (title, g) in zip(axes[0], groups, strict=True):
+        for _, r in g.iterrows():
+            t, cd = _series(ds, r.run)
+            label = _label_for(study, r)
+            if r.status != "ok":
+                label += f" (unstable at t* {r.t_fail:.1f})"
+            ax.plot(t, cd, lw=1, label=label)
+        ax.set_xlabel("t* = t U / D")
+        ax.set_ylabel("Cd")
+        ax.set_ylim(0, 4)
+        ax.set_title(f"{study.title} {title} ({fidelity})")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = out / f"{name}.png"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return [path]
+
+
+def _label_for(study, r):
+    if study.name == "domain":
+        s = f"{r.domain} L={r.side:g}D Re={r.re:g}"
+        return s + (f" shift {r['shift']:g}D" if r["shift"] else "")
+    if study.name == "resolution":
+        return f"D/dx = {int(r.resolution)}"
+    return f"{study.parameter} = {r[study.parameter]}"
+
+
+def fig11(fidelity, root, out):
+    """Paper Fig. 11: Cd against Re, at the finest resolution of each ladder, with literature bands."""
+    plt = _plt()
+    _, df = study_frame(["reynolds"], fidelity, root)
+    ref = reference_table("cd_reference")
+    paper = reference_table("paper_values")
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    ax.fill_between(ref.re, ref.cd_low, ref.cd_high, color="0.8", label="literature band (cd_reference.csv)")
+    ok = df[df.status == "ok"]
+    for res, g in ok.groupby("resolution"):
+        g = g.sort_values("re")
+        ax.errorbar(g.re, g.cd, yerr=g.cd_uncertainty, marker="o", ms=4, lw=1, label=f"sphstudy D/dx = {int(res)}")
+    pts = paper[paper.item.isin(["shape", "table2"]) & (paper.side_over_d == 16) & (paper.domain_shape == "square")]
+    ax.plot(pts.re, pts.cd_total, "k*", ms=10, label="paper (square 16D)")
+    ax.set_xscale("log")
+    ax.set_xlabel("Re")
+    ax.set_ylabel("Cd")
+    ax.legend(fontsize=8)
+    ax.set_title(f"Cd against Re ({fidelity})")
+    fig.tight_layout()
+    path = out / "fig11.png"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return [path]
+
+
+def fig12(fidelity, root, out):
+    """Paper Fig. 12: velocity magnitude and vectors around the cylinder at several Re (final snapshots)."""
+    import xarray as xr
+
+    plt = _plt()
+    _, df = study_frame(["reynolds"], fidelity, root)
+    ok = df[df.status == "ok"].sort_values("resolution").groupby("re").tail(1).sort_values("re")
+    panels = []
+    for _, r in ok.iterrows():
+        path = Path(root) / "runs" / r.run / "snapshots.nc"
+        if path.exists():
+            panels.append((r, path))
+    if not panels:
+        raise RuntimeError("fig12: no field snapshots found (runs write snapshots.nc at their end)")
+    fig, axes = plt.subplots(len(panels), 2, figsize=(10, 2.6 * len(panels)), squeeze=False)
+    for (r, path), row in zip(panels, axes, strict=True):
+        with xr.open_dataset(path) as snap:
+            k = snap.sizes.get("snapshot", 1) - 1
+            s = snap.isel(snapshot=k) if "snapshot" in snap.dims else snap
+            x, y = s["x"].values, s["y"].values
+            u, v = s["u"].values, s["v"].values
+        good = np.isfinite(x)
+        x, y, u, v = x[good], y[good], u[good], v[good]
+        cx, cy = np.nanmedian(x), np.nanmedian(y)
+        near = (np.abs(x - cx) < 4) & (np.abs(y - cy) < 2)
+        sc = row[0].scatter(x[near] - cx, y[near] - cy, c=np.hypot(u[near], v[near]), s=2, cmap="viridis", vmin=0, vmax=1.5)
+        fig.colorbar(sc, ax=row[0], label="|v| / U")
+        step = max(int(near.sum() / 1500), 1)
+        idx = np.nonzero(near)[0][::step]
+        row[1].quiver(x[idx] - cx, y[idx] - cy, u[idx], v[idx], scale=30, width=0.002)
+        for ax in row:
+            ax.add_patch(plt.Circle((0, 0), 0.5, color="k"))
+            ax.set_aspect("equal")
+            ax.set_xlim(-2, 4)
+            ax.set_ylim(-2, 2)
+            ax.set_title(f"Re = {r.re:g}, D/dx = {int(r.resolution)}, t* = {r.t_stop:.1f}")
+    fig.tight_layout()
+    path = out / "fig12.png"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return [path]
+
+
+# -- beyond the paper: speed against accuracy, stability map -----------------------------------------------
+def reference_cd(row, paper, bands):
+    """(reference Cd, source) for a run: the paper's value at that setup where it reports one, else the
+    literature band at that Re (the distance to the band's nearer edge counts as the error)."""
+    match = paper[(paper.re == row.re) & (paper.kernel.str.replace("_spline", "") == row.kernel)
+                  & (paper.alpha == row.alpha) & (paper.viscosity == row.viscosity)
+                  & (paper.beta == row.beta) & (paper["lambda"] == row.lam) & (paper.domain_shape == row.domain)
+                  & (paper.side_over_d == row.side) & (paper.resolution == row.resolution) & paper.cd_total.notna()]
+    if row["shift"]:
+        match = match[match.item == "shift"]
+    else:
+        match = match[match.item != "shift"]
+    if len(match):
+        return float(match.cd_total.iloc[0]), "paper"
+    band = bands[bands.re == row.re]
+    if len(band):
+        return (float(band.cd_low.iloc[0]), float(band.cd_high.iloc[0])), "literature band"
+    return None, "none"
+
+
+def pareto_frame(df):
+    """Cost (core-seconds, particle-steps) against |Cd - reference| and the Pareto front."""
+    paper = reference_table("paper_values")
+    bands = reference_table("cd_reference")
+    rows = []
+    for _, r in df[df.status == "ok"].iterrows():
+        ref, source = reference_cd(r, paper, bands)
+        if ref is None:
+            continue
+        if isinstance(ref, tuple):
+            err = 0.0 if ref[0] <= r.cd <= ref[1] else min(abs(r.cd - ref[0]), abs(r.cd - ref[1]))
+            ref_txt = f"{ref[0]:g}-{ref[1]:g}"
+        else:
+            err = abs(r.cd - ref)
+            ref_txt = f"{ref:g}"
+        rows.append({"study": r.study, "kernel": r.kernel, "viscosity": r.viscosity, "alpha": r.alpha, "beta": r.beta,
+                     "lam": r.lam, "domain": r.domain, "side": r.side, "resolution": r.resolution, "re": r.re,
+                     "cd": r.cd, "reference": ref_txt, "source": source, "error": err,
+                     "core_s": r.wall_s * float(r.threads), "particle_steps": r.particle_steps})
+    import pandas as pd
+
+    frame = pd.DataFrame(rows)
+    if frame.empty:
+        return frame
+    frame = frame.sort_values(["core_s", "error"]).reset_index(drop=True)
+    best = math.inf
+    front = []
+    for err in frame.error:
+        front.append(err < best)
+        best = min(best, err)
+    frame["pareto"] = front
+    return frame
+
+
+def pareto(fidelity, root, out):
+    plt = _plt()
+    _, df = study_frame(ARTEFACT_STUDIES["pareto"], fidelity, root)
+    frame = pareto_frame(df)
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for study, g in frame.groupby("study"):
+        ax.scatter(g.core_s, g.error, s=18, label=study)
+    f = frame[frame.pareto]
+    ax.plot(f.core_s, f.error, "k-", lw=1, label="Pareto front")
+    for _, r in f.iterrows():
+        ax.annotate(f"{r.kernel},{r.viscosity},a={r.alpha:g},{r.domain[0]}{r.side:g},D/dx={int(r.resolution)},Re={r.re:g}",
+                    (r.core_s, r.error), fontsize=6)
+    ax.set_xscale("log")
+    ax.set_xlabel("cost (core-seconds)")
+    ax.set_ylabel("|Cd - reference|")
+    ax.legend(fontsize=7)
+    ax.set_title(f"Speed against accuracy ({fidelity})")
+    fig.tight_layout()
+    path = out / "pareto.png"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    md = _write_table(frame, out / "pareto", f"Speed against accuracy ({fidelity})",
+                      "Reference: the paper's Cd at that setup where it reports one, else the literature band at that Re "
+                      "(error 0 inside the band). Pareto: no other run is both cheaper and more accurate.")
+    return [path, md]
+
+
+FAILURE_MARKERS = {"ok": "o", "nan": "X", "density": "s", "penetration": "^", "clumping": "D", "dt_collapse": "v"}
+
+
+def failure_class(status, reason):
+    if status == "ok":
+        return "ok"
+    return str(reason).split(":")[0]
+
+
+def stability(fidelity, root, out):
+    """A map per panel of the stability study: outcome colour, failure-class marker; and a table."""
+    import pandas as pd
+
+    plt = _plt()
+    study = load_studies()["stability"]
+    ds, df = study_frame(["stability"], fidelity, root)
+    sweeps = study.quick_sweeps if fidelity != "paper" and study.quick_sweeps else study.sweeps
+    rows = []
+    for _, r in df.iterrows():
+        t, cd = _series(ds, r.run)
+        end = t[-1]
+        before = cd[t > end - 2.0]
+        rows.append({"kernel": r.kernel, "viscosity": r.viscosity, "eos": r.eos, "alpha": r.alpha, "beta": r.beta,
+                     "lam": r.lam, "resolution": r.resolution, "re": r.re, "status": r.status,
+                     "failure": failure_class(r.status, r.reason), "t_fail": r.t_fail, "t_stop": r.t_stop,
+                     "cd": r.cd, "cd_before_end": float(np.nanmean(before)) if len(before) else math.nan,
+                     "reason": r.reason})
+    frame = pd.DataFrame(rows)
+    fig, axes = plt.subplots(1, len(sweeps), figsize=(4.3 * len(sweeps), 4), squeeze=False)
+    for ax, sweep in zip(axes[0], sweeps, strict=True):
+        keys = list(sweep)
+        xk, yk = keys[0], keys[1] if len(keys) > 1 else keys[0]
+        sel = np.ones(len(frame), dtype=bool)
+        for k in frame.columns:
+            if k in sweep or k not in study.base:
+                continue
+            base_v = dict(study.base, **(study.quick if fidelity != "paper" else {}))[k]
+            sel &= frame[k].astype(str).to_numpy() == str(base_v)
+        sub = frame[sel & frame[xk].astype(str).isin([str(v) for v in sweep[xk]])]
+        xs = {str(v): i for i, v in enumerate(sweep[xk])}
+        ys = {str(v): i for i, v in enumerate(sweep[yk])}
+        for _, r in sub.iterrows():
+            xi, yi = xs.get(str(r[xk])), ys.get(str(r[yk]))
+            if xi is None or yi is None:
+                continue
+            ax.scatter(xi, yi, s=160, c="tab:green" if r.status == "ok" else "tab:red",
+                       marker=FAILURE_MARKERS.get(r.failure, "P"), edgecolors="k")
+            txt = f"Cd {r.cd:.2f}" if r.status == "ok" else f"{r.failure}\nt*={r.t_fail:.1f}"
+            ax.annotate(txt, (xi, yi), textcoords="offset points", xytext=(0, 12), ha="center", fontsize=7)
+        ax.set_xticks(range(len(xs)), list(xs))
+        ax.set_yticks(range(len(ys)), list(ys))
+        ax.set_xlabel(xk)
+        ax.set_ylabel(yk)
+        ax.set_xlim(-0.6, len(xs) - 0.4)
+        ax.set_ylim(-0.6, len(ys) - 0.4)
+    handles = [plt.Line2D([], [], marker=m, ls="", color="k", label=k) for k, m in FAILURE_MARKERS.items()]
+    axes[0][-1].legend(handles=handles, fontsize=7, loc="upper right")
+    fig.suptitle(f"Stability map ({fidelity}): green stable, red unstable; marker = failure class")
+    fig.tight_layout()
+    path = out / "stability.png"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    md = _write_table(frame, out / "stability", f"Stability study ({fidelity})", _fidelity_note("stability", fidelity))
+    return [path, md]
+
+
+BUILDERS = {"table1": table1, "table2": table2, "table3": table3, "fig1": fig1, "fig11": fig11, "fig12": fig12,
+            "pareto": pareto, "stability": stability,
+            **{k: (lambda name: (lambda f, r, o: cd_history_figure(name, f, r, o)))(k) for k in FIGURE_STUDY}}
+
+
+def build(artefact: str, fidelity: str, root: Path, out: Path | None = None) -> list[Path]:
+    if artefact not in ARTEFACTS and artefact != "all":
+        raise ValueError(f"artefact={artefact!r} is not known; allowed: {', '.join(ARTEFACTS)}, all")
+    if fidelity not in FIDELITIES:
+        raise ValueError(f"fidelity={fidelity!r} is not known; allowed: {', '.join(FIDELITIES)}")
+    out = Path(out) if out else Path(root) / "report" / fidelity
+    names = ARTEFACTS if artefact == "all" else (artefact,)
+    written = []
+    for name in names:
+        t0 = time.perf_counter()
+        paths = BUILDERS[name](fidelity, Path(root), out)
+        written += paths
+        print(f"sphstudy.report: {name} ({fidelity}) -> {', '.join(str(p) for p in paths)} "
+              f"[{time.perf_counter() - t0:.1f} s]", flush=True)
+    return written
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m sphstudy.report", description=__doc__.split("\n\n")[0])
+    ap.add_argument("artefact", help=f"one of {', '.join(ARTEFACTS)}, all")
+    ap.add_argument("--fidelity", default="quick", help=f"one of {', '.join(FIDELITIES)}")
+    ap.add_argument("--root", default="results", help="where run folders live (results/runs/<hash>)")
+    ap.add_argument("--out", default=None, help="where artefacts go (default ROOT/report/FIDELITY)")
+    args = ap.parse_args(argv)
+    try:
+        build(args.artefact, args.fidelity, Path(args.root), args.out)
+    except ValueError as exc:
+        print(f"sphstudy.report: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,95 @@
+"""Studies: named sets of runs (sweeps) at a chosen fidelity, defined in the top-level ``studies/`` folder.
+
+A study is three verbs kept apart: ``cases`` defines the runs, the sweep machinery runs them
+(finished runs are reused through the run hash), and a reduction in ``sphstudy.report`` turns the
+study's summary table into the paper's artefacts.
+
+Fidelities: ``paper`` is the paper's exact parameters; ``quick`` is coarser and smaller, chosen so
+a whole study runs in minutes on 2 cores while keeping the trend (each study file says what it
+changes); ``ci`` is a tiny case so the test suite exercises every study.
+"""
+from __future__ import annotations
+
+import importlib.util
+import itertools
+from dataclasses import dataclass, field
+from pathlib import Path
+
+FIDELITIES = ("ci", "quick", "paper")
+
+#: the paper's base setup (Section 4.2) and calibrated model (Sections 4.2.1-4.2.7)
+PAPER_BASE = dict(re=60.0, domain="square", side=8.0, shift=0.0, resolution=30, kernel="quintic", alpha=1.1,
+                  viscosity="morris", eos="background", beta=0.07, lam=10.0, t_end=60.0)
+PAPER_CALIBRATED = dict(PAPER_BASE, viscosity="takeda", side=16.0)
+
+#: a tiny case every study can shrink to in the test suite (seconds)
+CI_CASE = dict(resolution=8, side=5.0, t_end=0.3)
+
+
+@dataclass(frozen=True)
+class Study:
+    """A union of product sweeps over a base configuration, at three fidelities."""
+
+    name: str
+    section: str
+    title: str
+    parameter: str  # the parameter the study is about (x axis / legend of its figure)
+    base: dict
+    sweeps: tuple  # of dicts {param: [values]}; the study is the union of their products
+    quick: dict = field(default_factory=dict)  # overrides of the base at quick fidelity
+    quick_sweeps: tuple | None = None  # replaces ``sweeps`` at quick fidelity
+    ci_sweeps: tuple | None = None  # replaces ``sweeps`` at ci fidelity (default: first 2 values of the first sweep)
+    notes: str = ""
+
+    def cases(self, fidelity: str) -> list[dict]:
+        """Every run config of the study at a fidelity, in a stable order, without duplicates."""
+        if fidelity not in FIDELITIES:
+            raise ValueError(f"fidelity={fidelity!r} is not known; allowed: {', '.join(FIDELITIES)}")
+        base = dict(self.base)
+        sweeps = self.sweeps
+        if fidelity in ("quick", "ci"):
+            base.update(self.quick)
+            if self.quick_sweeps is not None:
+                sweeps = self.quick_sweeps
+        if fidelity == "ci":
+            base.update(CI_CASE)
+            if self.ci_sweeps is not None:
+                sweeps = self.ci_sweeps
+            else:
+                first = sweeps[0]
+                key = next(iter(first))
+                sweeps = ({key: list(first[key])[:2]},)
+        out, seen = [], set()
+        for sweep in sweeps:
+            keys = list(sweep)
+            for values in itertools.product(*(sweep[k] for k in keys)):
+                cfg = dict(base)
+                for k, v in zip(keys, values, strict=True):
+                    if isinstance(v, dict):
+                        cfg.update(v)
+                    else:
+                        cfg[k] = v
+                key = tuple(sorted((k, repr(v)) for k, v in cfg.items()))
+                if key not in seen:
+                    seen.add(key)
+                    out.append(cfg)
+        return out
+
+
+def studies_dir() -> Path:
+    return Path(__file__).resolve().parents[1] / "studies"
+
+
+def load_studies() -> dict[str, Study]:
+    """Every ``STUDY`` defined in ``studies/*.py``, by name."""
+    found = {}
+    for path in sorted(studies_dir().glob("*.py")):
+        if path.name.startswith("_"):
+            continue
+        spec = importlib.util.spec_from_file_location(f"sphstudy_studies_{path.stem}", path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        study = getattr(module, "STUDY", None)
+        if isinstance(study, Study):
+            found[study.name] = study
+    return found

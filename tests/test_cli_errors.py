@@ -1,0 +1,93 @@
+"""Bad input fails before any compute: the message names parameter, value and rule; exit 2; nothing written.
+Also: the config groups in conf/ agree with sphstudy.registry, and conf/config.yaml with the schema."""
+import os
+import subprocess
+import sys
+from dataclasses import asdict
+from pathlib import Path
+
+import pytest
+
+from sphstudy import cli
+from sphstudy.config import RunConfig
+from sphstudy.registry import REGISTRIES
+
+ROOT = Path(__file__).resolve().parents[1]
+
+BAD = [
+    ("kernel=foo", "kernel"), ("viscosity=bar", "viscosity"), ("eos=ideal", "eos"),
+    ("alpha=0", "alpha"), ("alpha=-1", "alpha"), ("resolution=3", "resolution"), ("re=0", "re"), ("re=-5", "re"),
+    ("beta=-0.1", "beta"), ("lam=0.5", "lam"), ("side=1.5", "side"), ("shift=3.5", "shift"), ("t_end=0", "t_end"),
+    ("re=abc", "re"), ("resolution=6.5", "resolution"), ("domain=circle", "domain"), ("backend=cuda", "backend"),
+    ("nonsense=1", "nonsense"), ("numerics.euler_period=0", "numerics.euler_period"),
+]
+
+
+@pytest.mark.parametrize("override,parameter", BAD)
+def test_bad_input_names_parameter_and_writes_nothing(override, parameter, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        cli.main([override, f"output={tmp_path / 'out'}"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("sphstudy: error: ") and f"{parameter}=" in err and "not allowed" in err
+    assert override.split("=", 1)[1] in err  # the value
+    assert len(err.strip().splitlines()) == 1  # one clear line, no traceback
+    assert not (tmp_path / "out").exists()
+
+
+def test_bad_value_inside_a_sweep_fails_before_any_job(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["-m", "re=20,-1", "resolution=6", "side=5", "t_end=0.1", f"output={tmp_path / 'out'}"])
+    assert exc.value.code == 2
+    assert "re=-1.0 is not allowed" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("args", [["re=abc"], ["-m", "kernel=cubic,foo"]])
+def test_cli_subprocess_exit_code_and_clean_stderr(args, tmp_path):
+    out = tmp_path / "out"
+    p = subprocess.run([sys.executable, "-m", "sphstudy", *args, f"output={out}"], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2, p.stderr
+    assert "Traceback" not in p.stderr and "sphstudy: error:" in p.stderr
+    assert ("re=" if args == ["re=abc"] else "kernel='foo'") in p.stderr
+    assert not out.exists() and not (tmp_path / "outputs").exists() and not (tmp_path / "multirun").exists()
+
+
+def test_config_groups_agree_with_registries():
+    conf = cli.conf_dir()
+    for slot, reg in REGISTRIES.items():
+        files = sorted(p.stem for p in (conf / slot).glob("*.yaml"))
+        assert files == sorted(reg.names), f"conf/{slot}/ is stale: run sphstudy.cli.write_conf_groups()"
+        for name in reg.names:
+            assert (conf / slot / f"{name}.yaml").read_text() == cli.group_file_text(slot, name)
+
+
+def test_every_registry_name_composes_as_typed():
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(config_dir=str(cli.conf_dir()), version_base="1.3"):
+        for slot, reg in REGISTRIES.items():
+            for name in reg.names:
+                cfg = compose(config_name="config", overrides=[f"{slot}={name}"])
+                assert cfg[slot] == name
+
+
+def test_default_config_is_the_schema_default():
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(config_dir=str(cli.conf_dir()), version_base="1.3"):
+        cfg = compose(config_name="config")
+    physics, app = cli.split(cfg)
+    assert physics == asdict(RunConfig()), "conf/config.yaml and sphstudy/config.py RunConfig disagree"
+    assert app == {"output": "results", "progress": True}
+
+
+def test_conf_is_found_as_package_data_too():
+    """A wheel carries conf/ as sphstudy/conf (a symlink in the tree); both resolve to config.yaml."""
+    import sphstudy
+
+    pkg_conf = Path(sphstudy.__file__).resolve().parent / "conf"
+    assert (pkg_conf / "config.yaml").is_file()
+    assert os.path.samefile(pkg_conf / "config.yaml", ROOT / "conf" / "config.yaml")
+    assert cli.conf_dir() == ROOT / "conf"

@@ -1,0 +1,132 @@
+"""Run files: units and attributes present, atomic and complete; a truncated one is detected and redone;
+the run hash; study dataset and summary."""
+import math
+
+import netCDF4
+import numpy as np
+import pytest
+
+import sphstudy
+from sphstudy import cli, io
+from sphstudy.config import SWEPT, derive, validate
+from sphstudy.run import SERIES, RunResult
+
+TINY = dict(resolution=6, side=5.0, re=20.0, t_end=0.15, steady={"enabled": False})
+
+
+def _job(tmp_path, **extra):
+    return {**TINY, **extra, "output": str(tmp_path), "progress": False}
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("io")
+    info = cli.execute(_job(out), label="tiny")
+    return out, info
+
+
+def test_run_file_is_self_describing(tiny_run):
+    out, info = tiny_run
+    folder = out / "runs" / info["hash"]
+    assert info["hash"] == io.config_hash(validate(TINY)) and len(info["hash"]) == 12
+    names = {p.name for p in folder.iterdir()}
+    assert {"cd.png", "config.yaml", "run.nc"} <= names <= {"cd.png", "config.yaml", "run.nc", "snapshots.nc"}
+    if "snapshots.nc" in names:  # numerics.final_snapshot / snapshot_times
+        snap = io.open_run(folder / "snapshots.nc")
+        assert snap.attrs["complete"] == 1 and snap["rho"].dims == ("snapshot", "particle")
+    ds = io.open_run(folder / "run.nc")
+    assert ds.attrs["complete"] == 1 and ds.attrs["status"] in ("ok", "unstable")
+    assert set(ds.data_vars) == set(SERIES) - {"t"} and "t" in ds.coords and ds["t"].dims == ("sample",)
+    for name in SERIES:
+        assert ds[name].attrs["units"] and ds[name].attrs["long_name"] == SERIES[name]
+    for key in SWEPT:
+        assert key in ds.coords and ds[key].ndim == 0
+    assert str(ds["kernel"].values) == "quintic" and int(ds["resolution"].values) == 6
+    for key in ("config_yaml", "status", "reason", "t_fail", "stop_rule", "steady_cd", "steady_cd_uncertainty",
+                "steady_strouhal", "steady_cl_amplitude", "wall_s", "particle_steps", "steps", "compile_s",
+                "threads", "host", "version_sphstudy", "version_numba", "version_numpy", "version_xarray",
+                "git_commit", "git_dirty", "derived_nu", "derived_mach", "derived_h", "derived_p0"):
+        assert key in ds.attrs, key
+    for value in ds.attrs.values():
+        assert isinstance(value, str | int | float | np.integer | np.floating)
+    assert ds.attrs["particle_steps"] > 0 and math.isclose(ds.attrs["derived_nu"], 1 / 20)
+    import yaml
+
+    assert yaml.safe_load(ds.attrs["config_yaml"]) == validate(TINY)
+
+
+def test_complete_run_is_skipped(tiny_run, capsys):
+    out, info = tiny_run
+    run_file = out / "runs" / info["hash"] / "run.nc"
+    mtime = run_file.stat().st_mtime_ns
+    again = cli.execute(_job(out), label="tiny")
+    assert again["skipped"] and run_file.stat().st_mtime_ns == mtime
+    assert "skip" in capsys.readouterr().out
+
+
+def test_truncated_or_incomplete_run_file_is_redone(tmp_path, capsys):
+    info = cli.execute(_job(tmp_path), label="tiny")
+    run_file = tmp_path / "runs" / info["hash"] / "run.nc"
+    good = io.open_run(run_file)
+    data = run_file.read_bytes()
+    run_file.write_bytes(data[: len(data) // 2])  # truncated (a killed copy, a full disk)
+    assert not io.is_complete(run_file)
+    study, report = io.collect(tmp_path)
+    assert study is None and report["corrupt"] == [run_file]
+    again = cli.execute(_job(tmp_path), label="tiny")
+    assert not again["skipped"] and io.is_complete(run_file)
+    assert "redo" in capsys.readouterr().out
+    np.testing.assert_array_equal(io.open_run(run_file)["cd"].values, good["cd"].values)
+    with netCDF4.Dataset(run_file, "a") as nc:  # readable, but not marked complete
+        nc.delncattr("complete")
+    assert not io.is_complete(run_file)
+    assert not cli.execute(_job(tmp_path), label="tiny")["skipped"]
+    assert io.is_complete(run_file)
+
+
+def test_hash_ignores_non_physics_and_number_spelling():
+    a = validate(dict(TINY))
+    b = validate(dict(TINY, alpha=1.1, numerics={"checkpoint_every_s": 1.0}))
+    c = validate(dict(TINY, resolution=6.0))
+    assert io.config_hash(a) == io.config_hash(b) == io.config_hash(c)
+    assert io.config_hash(a) != io.config_hash(validate(dict(TINY, re=21.0)))
+    assert io.config_hash(a) != io.config_hash(validate(dict(TINY, numerics={"euler_period": 30})))
+
+
+def _fake_result(cd_p, cd_v, t, status="ok", steady=None):
+    n = len(t)
+    series = {k: np.zeros(n) for k in SERIES}
+    series.update(t=t, cd_pressure=cd_p, cd_viscous=cd_v, cd=cd_p + cd_v, cl=0.1 * np.sin(t))
+    return RunResult(series=series, status=status, reason="steady" if steady else "t_end", t_stop=float(t[-1]),
+                     t_fail=math.nan if status == "ok" else float(t[-1]), stop_rule="fake", wall_s=1.0,
+                     compile_s=0.1, particle_steps=1000, steps=10, n_particles=100, threads=1, steady=steady or {})
+
+
+def test_collect_and_summary_use_the_steady_window(tmp_path, capsys):
+    t = np.arange(0, 12.0001, 0.05)
+    cd_p, cd_v = 1.0 + np.exp(-t), 0.5 + 0.2 * np.exp(-t)
+    sel = (t > 8.0) & (t <= 12.0)
+    steady = {"rule": "mean: fake", "cd": float((cd_p + cd_v)[sel].mean()), "cd_uncertainty": 0.01,
+              "strouhal": math.nan, "cl_amplitude": 0.05, "window": (8.0, 12.0)}
+    for kernel, re, status in (("quintic", 60.0, "ok"), ("cubic", 60.0, "ok"), ("quintic", 20.0, "unstable")):
+        case = derive(dict(TINY, kernel=kernel, re=re))
+        io.write_run(tmp_path / "runs" / io.config_hash(case.config), case,
+                     _fake_result(cd_p, cd_v, t, status, steady if status == "ok" else None))
+    (tmp_path / "runs" / "0123456789ab").mkdir()
+    io.write_config(tmp_path / "runs" / "0123456789ab", validate(TINY))  # started, never finished
+    from sphstudy import collect
+
+    assert collect.main([str(tmp_path)]) == 0
+    printed = capsys.readouterr().out
+    assert "incomplete" in printed and "0123456789ab" in printed and "unstable" in printed
+    ds = sphstudy.open_study(tmp_path / "study.nc")
+    assert ds.sizes["run"] == 3 and ds["cd"].dims == ("run", "sample")
+    df = sphstudy.summary(ds)
+    row = df.query("kernel == 'quintic' and re == 60").iloc[0]
+    assert row["cd"] == pytest.approx(steady["cd"], rel=1e-12)
+    assert row["cd_pressure"] + row["cd_viscous"] == pytest.approx(row["cd"], rel=1e-12)
+    assert row["cd_uncertainty"] == 0.01 and math.isnan(row["strouhal"]) and row["status"] == "ok"
+    bad = df.query("status == 'unstable'").iloc[0]
+    assert math.isnan(bad["cd"]) and bad["re"] == 20
+    assert set(df.columns) >= set(SWEPT) | {"cd", "cd_uncertainty", "cd_pressure", "cd_viscous", "cl_amplitude",
+                                            "strouhal", "status", "reason", "t_stop", "wall_s", "particle_steps"}

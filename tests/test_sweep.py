@@ -1,0 +1,81 @@
+"""A 4-run sweep as typed on the command line: run folders, study dataset, idempotence, and the same
+Cd series from the basic, dask and joblib launchers."""
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import sphstudy
+from sphstudy import io
+
+TINY = ["resolution=6", "side=5", "t_end=0.15", "steady.enabled=false"]
+SWEEP = ["-m", "re=20,40", "alpha=1.1,1.2", *TINY]
+
+
+def sphstudy_cli(*args, cwd, timeout=300, module="sphstudy"):
+    p = subprocess.run([sys.executable, "-m", module, *args], cwd=cwd, capture_output=True, text=True,
+                       timeout=timeout)
+    assert p.returncode == 0, p.stdout + p.stderr
+    return p.stdout
+
+
+def cd_by_hash(out: Path) -> dict:
+    return {f.parent.name: io.open_run(f)["cd"].values for f in sorted((out / "runs").glob("*/run.nc"))}
+
+
+@pytest.fixture(scope="module")
+def basic(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sweep") / "results"
+    log = sphstudy_cli(*SWEEP, f"output={out}", cwd=out.parent)
+    return out, log
+
+
+def test_sweep_writes_one_run_file_per_job_and_a_study(basic):
+    out, log = basic
+    files = sorted((out / "runs").glob("*/run.nc"))
+    assert len(files) == 4 and all(io.is_complete(f) for f in files)
+    assert sum(line.startswith("sphstudy: ok ") or line.startswith("sphstudy: unstable ")
+               for line in log.splitlines()) == 4
+    assert not (out.parent / "outputs").exists() and not (out.parent / "multirun").exists()
+    assert [p.name for p in (out / "sweeps").glob("*/multirun.yaml")]  # Hydra's record stays under output
+    sphstudy_cli(str(out), cwd=out.parent, module="sphstudy.collect")
+    ds = sphstudy.open_study(out / "study.nc")
+    assert ds.sizes["run"] == 4
+    assert sorted(set(ds["re"].values.tolist())) == [20.0, 40.0]
+    assert sorted(set(ds["alpha"].values.tolist())) == [1.1, 1.2]
+    assert set(ds["kernel"].values.tolist()) == {"quintic"}
+    df = sphstudy.summary(ds)
+    assert len(df.query("kernel == 'quintic' and re == 40")) == 2
+
+
+def test_typing_it_again_computes_nothing(basic):
+    out, _ = basic
+    mtimes = {f: f.stat().st_mtime_ns for f in (out / "runs").glob("*/*")}
+    log = sphstudy_cli(*SWEEP, f"output={out}", cwd=out.parent)
+    assert sum(line.startswith("sphstudy: skip ") for line in log.splitlines()) == 4
+    assert {f: f.stat().st_mtime_ns for f in (out / "runs").glob("*/*")} == mtimes
+
+
+def test_dask_launcher_gives_the_same_cd(basic, tmp_path):
+    out, _ = basic
+    dask_out = tmp_path / "results"
+    sphstudy_cli(*SWEEP, f"output={dask_out}", "hydra/launcher=dask", "hydra.launcher.n_workers=2",
+                       "hydra.launcher.threads_per_worker=1", cwd=tmp_path)
+    ref, got = cd_by_hash(out), cd_by_hash(dask_out)
+    assert sorted(got) == sorted(ref)
+    for key in ref:
+        np.testing.assert_array_equal(got[key], ref[key])
+    assert {int(io.read_summary(f)["threads"]) for f in (dask_out / "runs").glob("*/run.nc")} == {1}
+
+
+def test_joblib_launcher_gives_the_same_cd(basic, tmp_path):
+    out, _ = basic
+    jl_out = tmp_path / "results"
+    sphstudy_cli("-m", "re=20,40", "alpha=1.1", *TINY, f"output={jl_out}", "hydra/launcher=joblib",
+                 "hydra.launcher.n_jobs=2", cwd=tmp_path)
+    ref, got = cd_by_hash(out), cd_by_hash(jl_out)
+    assert len(got) == 2
+    for key in got:
+        np.testing.assert_array_equal(got[key], ref[key])
