@@ -11,6 +11,7 @@ import math
 from dataclasses import asdict, dataclass, field, fields
 
 from .registry import EOS, KERNELS, VISCOSITIES
+from .solver.filters import FILTERS
 from .solver.kernels import SUPPORT
 
 DOMAINS = ("square", "rectangle")
@@ -33,18 +34,25 @@ class Numerics:
     # leapfrog parasitic mode grows under the viscous term: at D/dx = 10, Re = 20 fluid pairs merged in
     # front of the cylinder by t* = 4 with 40 (smallest pair distance 0.03 dx); 10 was stable there.
     euler_period: int = 10
-    # cap of the mirrored no-slip velocity factor beta = 1 + d_b / d_a (Morris et al. 1997 use 1.5 with
-    # their first boundary layer on the wall).  Here the wall lies dx/2 above the first layer, so the
-    # first fluid layer has beta >= 2 and a cap of 1.5 always binds: Poiseuille then slips (4.5 % error at
-    # 20 across, 0.4 % with 10) and the cylinder's viscous Cd drops 11 % (Re 20, D/dx 10).  10 only guards
-    # fluid that comes very close to the wall.
-    beta_max: float = 10.0
+    # cap of the mirrored no-slip velocity factor beta = 1 + d_b / d_a (Morris et al. 1997: 1.5).  The wall
+    # lies dx/2 above the first boundary layer, so the first fluid layer has beta >= 2 and 1.5 always
+    # binds: the wall slips a little (Poiseuille 4.5 % low at 20 across, 0.4 % with 10; the cylinder's
+    # viscous Cd 11 % lower than with 10 at Re 20, D/dx 10).  A larger cap makes the near-wall viscous term
+    # stiff: with 10, Re 20, D/dx 20 fluid entered the cylinder by t* = 0.1 (beta lambda dt ~ 1.3).
+    beta_max: float = 1.5
     c_cfl: float = 0.25  # paper Eq. (14)
     # paper Eq. (15) prints 0.125; with modified Verlet the leapfrog's parasitic mode grows on the viscous
     # term by about (1 + lambda dt) per step, lambda ~ 5.6 nu / h^2 (quintic, h = 1.1 dx): Poiseuille blew
     # up within 30 steps at 0.125 and after 2000 at 0.0375, and was stable at 0.025.
     c_visc: float = 0.025
     c_force: float = 0.25  # paper Eq. (16)
+    # density re-initialisation (sphstudy.solver.filters).  "none" is the paper's pure Eq. (1); without
+    # it the particle number density upstream of the cylinder rose 13 % by t* = 8 while Eq. (1)'s density
+    # fell (D/dx 20, Re 60), fluid pairs merged and Cd swung between 1.4 and 2.3; with "shepard" every 30
+    # steps the number density stayed within 1 % and the largest density error halved.  Every 30 steps
+    # still let pairs merge at D/dx 10 (Re 20, t* = 1); every 10 did not.
+    density_filter: str = "shepard"
+    density_filter_period: int = 10
     sample_every: float = 0.05  # t* between two samples of the force history
     checkpoint_every_s: float = 60.0  # wall seconds between two checkpoints
     snapshot_times: list = field(default_factory=list)  # t* at which to keep a field snapshot
@@ -242,6 +250,10 @@ def validate(cfg) -> dict:
     numerics = merged["numerics"]
     if _number(numerics, "euler_period", int) < 1:
         raise ConfigError("numerics.euler_period", numerics["euler_period"], "must be >= 1")
+    if numerics["density_filter"] not in FILTERS:
+        raise ConfigError("numerics.density_filter", numerics["density_filter"], f"one of {', '.join(FILTERS)}")
+    if _number(numerics, "density_filter_period", int) < 1:
+        raise ConfigError("numerics.density_filter_period", numerics["density_filter_period"], "must be >= 1")
     if _number(numerics, "sample_every") <= 0:
         raise ConfigError("numerics.sample_every", numerics["sample_every"], "must be > 0")
     merged["resolution"] = resolution

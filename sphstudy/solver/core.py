@@ -11,6 +11,7 @@ from .kernels import SUPPORT
 #: cells are support / CELL_REACH wide; 2 scans 5 x 5 cells, about 30% fewer candidate pairs than 3 x 3
 CELL_REACH = 2
 
+from .filters import FILTERS, shepard_density
 from .step import build_cells, gather_sorted, pair_sums
 
 
@@ -33,6 +34,8 @@ class SolverSettings:
     c_force: float = 0.25
     body_accel: tuple[float, float] = (0.0, 0.0)
     dt_fixed: float = 0.0  # > 0: use this step instead of Eqs. (14)-(16)
+    density_filter: str = "none"  # "shepard": re-initialise fluid density every density_filter_period steps
+    density_filter_period: int = 30
 
     def __post_init__(self):
         for slot, reg in (("kernel", KERNELS), ("viscosity", VISCOSITIES), ("eos", EOS)):
@@ -41,6 +44,10 @@ class SolverSettings:
             raise ValueError(f"need h > 0, cs > 0, nu >= 0, rho0 > 0; got {self}")
         if self.euler_period < 1:
             raise ValueError(f"euler_period={self.euler_period} must be >= 1")
+        if self.density_filter not in FILTERS:
+            raise ValueError(f"density_filter={self.density_filter!r} is not known; allowed: {', '.join(FILTERS)}")
+        if self.density_filter_period < 1:
+            raise ValueError(f"density_filter_period={self.density_filter_period} must be >= 1")
 
     @property
     def support(self) -> float:
@@ -203,6 +210,20 @@ class Solver:
                       self.p.kind, self.p.n, self.dt, euler, self._lo, self._len, self._periodic)
         self.time += self.dt
         self.steps += 1
+        if self.settings.density_filter == "shepard" and self.steps % self.settings.density_filter_period == 0:
+            self.filter_density()
+
+    def filter_density(self) -> None:
+        """Shepard re-initialisation of the fluid density (sphstudy.solver.filters); the Verlet
+        history takes the filtered value too, so the leapfrog pair does not bring the drift back."""
+        s, p = self.settings, self.p
+        order, cell_start, cell_sorted, _ = build_cells(p.pos, p.kind, p.n, self._lo, self._ncell, self._cell_size)
+        fields, skind, _wall = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
+                                             self.codes[2], s.rho0, s.cs, s.p0)
+        shepard_density(fields, skind, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic, self._len,
+                        self.codes[0], s.h, s.support, order, p.rho)
+        fluid = p.kind[: p.n] == FLUID
+        self.rho_prev[: p.n][fluid] = p.rho[: p.n][fluid]
 
     def body_force(self) -> tuple[float, float, float, float]:
         """Force on the body from the last right-hand side: sum over its particles of m a

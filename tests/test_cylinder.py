@@ -1,0 +1,91 @@
+"""The cylinder scene end to end on a tiny case (issue: flow past a circular cylinder, item 1)."""
+import math
+
+import numpy as np
+import pytest
+
+from sphstudy.config import derive
+from sphstudy.registry import BOUNDARY, FLUID, INFLOW, OUTFLOW
+from sphstudy.run import run_case, steady_state
+from sphstudy.scene import cylinder_scene
+
+TINY = dict(resolution=10, side=6.0, re=20.0, t_end=4.0)
+
+
+@pytest.fixture(scope="module")
+def tiny_run():
+    case = derive(TINY)
+    return case, run_case(case, stop_when_steady=False)
+
+
+def test_scene_geometry():
+    case = derive(dict(TINY, resolution=30))
+    scene = cylinder_scene(case)
+    p = scene.particles
+    kinds = p.kind[: p.n]
+    body = kinds == BOUNDARY
+    r = np.hypot(*(p.pos[: p.n][body] - np.array(case.center)).T)
+    assert r.max() == pytest.approx(case.radius - 0.5 * case.dx)
+    assert p.mass[: p.n][body].sum() == pytest.approx(
+        case.rho0 * math.pi * (case.radius**2 - (case.radius - case.body_layers * case.dx) ** 2), rel=1e-12)
+    assert case.body_layers * case.dx >= case.support - 1e-12  # layers cover the kernel support
+    assert abs(scene.hole_area_error) < 0.02  # the fluid sees a body of area pi R^2 within 2 %
+    fluid_r = np.hypot(*(p.pos[: p.n][kinds == FLUID] - np.array(case.center)).T)
+    assert fluid_r.min() >= case.radius
+    x = p.pos[: p.n, 0]
+    assert np.all(x[kinds == INFLOW] < scene.x_in) and np.all(x[kinds == OUTFLOW] >= scene.x_out)
+    assert scene.x_in >= case.support and case.length - scene.x_out >= case.support
+
+
+def test_tiny_run_is_sane(tiny_run):
+    case, result = tiny_run
+    s = result.series
+    assert result.status == "ok", result.reason
+    after = s["t"] > 1.0
+    n_fluid = s["n_fluid"][after]
+    assert np.max(np.abs(n_fluid - n_fluid.mean())) / n_fluid.mean() < 0.02
+    t = s["t"][after]
+    interval = np.diff(s["t"])  # each sample's flux is the mass since the previous sample / elapsed time
+    mass_in = np.sum((s["mass_flux_in"][1:] * interval)[after[1:]])
+    mass_out = np.sum((s["mass_flux_out"][1:] * interval)[after[1:]])
+    assert abs(mass_in - mass_out) / mass_in < 0.02, (mass_in, mass_out)
+    assert mass_in / (t[-1] - t[0]) == pytest.approx(case.rho0 * case.velocity * case.width, rel=0.05)
+    assert abs(np.mean(s["cl"][after])) < 0.02
+    assert s["penetration"][-1] >= 0.0  # no fluid particle ends inside the cylinder
+    cd = s["cd"][after]
+    assert np.all(np.isfinite(cd)) and np.mean(cd) > 0
+    assert np.isclose(s["cd"], s["cd_pressure"] + s["cd_viscous"]).all()
+
+
+def test_symmetric_start_keeps_lift_zero(tiny_run):
+    """The scene is symmetric about the wake axis: before any shedding Cl stays at round-off."""
+    _, result = tiny_run
+    s = result.series
+    assert np.max(np.abs(s["cl"][s["t"] < 2.0])) < 1e-6
+
+
+def test_unstable_run_is_recorded_not_raised():
+    case = derive(dict(TINY, t_end=1.0, limits=dict(max_density_error=1e-4)))
+    result = run_case(case)
+    assert result.status == "unstable"
+    assert result.reason.startswith("density")
+    assert 0 < result.t_fail <= 1.0
+    assert len(result.series["t"]) >= 2 and result.series["t"][-1] == pytest.approx(result.t_fail)
+
+
+def test_steady_rule_mean_and_periodic():
+    t = np.arange(0, 60, 0.05)
+    rule = dict(t_min=10.0, window=4.0, tol=0.005, periods=4, cl_threshold=0.02)
+    cd_flat = 1.5 + 0.5 * np.exp(-t)
+    found = steady_state(t, cd_flat, np.zeros_like(t), rule)
+    assert found is not None and found["cd"] == pytest.approx(1.5, rel=1e-3) and math.isnan(found["strouhal"])
+    drifting = 1.5 + 0.01 * t
+    assert steady_state(t, drifting, np.zeros_like(t), rule) is None
+    st = 0.2
+    cl = 0.3 * np.sin(2 * np.pi * st * t)
+    cd = 1.4 + 0.02 * np.sin(4 * np.pi * st * t)
+    found = steady_state(t, cd, cl, rule)
+    assert found is not None
+    assert found["strouhal"] == pytest.approx(st, rel=0.01)
+    assert found["cl_amplitude"] == pytest.approx(0.3, rel=0.02)
+    assert found["cd"] == pytest.approx(1.4, abs=2e-3)

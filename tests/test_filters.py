@@ -1,0 +1,50 @@
+"""Shepard density re-initialisation (Colagrossi and Landrini 2003)."""
+import numpy as np
+import pytest
+
+from sphstudy.solver.core import Box, Particles, Solver, SolverSettings
+
+
+def lattice(n, spacing, jitter=0.0, seed=0):
+    xs = (np.arange(n) + 0.5) * spacing
+    gx, gy = np.meshgrid(xs, xs, indexing="ij")
+    pos = np.column_stack([gx.ravel(), gy.ravel()])
+    pos += np.random.default_rng(seed).normal(0, jitter * spacing, pos.shape)
+    return pos
+
+
+@pytest.mark.parametrize("kernel", ["cubic", "wendland", "quintic"])
+def test_shepard_smooths_noise_and_keeps_uniform_density(kernel):
+    """On a jittered periodic lattice, a noisy density field is smoothed (its spread falls by more
+    than 2x) with its mean kept; a uniform density is returned unchanged to round-off."""
+    n, dx = 24, 1.0 / 24
+    pos = lattice(n, dx, jitter=0.05)
+    rng = np.random.default_rng(1)
+    rho = 1.0 + 0.05 * rng.standard_normal(len(pos))
+    box = Box((0.0, 0.0), (1.0, 1.0), (True, True))
+    settings = SolverSettings(kernel=kernel, viscosity="morris", eos="background", h=1.2 * dx, cs=10.0, nu=0.01,
+                              p0=1.0, density_filter="shepard", density_filter_period=1)
+    p = Particles(pos=pos, vel=np.zeros_like(pos), rho=rho.copy(), mass=np.full(len(pos), dx * dx),
+                  kind=np.zeros(len(pos)))
+    solver = Solver(settings, box, p)
+    solver.filter_density()
+    assert np.mean(p.rho) == pytest.approx(np.mean(rho), rel=2e-3)
+    assert np.std(p.rho) < np.std(rho) / 2
+    assert np.array_equal(solver.rho_prev[: p.n], p.rho[: p.n])
+    p.rho[:] = 1.03
+    solver.filter_density()
+    assert np.allclose(p.rho[: p.n], 1.03, rtol=1e-12)
+
+
+def test_filter_off_keeps_continuity_density():
+    n, dx = 16, 1.0 / 16
+    pos = lattice(n, dx, jitter=0.05)
+    rho = np.full(len(pos), 1.02)
+    settings = SolverSettings(kernel="quintic", viscosity="morris", eos="background", h=1.1 * dx, cs=10.0, nu=0.01,
+                              p0=1.0, dt_fixed=1e-5)
+    p = Particles(pos=pos, vel=np.zeros_like(pos), rho=rho.copy(), mass=np.full(len(pos), dx * dx),
+                  kind=np.zeros(len(pos)))
+    solver = Solver(settings, Box((0.0, 0.0), (1.0, 1.0), (True, True)), p)
+    for _ in range(3):
+        solver.step()
+    assert np.allclose(p.rho[: p.n], 1.02, atol=1e-3)  # only Eq. (1) acts: no jump to the summation value
