@@ -69,6 +69,7 @@ class Steady:
     tol: float = 0.005  # relative change of the running mean between two windows
     periods: int = 4  # where the lift oscillates: average Cd over this many whole shedding periods
     cl_threshold: float = 0.02  # Cl amplitude above which the wake counts as shedding
+    smooth: float = 1.0  # t* width of the running mean applied to Cl before looking for shedding
 
 
 @dataclass

@@ -59,6 +59,21 @@ class RunResult:
     snapshots: list = field(default_factory=list)
 
 
+def running_mean(t, y, width: float):
+    """Centred running mean of y(t) over ``width`` (uniform sampling assumed); the ends use what exists."""
+    if width <= 0 or len(t) < 3:
+        return y
+    dt = (t[-1] - t[0]) / (len(t) - 1)
+    k = max(int(round(width / dt)), 1)
+    if k <= 1:
+        return y
+    csum = np.concatenate([[0.0], np.cumsum(y)])
+    idx = np.arange(len(y))
+    lo = np.clip(idx - k // 2, 0, len(y))
+    hi = np.clip(idx + k - k // 2, 0, len(y))
+    return (csum[hi] - csum[lo]) / (hi - lo)
+
+
 def steady_state(t, cd, cl, rule: dict) -> dict | None:
     """Decide whether Cd(t) is steady and return its mean and uncertainty, else None.
 
@@ -72,7 +87,10 @@ def steady_state(t, cd, cl, rule: dict) -> dict | None:
     if len(t) < 8 or t[-1] < rule["t_min"]:
         return None
     cd = np.asarray(cd)
-    cl = np.asarray(cl)
+    # particle noise puts Cl oscillations of a few hundredths at t* periods << 1 (measured St ~ 4 at
+    # D/dx 12); a running mean over ``smooth`` t* removes them and keeps shedding (St ~ 0.1-0.3)
+    cl_raw = np.asarray(cl)
+    cl = running_mean(t, cl_raw, rule.get("smooth", 1.0))
     recent = t >= t[-1] - 2 * rule["window"]
     cl_rec = cl[recent]
     amp = 0.5 * (cl_rec.max() - cl_rec.min()) if cl_rec.size else 0.0
@@ -93,7 +111,8 @@ def steady_state(t, cd, cl, rule: dict) -> dict | None:
         sel = (t >= m) & (t < b)
         return {"rule": f"periodic: Cd over {k} whole lift periods changed < {rule['tol']:g}",
                 "cd": float(last), "cd_uncertainty": float(abs(last - first)), "strouhal": float(1.0 / period),
-                "cl_amplitude": float(0.5 * (cl[sel].max() - cl[sel].min())), "window": (float(m), float(b))}
+                # RMS-based amplitude of the raw lift over whole periods: unbiased by the smoothing
+                "cl_amplitude": float(np.sqrt(2.0) * np.std(cl_raw[sel])), "window": (float(m), float(b))}
     w = rule["window"]
     if t[-1] - t[0] < 3 * w:
         return None
