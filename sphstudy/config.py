@@ -78,7 +78,11 @@ class Limits:
 
     max_density_error: float = 0.2  # max |rho - rho0| / rho0 over fluid particles
     penetration: float = 0.5  # fluid deeper than this many dx inside the cylinder surface
-    min_pair_ratio: float = 0.1  # clumping: smallest fluid pair distance / dx below this
+    # clumping: more than clump_fraction of the fluid particles have a fluid neighbour closer than
+    # clump_distance dx.  A single close pair is not enough: single pairs at 0.07 dx came and went in
+    # otherwise smooth runs (D/dx 12, Re 60), while tensile instability clumps many particles at once.
+    clump_distance: float = 0.25
+    clump_fraction: float = 0.01
     dt_collapse: float = 1e-3  # dt below this fraction of the first step's dt
 
 

@@ -34,7 +34,8 @@ SERIES = {
     "n_fluid": "number of fluid particles",
     "dt": "time step, D / U units",
     "penetration": "smallest (distance to cylinder centre - R) over fluid particles, in dx (negative: inside)",
-    "min_pair_ratio": "smallest fluid-fluid pair distance / dx (particle disorder, clumping)",
+    "min_pair_ratio": "smallest fluid-fluid pair distance / dx (particle disorder)",
+    "clumped_fraction": "fraction of fluid particles with a fluid neighbour closer than limits.clump_distance dx",
     "mass_flux_in": "mass per unit time entering the fluid at the inflow threshold, rho0 U D units",
     "mass_flux_out": "mass per unit time leaving the fluid at the outflow threshold, rho0 U D units",
 }
@@ -239,6 +240,7 @@ class CylinderRun:
             "n_fluid": float(len(rho)), "dt": s.dt,
             "penetration": float((r.min() - c.radius) / c.dx),
             "min_pair_ratio": float(np.sqrt(min_r2.min()) / c.dx) if len(min_r2) else np.inf,
+            "clumped_fraction": float(np.mean(min_r2 < (c.limits["clump_distance"] * c.dx) ** 2)) if len(min_r2) else 0.0,
             "mass_flux_in": self.mass_in / elapsed, "mass_flux_out": self.mass_out / elapsed,
         }
         for k, v in values.items():
@@ -256,8 +258,9 @@ class CylinderRun:
             return f"density: max |rho - rho0|/rho0 = {last['max_density_error']:.3g} > {lim['max_density_error']}"
         if last["penetration"] < -lim["penetration"]:
             return f"penetration: fluid {-last['penetration']:.2f} dx inside the cylinder surface"
-        if last["min_pair_ratio"] < lim["min_pair_ratio"]:
-            return f"clumping: smallest fluid pair distance {last['min_pair_ratio']:.3f} dx < {lim['min_pair_ratio']}"
+        if last["clumped_fraction"] > lim["clump_fraction"]:
+            return (f"clumping: {100 * last['clumped_fraction']:.2f} % of fluid particles have a neighbour closer "
+                    f"than {lim['clump_distance']} dx (smallest pair {last['min_pair_ratio']:.3f} dx)")
         if self.dt_first > 0 and self.solver.dt < lim["dt_collapse"] * self.dt_first:
             return f"dt_collapse: dt = {self.solver.dt:.3g} < {lim['dt_collapse']} x first dt"
         return None

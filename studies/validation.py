@@ -79,7 +79,7 @@ def main():
     np.savez(str(stem) + ".npz", **s)
     tail = s["t"] > s["t"][-1] - 4.0
     summary = {
-        "config": cfg, "status": result.status, "reason": result.reason, "t_stop": result.t_stop,
+        "config": case.config, "status": result.status, "reason": result.reason, "t_stop": result.t_stop,
         "t_fail": result.t_fail, "steady": result.steady, "wall_s": result.wall_s, "steps": result.steps,
         "particle_steps": result.particle_steps, "n_particles": result.n_particles, "threads": result.threads,
         "rate_Mps": result.particle_steps / result.wall_s / 1e6, "scene": result.scene,

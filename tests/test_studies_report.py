@@ -1,0 +1,91 @@
+"""Every study at CI fidelity, and every report artefact built from those runs (so none of them rots)."""
+import math
+
+import pandas as pd
+import pytest
+
+from sphstudy import report
+from sphstudy.config import validate
+from sphstudy.studies import FIDELITIES, load_studies
+
+STAGES = {"kernel", "alpha", "viscosity", "beta", "lam", "domain", "resolution", "reynolds", "stability"}
+
+
+def test_every_stage_has_a_study_with_valid_cases():
+    studies = load_studies()
+    assert STAGES <= set(studies)
+    for study in studies.values():
+        for fidelity in FIDELITIES:
+            cases = study.cases(fidelity)
+            assert cases, (study.name, fidelity)
+            for cfg in cases:
+                validate(cfg)  # raises on a bad value
+        assert len(study.cases("paper")) >= len(study.cases("ci"))
+
+
+def test_paper_fidelity_is_the_paper_setup():
+    studies = load_studies()
+    kernel_cases = studies["kernel"].cases("paper")
+    assert {c["kernel"] for c in kernel_cases} == {"quadratic", "cubic", "wendland", "quintic"}
+    base = kernel_cases[-1]
+    assert (base["re"], base["side"], base["resolution"], base["alpha"], base["beta"], base["lam"]) == (
+        60.0, 8.0, 30, 1.1, 0.07, 10.0)
+    sides = sorted(c["side"] for c in studies["domain"].cases("paper") if c["domain"] == "square" and c["re"] == 60)
+    assert sides == [5.0, 8.0, 11.0, 16.0, 21.0, 26.0]
+
+
+@pytest.fixture(scope="module")
+def ci_root(tmp_path_factory):
+    return tmp_path_factory.mktemp("ci_runs")
+
+
+@pytest.mark.parametrize("artefact", ["table1", "table2", "table3", "fig1", "fig4", "fig5", "fig6", "fig7", "fig8",
+                                      "fig9", "fig10", "fig11", "fig12", "pareto", "stability"])
+def test_artefact_builds_at_ci_fidelity(artefact, ci_root):
+    paths = report.build(artefact, "ci", ci_root)
+    assert paths
+    for path in paths:
+        assert path.exists() and path.stat().st_size > 0
+        if path.suffix == ".md":
+            csv = path.with_suffix(".csv")
+            assert csv.exists()
+            frame = pd.read_csv(csv)
+            assert len(frame) >= 1
+
+
+def test_table1_puts_paper_values_beside_ours(ci_root):
+    report.build("table1", "ci", ci_root)
+    frame = pd.read_csv(ci_root / "report" / "ci" / "table1.csv")
+    morris = frame.set_index("viscosity").loc["morris"]
+    assert morris.cd_paper == 1.79 and morris.cd_viscous_paper == 0.52
+    assert math.isfinite(morris.cd)
+    assert morris["cd_diff_%"] == pytest.approx(100 * (morris.cd - 1.79) / 1.79)
+
+
+def test_table3_is_computed_from_the_ladder():
+    frame = pd.DataFrame({"re": [20.0] * 4 + [60.0] * 3, "resolution": [10, 20, 30, 40, 10, 20, 30],
+                          "cd": [2.4, 2.2, 2.17, 2.165, 1.9, 1.7, 1.6], "status": ["ok"] * 7})
+    table = report.table3_frame(frame, tol=0.02).set_index("re")
+    assert table.loc[20.0, "resolution"] == 20  # |2.2 - 2.17| / 2.17 < 2 %
+    assert math.isnan(table.loc[60.0, "resolution"])  # not converged on this ladder
+    assert table.loc[20.0, "resolution_paper"] == 30
+
+
+def test_pareto_front_is_non_dominated():
+    df = pd.DataFrame({"study": ["a"] * 4, "kernel": ["quintic"] * 4, "viscosity": ["morris"] * 4,
+                       "alpha": [1.1] * 4, "beta": [0.07] * 4, "lam": [10.0] * 4, "domain": ["square"] * 4,
+                       "side": [8.0] * 4, "shift": [0.0] * 4, "resolution": [10, 20, 30, 12], "re": [60.0] * 4,
+                       "cd": [2.2, 1.9, 1.8, 2.5], "status": ["ok"] * 4, "wall_s": [1.0, 4.0, 20.0, 2.0],
+                       "threads": [1] * 4, "particle_steps": [1, 4, 20, 2]})
+    frame = report.pareto_frame(df)
+    front = frame[frame.pareto]
+    assert set(front.resolution) == {10, 20, 30}  # D/dx 12 is dearer and worse than D/dx 10
+    # D/dx 30 at the paper's setup is compared with the paper's value
+    row = frame.set_index("resolution").loc[30]
+    assert row.source == "paper" and row.error == pytest.approx(abs(1.8 - 1.79))
+
+
+def test_failure_classes():
+    assert report.failure_class("ok", "steady") == "ok"
+    assert report.failure_class("unstable", "clumping: smallest fluid pair distance 0.05 dx < 0.1") == "clumping"
+    assert report.failure_class("unstable", "nan: non-finite force") == "nan"
