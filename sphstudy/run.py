@@ -75,6 +75,20 @@ def running_mean(t, y, width: float):
     return (csum[hi] - csum[lo]) / (hi - lo)
 
 
+def upward_crossings(y, hysteresis: float):
+    """Indices i where y crosses zero upwards between i and i + 1, counting a crossing only after y
+    has been below -hysteresis since the last one (so noise near zero does not count)."""
+    out = []
+    armed = False
+    for i in range(len(y) - 1):
+        if y[i] < -hysteresis:
+            armed = True
+        if armed and y[i] < 0 <= y[i + 1]:
+            out.append(i)
+            armed = False
+    return np.asarray(out, dtype=np.int64)
+
+
 def steady_state(t, cd, cl, rule: dict) -> dict | None:
     """Decide whether Cd(t) is steady and return its mean and uncertainty, else None.
 
@@ -97,7 +111,7 @@ def steady_state(t, cd, cl, rule: dict) -> dict | None:
     amp = 0.5 * (cl_rec.max() - cl_rec.min()) if cl_rec.size else 0.0
     if amp > rule["cl_threshold"]:
         centred = cl - np.mean(cl_rec)
-        up = np.nonzero((centred[:-1] < 0) & (centred[1:] >= 0))[0]
+        up = upward_crossings(centred, 0.5 * amp)
         k = int(rule["periods"])
         if len(up) < 2 * k + 1:
             return None
