@@ -395,9 +395,9 @@ def pareto_frame(df):
     return frame
 
 
-def pareto(fidelity, root, out):
+def pareto(fidelity, root, out, studies=None):
     plt = _plt()
-    _, df = study_frame(ARTEFACT_STUDIES["pareto"], fidelity, root)
+    _, df = study_frame(studies or ARTEFACT_STUDIES["pareto"], fidelity, root)
     frame = pareto_frame(df)
     fig, ax = plt.subplots(figsize=(7, 5))
     for study, g in frame.groupby("study"):
@@ -495,7 +495,7 @@ BUILDERS = {"table1": table1, "table2": table2, "table3": table3, "fig1": fig1, 
             **{k: (lambda name: (lambda f, r, o: cd_history_figure(name, f, r, o)))(k) for k in FIGURE_STUDY}}
 
 
-def build(artefact: str, fidelity: str, root: Path, out: Path | None = None) -> list[Path]:
+def build(artefact: str, fidelity: str, root: Path, out: Path | None = None, studies=None) -> list[Path]:
     if artefact not in ARTEFACTS and artefact != "all":
         raise ValueError(f"artefact={artefact!r} is not known; allowed: {', '.join(ARTEFACTS)}, all")
     if fidelity not in FIDELITIES:
@@ -505,7 +505,10 @@ def build(artefact: str, fidelity: str, root: Path, out: Path | None = None) -> 
     written = []
     for name in names:
         t0 = time.perf_counter()
-        paths = BUILDERS[name](fidelity, Path(root), out)
+        if name == "pareto" and studies:
+            paths = pareto(fidelity, Path(root), out, studies=studies)
+        else:
+            paths = BUILDERS[name](fidelity, Path(root), out)
         written += paths
         print(f"sphstudy.report: {name} ({fidelity}) -> {', '.join(str(p) for p in paths)} "
               f"[{time.perf_counter() - t0:.1f} s]", flush=True)
@@ -518,9 +521,17 @@ def main(argv=None):
     ap.add_argument("--fidelity", default="quick", help=f"one of {', '.join(FIDELITIES)}")
     ap.add_argument("--root", default="results", help="where run folders live (results/runs/<hash>)")
     ap.add_argument("--out", default=None, help="where artefacts go (default ROOT/report/FIDELITY)")
+    ap.add_argument("--studies", default=None,
+                    help="pareto only: comma-separated studies to include (default: all eight stages)")
     args = ap.parse_args(argv)
+    studies = args.studies.split(",") if args.studies else None
+    known = load_studies()
+    for name in studies or []:
+        if name not in known:
+            print(f"sphstudy.report: --studies {name!r} is not known; allowed: {', '.join(known)}", file=sys.stderr)
+            return 2
     try:
-        build(args.artefact, args.fidelity, Path(args.root), args.out)
+        build(args.artefact, args.fidelity, Path(args.root), args.out, studies=studies)
     except ValueError as exc:
         print(f"sphstudy.report: {exc}", file=sys.stderr)
         return 2
