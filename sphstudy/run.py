@@ -117,6 +117,9 @@ def steady_state(t, cd, cl, rule: dict) -> dict | None:
             return None
         # linear interpolation of the upward zero crossings
         tc = t[up] - centred[up] * (t[up + 1] - t[up]) / (centred[up + 1] - centred[up])
+        periods = np.diff(tc[-2 * k - 1:])
+        if np.std(periods) > 0.25 * np.mean(periods):
+            return None  # irregular lift (noise, or shedding still settling): not a whole-period average yet
         a, m, b = tc[-2 * k - 1], tc[-k - 1], tc[-1]
         first = cd[(t >= a) & (t < m)].mean()
         last = cd[(t >= m) & (t < b)].mean()
