@@ -46,12 +46,13 @@ class Numerics:
     # up within 30 steps at 0.125 and after 2000 at 0.0375, and was stable at 0.025.
     c_visc: float = 0.025
     c_force: float = 0.25  # paper Eq. (16)
-    # density re-initialisation (sphstudy.solver.filters).  "none" is the paper's pure Eq. (1); without
-    # it the particle number density upstream of the cylinder rose 13 % by t* = 8 while Eq. (1)'s density
-    # fell (D/dx 20, Re 60), fluid pairs merged and Cd swung between 1.4 and 2.3; with "shepard" every 30
-    # steps the number density stayed within 1 % and the largest density error halved.  Every 30 steps
-    # still let pairs merge at D/dx 10 (Re 20, t* = 1); every 10 did not.
-    density_filter: str = "shepard"
+    # density re-initialisation every density_filter_period steps (sphstudy.solver.filters): "none" is the
+    # paper's pure Eq. (1), "shepard" a normalised kernel average, "summation" rho = sum_b m_b W_ab.
+    # Measured at D/dx 12 (20), Re 60: with "none" the fluid particle count upstream of the body grew
+    # (number density +13 % by t* = 8 at D/dx 20) while Eq. (1)'s density fell; with "shepard" the count
+    # fell 15 % by t* = 30 and the viscous Cd with it (0.65 -> 0.14); with "summation" every 10 steps the
+    # count stayed within 1 % and the viscous Cd steady at 0.52-0.55; every step let density errors grow.
+    density_filter: str = "summation"
     density_filter_period: int = 10
     sample_every: float = 0.05  # t* between two samples of the force history
     checkpoint_every_s: float = 60.0  # wall seconds between two checkpoints

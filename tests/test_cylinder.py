@@ -9,7 +9,7 @@ from sphstudy.registry import BOUNDARY, FLUID, INFLOW, OUTFLOW
 from sphstudy.run import run_case, steady_state
 from sphstudy.scene import cylinder_scene
 
-TINY = dict(resolution=10, side=6.0, re=20.0, t_end=4.0)
+TINY = dict(resolution=10, side=8.0, re=20.0, t_end=10.0)
 
 
 @pytest.fixture(scope="module")
@@ -42,12 +42,18 @@ def test_tiny_run_is_sane(tiny_run):
     s = result.series
     assert result.status == "ok", result.reason
     after = s["t"] > 1.0
-    n_fluid = s["n_fluid"][after]
+    # inflow particles enter a whole lattice column at a time (ny particles every dx / U): judge the
+    # count averaged over one column transit
+    per_column = int(np.ceil(case.dx / case.velocity / case.numerics["sample_every"])) + 1
+    n_fluid = np.convolve(s["n_fluid"], np.ones(per_column) / per_column, mode="same")[after][per_column:-per_column]
     assert np.max(np.abs(n_fluid - n_fluid.mean())) / n_fluid.mean() < 0.02
-    t = s["t"][after]
     interval = np.diff(s["t"])  # each sample's flux is the mass since the previous sample / elapsed time
-    mass_in = np.sum((s["mass_flux_in"][1:] * interval)[after[1:]])
-    mass_out = np.sum((s["mass_flux_out"][1:] * interval)[after[1:]])
+    # inflow comes a lattice column at a time and outflow particle by particle (tens per sample):
+    # balance the fluxes over the 5 t* after the start-up (the count settles 1.6 % low by t* ~ 5)
+    late = s["t"] > 5.0
+    mass_in = np.sum((s["mass_flux_in"][1:] * interval)[late[1:]])
+    mass_out = np.sum((s["mass_flux_out"][1:] * interval)[late[1:]])
+    t = s["t"][late]
     assert abs(mass_in - mass_out) / mass_in < 0.02, (mass_in, mass_out)
     assert mass_in / (t[-1] - t[0]) == pytest.approx(case.rho0 * case.velocity * case.width, rel=0.05)
     assert abs(np.mean(s["cl"][after])) < 0.02

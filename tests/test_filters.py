@@ -36,6 +36,24 @@ def test_shepard_smooths_noise_and_keeps_uniform_density(kernel):
     assert np.allclose(p.rho[: p.n], 1.03, rtol=1e-12)
 
 
+@pytest.mark.parametrize("kernel", ["cubic", "wendland", "quintic"])
+def test_summation_recovers_the_density_of_the_positions(kernel):
+    """A periodic lattice squeezed by 5 % in each direction with a noisy density field: summation
+    returns m / dx'^2, the density the positions imply (what Eq. (1) alone can lose)."""
+    n, dx, squeeze = 24, 1.0 / 24, 0.95
+    pos = lattice(n, dx * squeeze)
+    rho = 1.0 + 0.05 * np.random.default_rng(1).standard_normal(len(pos))
+    settings = SolverSettings(kernel=kernel, viscosity="morris", eos="background", h=1.2 * dx * squeeze, cs=10.0,
+                              nu=0.01, p0=1.0, density_filter="summation", density_filter_period=1)
+    p = Particles(pos=pos, vel=np.zeros_like(pos), rho=rho, mass=np.full(len(pos), dx * dx), kind=np.zeros(len(pos)))
+    solver = Solver(settings, Box((0.0, 0.0), (n * dx * squeeze,) * 2, (True, True)), p)
+    solver.filter_density()
+    # lattice sums carry a kernel-dependent error of a few per cent; the noise is gone and the level
+    # is the squeezed lattice's, not Eq. (1)'s mean of 1.0
+    assert np.allclose(p.rho[: p.n], 1.0 / squeeze**2, rtol=0.03)
+    assert np.std(p.rho[: p.n]) < 1e-10
+
+
 def test_filter_off_keeps_continuity_density():
     n, dx = 16, 1.0 / 16
     pos = lattice(n, dx, jitter=0.05)

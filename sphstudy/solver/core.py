@@ -210,7 +210,7 @@ class Solver:
                       self.p.kind, self.p.n, self.dt, euler, self._lo, self._len, self._periodic)
         self.time += self.dt
         self.steps += 1
-        if self.settings.density_filter == "shepard" and self.steps % self.settings.density_filter_period == 0:
+        if self.settings.density_filter != "none" and self.steps % self.settings.density_filter_period == 0:
             self.filter_density()
 
     def filter_density(self) -> None:
@@ -221,7 +221,7 @@ class Solver:
         fields, skind, _wall = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
                                              self.codes[2], s.rho0, s.cs, s.p0)
         shepard_density(fields, skind, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic, self._len,
-                        self.codes[0], s.h, s.support, order, p.rho)
+                        self.codes[0], s.h, s.support, order, p.rho, s.density_filter == "shepard")
         fluid = p.kind[: p.n] == FLUID
         self.rho_prev[: p.n][fluid] = p.rho[: p.n][fluid]
 

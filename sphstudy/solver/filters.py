@@ -1,16 +1,18 @@
 """Density re-initialisation: an optional filter that the paper leaves open.
 
-The Shepard filter (Colagrossi and Landrini 2003; Panizzo 2004) replaces every FLUID particle's
-density, every few steps, by the zeroth-order corrected kernel average of its neighbours' densities:
+Every few steps each FLUID particle's density from Eq. (1) is replaced by a kernel sum over its
+neighbours (b over all live particles, a included):
 
-    rho_a = sum_b m_b W_ab / sum_b (m_b / rho_b) W_ab     (b over all live particles, a included).
+    summation:  rho_a = sum_b m_b W_ab                                  (Monaghan 1992)
+    shepard:    rho_a = sum_b m_b W_ab / sum_b (m_b / rho_b) W_ab       (Colagrossi and Landrini 2003)
 
-It conserves a uniform density exactly and damps particle-to-particle density noise, the noise that
-drives disorder through the pressure term.  Measured in the cylinder case (D/dx 20, Re 60, t* = 8):
-with pure Eq. (1) the particle number density upstream of the body rose 13 % while Eq. (1)'s density
-fell 0.6 %, fluid pairs merged (0.01 dx) and Cd swung between 1.4 and 2.3; with the filter the
-number density stayed within 1 % of the lattice's and the largest density error halved.
-``density_filter: none`` keeps the paper's pure Eq. (1).
+The continuity equation lets the density and the particle positions drift apart; with open
+boundaries nothing pulls them back, and the count of fluid particles drifts (measured in the
+cylinder case, see config.Numerics.density_filter).  The summation value ties the density to the
+positions, so a pile-up or a rarefaction of particles raises or lowers the pressure; it needs a
+full kernel support, which the cylinder scene gives every fluid particle (body layers, buffers
+and periodic sides cover the support).  Shepard's normalised average only smooths the noise and
+keeps the mean density of Eq. (1), drift included.
 """
 from __future__ import annotations
 
@@ -21,12 +23,12 @@ from .kernels import SIGMA, shape
 from .step import MASS, RHO, VOL, X, Y
 
 FLUID = 0
-FILTERS = ("none", "shepard")
+FILTERS = ("none", "shepard", "summation")
 
 
 @nb.njit(cache=True, parallel=True)
 def shepard_density(fields, skind, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h,
-                    support, order, rho_out):
+                    support, order, rho_out, normalise=True):
     """Shepard-filtered density of every FLUID particle, written to ``rho_out`` in particle order
     (Colagrossi and Landrini 2003).  ``fields``/``skind`` are the cell-ordered arrays of gather_sorted."""
     n = fields.shape[0]
@@ -71,4 +73,7 @@ def shepard_density(fields, skind, cell_start, cell_sorted, ncell, reach, period
                     w = sigma * shape(kernel_code, np.sqrt(r2) * inv_h)[0]
                     num += fields[b, MASS] * w
                     den += fields[b, VOL] * w
-        rho_out[order[a]] = num / den if den > 0.0 else fields[a, RHO]
+        if normalise:
+            rho_out[order[a]] = num / den if den > 0.0 else fields[a, RHO]
+        else:
+            rho_out[order[a]] = num
