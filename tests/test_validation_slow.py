@@ -19,13 +19,14 @@ pytestmark = pytest.mark.slow
 
 def test_base_case_against_table1():
     case = derive(dict(re=60, domain="square", side=8, resolution=30, kernel="quintic", alpha=1.1,
-                       viscosity="morris", eos="background", beta=0.07, lam=10, t_end=40))
+                       viscosity="morris", eos="background", beta=0.07, lam=10, t_end=30))
     result = run_case(case)
     assert result.status == "ok", result.reason
     s = result.series
-    tail = s["t"] > s["t"][-1] - 4.0
-    cd = result.steady.get("cd", float(s["cd"][tail].mean()))
-    cd_viscous = float(s["cd_viscous"][tail].mean())
+    # the plateau: Cd(t) settles by t* ~ 14 (measured), the lift stays irregular (no whole-period rule)
+    plateau = s["t"] > 14.0
+    cd = float(s["cd"][plateau].mean())
+    cd_viscous = float(s["cd_viscous"][plateau].mean())
     assert math.isfinite(cd)
     assert cd == pytest.approx(1.79, rel=0.05)
     assert cd_viscous == pytest.approx(0.52, rel=0.10)
