@@ -93,7 +93,8 @@ def steady_state(t, cd, cl, rule: dict) -> dict | None:
     """Decide whether Cd(t) is steady and return its mean and uncertainty, else None.
 
     Non-shedding wake: the means of Cd over the last three windows of ``window`` t* lie within
-    ``tol`` (relative) of each other (two windows alone were fooled by a transient overshoot).  Shedding wake (Cl amplitude above
+    ``tol`` (relative) of each other (two windows alone were fooled by a transient overshoot).
+    Shedding wake (Cl amplitude above
     ``cl_threshold``): Cd averaged over the last ``periods`` whole lift periods differs from the
     average over the ``periods`` before by less than ``tol``; the Strouhal number comes from the
     mean lift period.  The uncertainty is the spread of the averages compared.
@@ -257,7 +258,8 @@ class CylinderRun:
             "n_fluid": float(len(rho)), "dt": s.dt,
             "penetration": float((r.min() - c.radius) / c.dx),
             "min_pair_ratio": float(np.sqrt(min_r2.min()) / c.dx) if len(min_r2) else np.inf,
-            "clumped_fraction": float(np.mean(min_r2 < (c.limits["clump_distance"] * c.dx) ** 2)) if len(min_r2) else 0.0,
+            "clumped_fraction": (float(np.mean(min_r2 < (c.limits["clump_distance"] * c.dx) ** 2))
+                                 if len(min_r2) else 0.0),
             "mass_flux_in": self.mass_in / elapsed, "mass_flux_out": self.mass_out / elapsed,
         }
         for k, v in values.items():

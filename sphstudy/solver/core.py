@@ -1,18 +1,18 @@
 """The Numba backend's Python face: particle arrays, settings, and the time step sequence."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..registry import DEAD, EOS, FLUID, KERNELS, VISCOSITIES
 from .integrator import max_fluid_accel, time_step, verlet_update
+from .filters import FILTERS, shepard_density
 from .kernels import SUPPORT
+from .step import build_cells, gather_sorted, pair_sums
+
 #: cells are support / CELL_REACH wide; 2 scans 5 x 5 cells, about 30% fewer candidate pairs than 3 x 3
 CELL_REACH = 2
-
-from .filters import FILTERS, shepard_density
-from .step import build_cells, gather_sorted, pair_sums
 
 
 @dataclass(frozen=True)
@@ -94,7 +94,7 @@ class Particles:
         self.kind = self.kind.astype(np.int8)
 
     @classmethod
-    def concat(cls, *parts: "Particles", spare: float = 0.0) -> "Particles":
+    def concat(cls, *parts: Particles, spare: float = 0.0) -> Particles:
         n = sum(p.n for p in parts)
         cap = n + int(spare * n)
         names = ("pos", "vel", "rho", "mass", "kind", "normal", "depth", "body")
