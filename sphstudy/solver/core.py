@@ -6,8 +6,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..registry import DEAD, EOS, FLUID, KERNELS, VISCOSITIES
+from .filters import FILTERS, kernel_sum_density
 from .integrator import max_fluid_accel, time_step, verlet_update
-from .filters import FILTERS, shepard_density
 from .kernels import SUPPORT
 from .step import build_cells, gather_sorted, pair_sums
 
@@ -220,7 +220,7 @@ class Solver:
         order, cell_start, cell_sorted, _ = build_cells(p.pos, p.kind, p.n, self._lo, self._ncell, self._cell_size)
         fields, skind, _wall = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
                                              self.codes[2], s.rho0, s.cs, s.p0)
-        shepard_density(fields, skind, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic, self._len,
+        kernel_sum_density(fields, skind, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic, self._len,
                         self.codes[0], s.h, s.support, order, p.rho, s.density_filter == "shepard")
         fluid = p.kind[: p.n] == FLUID
         self.rho_prev[: p.n][fluid] = p.rho[: p.n][fluid]

@@ -27,10 +27,11 @@ FILTERS = ("none", "shepard", "summation")
 
 
 @nb.njit(cache=True, parallel=True)
-def shepard_density(fields, skind, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h,
+def kernel_sum_density(fields, skind, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h,
                     support, order, rho_out, normalise=True):
-    """Shepard-filtered density of every FLUID particle, written to ``rho_out`` in particle order
-    (Colagrossi and Landrini 2003).  ``fields``/``skind`` are the cell-ordered arrays of gather_sorted."""
+    """Density of every FLUID particle from a kernel sum, written to ``rho_out`` in particle order:
+    the Shepard-normalised average (Colagrossi and Landrini 2003) with ``normalise``, else the plain
+    summation sum_b m_b W_ab (Monaghan 1992).  ``fields``/``skind`` are the cell-ordered arrays of gather_sorted."""
     n = fields.shape[0]
     nx, ny = ncell[0], ncell[1]
     lx, ly = box_len[0], box_len[1]

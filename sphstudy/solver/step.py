@@ -464,18 +464,3 @@ def pair_sums(fields, skind, wall, cell_start, cell_sorted, ncell, reach, period
                     reach, periodic, box_len, kernel_code, visc_code, h, support, mu, beta_max, order,
                     acc_p, acc_v, drho, min_r2)
 
-
-@nb.njit(cache=True, parallel=True)
-def scatter_rhs(order, acc_p, acc_v, drho, min_r2, out_acc_p, out_acc_v, out_drho, out_min_r2):
-    """Write cell-ordered results back to particle order (rows of dead particles are untouched).
-
-    No longer used by the solver (``pair_sums`` writes in particle order); kept for callers that
-    hold cell-ordered arrays.  It compiles only if called."""
-    for k in nb.prange(order.shape[0]):
-        i = order[k]
-        out_acc_p[i, 0] = acc_p[k, 0]
-        out_acc_p[i, 1] = acc_p[k, 1]
-        out_acc_v[i, 0] = acc_v[k, 0]
-        out_acc_v[i, 1] = acc_v[k, 1]
-        out_drho[i] = drho[k]
-        out_min_r2[i] = min_r2[k]
