@@ -205,6 +205,15 @@ def _plt():
     return plt
 
 
+def _save_figure(plt, fig, path: Path, dpi: int = 110) -> Path:
+    """Lay out, write (creating the folder) and close a figure; returns its path."""
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
 def fig1(fidelity, root, out):
     """Paper Fig. 1: the kernels, dW/dq, d2W/dq2 and the 2D Laplacian against q (h = 1)."""
     from .solver.kernels import evaluate
@@ -221,11 +230,7 @@ def fig1(fidelity, root, out):
         ax.set_xlabel("q = r/h")
         ax.axhline(0, color="k", lw=0.5)
     axes[0].legend()
-    fig.tight_layout()
-    path = out / "fig1.png"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    path = _save_figure(plt, fig, out / "fig1.png", dpi=110)
     return [path]
 
 
@@ -253,11 +258,7 @@ def cd_history_figure(name, fidelity, root, out):
         ax.set_ylim(0, 4)
         ax.set_title(f"{study.title} {title} ({fidelity})")
         ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = out / f"{name}.png"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    path = _save_figure(plt, fig, out / f"{name}.png", dpi=110)
     return [path]
 
 
@@ -289,11 +290,7 @@ def fig11(fidelity, root, out):
     ax.set_ylabel("Cd")
     ax.legend(fontsize=8)
     ax.set_title(f"Cd against Re ({fidelity})")
-    fig.tight_layout()
-    path = out / "fig11.png"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    path = _save_figure(plt, fig, out / "fig11.png", dpi=110)
     return [path]
 
 
@@ -333,11 +330,7 @@ def fig12(fidelity, root, out):
             ax.set_xlim(-2, 4)
             ax.set_ylim(-2, 2)
             ax.set_title(f"Re = {r.re:g}, D/dx = {int(r.resolution)}, t* = {r.t_stop:.1f}")
-    fig.tight_layout()
-    path = out / "fig12.png"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    path = _save_figure(plt, fig, out / "fig12.png", dpi=100)
     return [path]
 
 
@@ -412,11 +405,7 @@ def pareto(fidelity, root, out, studies=None):
     ax.set_ylabel("|Cd - reference|")
     ax.legend(fontsize=7)
     ax.set_title(f"Speed against accuracy ({fidelity})")
-    fig.tight_layout()
-    path = out / "pareto.png"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    path = _save_figure(plt, fig, out / "pareto.png", dpi=110)
     md = _write_table(frame, out / "pareto", f"Speed against accuracy ({fidelity})",
                       "Reference: the paper's Cd at that setup where it reports one, else the literature band at that Re "
                       "(error 0 inside the band). Pareto: no other run is both cheaper and more accurate.")
@@ -481,11 +470,7 @@ def stability(fidelity, root, out):
     handles = [plt.Line2D([], [], marker=m, ls="", color="k", label=k) for k, m in FAILURE_MARKERS.items()]
     axes[0][-1].legend(handles=handles, fontsize=7, loc="upper right")
     fig.suptitle(f"Stability map ({fidelity}): green stable, red unstable; marker = failure class")
-    fig.tight_layout()
-    path = out / "stability.png"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    path = _save_figure(plt, fig, out / "stability.png", dpi=110)
     md = _write_table(frame, out / "stability", f"Stability study ({fidelity})", _fidelity_note("stability", fidelity))
     return [path, md]
 
