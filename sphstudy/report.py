@@ -23,10 +23,10 @@ from .run import running_mean
 from .studies import FIDELITIES, load_studies
 
 ARTEFACTS = ("table1", "table2", "table3", "fig1", "fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "fig10",
-             "fig11", "fig12", "pareto", "stability", "boundary")
+             "fig11", "fig12", "pareto", "stability", "boundary", "table1_convergence")
 FIGURE_STUDY = {"fig4": "kernel", "fig5": "alpha", "fig6": "viscosity", "fig7": "beta", "fig8": "lam",
                 "fig9": "domain", "fig10": "resolution", "boundary": "boundary"}
-ARTEFACT_STUDIES = {"table1": ["viscosity"], "table2": ["domain"], "table3": ["reynolds"], "fig1": [],
+ARTEFACT_STUDIES = {"table1": ["viscosity"], "table1_convergence": ["viscosity_resolution"], "table2": ["domain"], "table3": ["reynolds"], "fig1": [],
                     "fig11": ["reynolds"], "fig12": ["reynolds"], "stability": ["stability"],
                     "pareto": ["kernel", "alpha", "viscosity", "beta", "lam", "domain", "resolution", "reynolds",
                                "boundary"],
@@ -554,7 +554,138 @@ def boundary(fidelity, root, out):
     return figure + [table]
 
 
-BUILDERS = {"table1": table1, "table2": table2, "table3": table3, "fig1": fig1, "fig11": fig11, "fig12": fig12,
+# -- Table 1 against resolution --------------------------------------------------------------------------
+#: the t* window over which the Table 1 convergence study compares resolutions: after the impulsive
+#: start (Cd has settled by t* 8 in every D/dx 30 run of session 2) and before the wall drift lifts the
+#: Takeda and incompressible Cd (from t* ~15 at D/dx 30, before they fail at t* 21 and 24.6)
+COMMON_WINDOW = (8.0, 14.0)
+
+
+def window_means(ds, run_id, window=COMMON_WINDOW) -> dict:
+    """Cd, its viscous part and the largest density error of one run over ``window`` (NaN where the
+    run did not reach the window's end)."""
+    t, cd = _series(ds, run_id, "cd")
+    _, cdv = _series(ds, run_id, "cd_viscous")
+    _, err = _series(ds, run_id, "max_density_error")
+    inside = (t >= window[0]) & (t <= window[1])
+    reached = bool(len(t)) and float(np.nanmax(t)) >= window[1] - 1e-9
+    if not (reached and inside.any()):
+        return {"cd_window": math.nan, "cd_viscous_window": math.nan, "max_density_error_window": math.nan}
+    return {"cd_window": float(np.mean(cd[inside])), "cd_viscous_window": float(np.mean(cdv[inside])),
+            "max_density_error_window": float(np.nanmax(err[inside]))}
+
+
+def richardson(resolutions, values, order_range=(0.5, 6.0)) -> tuple[float, float]:
+    """(observed order p, extrapolated value) from the three finest rungs of a resolution ladder,
+    Richardson extrapolation with the observed order (Roache 1998) for any refinement ratios:
+    f(dx) = f0 + C dx^p through three points, dx = 1 / resolution.
+
+    NaN, NaN when the three values are not monotone (oscillatory or divergent convergence) or p falls
+    outside ``order_range`` (not in the asymptotic range): then no extrapolated value is claimed.
+    """
+    pts = sorted((float(r), float(v)) for r, v in zip(resolutions, values, strict=True) if math.isfinite(v))
+    if len(pts) < 3:
+        return math.nan, math.nan
+    (r1, f1), (r2, f2), (r3, f3) = pts[-3:]
+    h1, h2, h3 = 1.0 / r1, 1.0 / r2, 1.0 / r3
+    d12, d23 = f1 - f2, f2 - f3
+    if d23 == 0 or d12 / d23 <= 0:
+        return math.nan, math.nan
+
+    def gap(p):  # increasing in p for h1 > h2 > h3
+        return (h1**p - h2**p) / (h2**p - h3**p) - d12 / d23
+
+    lo, hi = order_range
+    if gap(lo) > 0 or gap(hi) < 0:
+        return math.nan, math.nan
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if gap(mid) < 0 else (lo, mid)
+    p = 0.5 * (lo + hi)
+    c = d23 / (h2**p - h3**p)
+    return p, f3 - c * h3**p
+
+
+def _how_it_ended(r) -> str:
+    if r.status != "ok":
+        return f"{failure_class(r.status, r.reason)} at t* {r.t_fail:.1f}"
+    return "t_end" if str(r.stop_rule).startswith("t_end") else f"steady at t* {r.t_stop:.1f}"
+
+
+def convergence_frame(df):
+    """One row per (formula, resolution) with the change from the next coarser rung, and one row per
+    formula with the observed order and the extrapolated window Cd (``richardson``)."""
+    import pandas as pd
+
+    paper = reference_table("paper_values").query("item == 'table1'").set_index("viscosity")
+    rows, extrapolated = [], []
+    for visc in ("morris", "shao_lo", "takeda", "incompressible"):
+        g = df[df.viscosity == visc].sort_values("resolution")
+        p_cd, p_cdv = float(paper.loc[visc, "cd_total"]), float(paper.loc[visc, "cd_viscous"])
+        previous = math.nan
+        for _, r in g.iterrows():
+            rows.append({"viscosity": visc, "resolution": int(r.resolution), "cd_window": r.cd_window,
+                         "change_from_coarser_%": _rel(r.cd_window, previous),
+                         "cd_window_vs_paper_%": _rel(r.cd_window, p_cd),
+                         "cd_viscous_window": r.cd_viscous_window,
+                         "cd_viscous_window_vs_paper_%": _rel(r.cd_viscous_window, p_cdv),
+                         "max_density_error_window": r.max_density_error_window,
+                         "cd_steady": r.cd, "cd_before_fail": r.cd_before_fail, "cd_paper": p_cd,
+                         "cd_viscous_paper": p_cdv, "status": r.status,
+                         "ended": _how_it_ended(r),
+                         "t_stop": r.t_stop, "wall_s": r.wall_s})
+            previous = r.cd_window
+        order, cd_inf = richardson(g.resolution, g.cd_window)
+        order_v, cdv_inf = richardson(g.resolution, g.cd_viscous_window)
+        extrapolated.append({"viscosity": visc, "ladder": " ".join(str(int(v)) for v in g.resolution),
+                             "cd_window_ladder": " ".join(f"{v:.3f}" for v in g.cd_window),
+                             "observed_order": order, "cd_extrapolated": cd_inf, "cd_paper": p_cd,
+                             "cd_extrapolated_vs_paper_%": _rel(cd_inf, p_cd),
+                             "viscous_order": order_v, "cd_viscous_extrapolated": cdv_inf,
+                             "cd_viscous_paper": p_cdv, "cd_viscous_extrapolated_vs_paper_%": _rel(cdv_inf, p_cdv)})
+    return pd.DataFrame(rows), pd.DataFrame(extrapolated)
+
+
+def table1_convergence(fidelity, root, out, window=COMMON_WINDOW):
+    """Beyond Table 1: each viscosity formula's Cd against D/dx over one common t* window, the change
+    per refinement, the Richardson-extrapolated value, and a figure of both against the paper's."""
+    ds, df = study_frame(["viscosity_resolution"], fidelity, root)
+    extra = [window_means(ds, r, window) for r in df.run] if len(df) else []
+    for key in ("cd_window", "cd_viscous_window", "max_density_error_window"):
+        df[key] = [e[key] for e in extra] if extra else []
+    rows, extrapolated = convergence_frame(df)
+    note = (_fidelity_note("viscosity_resolution", fidelity)
+            + f" Window means over t* {window[0]:g}-{window[1]:g} (NaN: the run ended before t* {window[1]:g});"
+            " cd_steady is the steady Cd where a steady rule held, cd_before_fail the mean over the 4 t* before"
+            " an instability.")
+    paths = [_write_table(rows, out / "table1_convergence", f"Table 1 against resolution ({fidelity})", note),
+             _write_table(extrapolated, out / "table1_extrapolated",
+                          f"Table 1, Richardson extrapolation of the window Cd ({fidelity})",
+                          "Observed order and extrapolated value from the three finest rungs (Roache 1998);"
+                          " NaN where the three are not monotone or the order is outside 0.5-6.")]
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    for i, visc in enumerate(("morris", "shao_lo", "takeda", "incompressible")):
+        g = rows[rows.viscosity == visc]
+        color = f"C{i}"
+        for ax, key, paper_key in ((axes[0], "cd_window", "cd_paper"), (axes[1], "cd_viscous_window",
+                                                                        "cd_viscous_paper")):
+            ax.plot(g.resolution, g[key], "-", color=color, lw=1)
+            ok = g.status == "ok"
+            ax.plot(g.resolution[ok], g[key][ok], "o", color=color, label=f"{visc}")
+            ax.plot(g.resolution[~ok], g[key][~ok], "o", mfc="none", color=color)
+            if len(g):
+                ax.axhline(float(g[paper_key].iloc[0]), color=color, ls="--", lw=0.8)
+    for ax, title in zip(axes, ("total Cd", "viscous Cd"), strict=True):
+        ax.set_xlabel("D/dx")
+        ax.set_ylabel(f"{title}, mean over t* {window[0]:g}-{window[1]:g}")
+        ax.set_title(f"{title} against resolution ({fidelity}); dashed: paper (D/dx 30)")
+    axes[0].legend(fontsize=8, title="filled: steady; open: failed later")
+    paths.append(_save_figure(plt, fig, out / "table1_convergence.png"))
+    return paths
+
+
+BUILDERS = {"table1": table1, "table1_convergence": table1_convergence, "table2": table2, "table3": table3, "fig1": fig1, "fig11": fig11, "fig12": fig12,
             "pareto": pareto, "stability": stability,
             **{k: (lambda name: (lambda f, r, o: cd_history_figure(name, f, r, o)))(k) for k in FIGURE_STUDY},
             "boundary": boundary}

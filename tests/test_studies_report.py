@@ -40,7 +40,8 @@ def ci_root(tmp_path_factory):
 
 
 @pytest.mark.parametrize("artefact", ["table1", "table2", "table3", "fig1", "fig4", "fig5", "fig6", "fig7", "fig8",
-                                      "fig9", "fig10", "fig11", "fig12", "pareto", "stability", "boundary"])
+                                      "fig9", "fig10", "fig11", "fig12", "pareto", "stability", "boundary",
+                                      "table1_convergence"])
 def test_artefact_builds_at_ci_fidelity(artefact, ci_root):
     paths = report.build(artefact, "ci", ci_root)
     assert paths
@@ -114,3 +115,32 @@ def test_no_run_builds_from_finished_runs_only(tmp_path, capsys):
     frame = pd.read_csv(tmp_path / "report" / "ci" / "table1.csv")
     assert set(frame.status) == {"missing"}
     report.RUN_MISSING = True
+
+
+def test_richardson_recovers_a_known_limit_and_order():
+    for ladder in ([20, 30, 45], [8, 12, 16], [10, 20, 30, 40]):
+        values = [1.73 + 40.0 / n**2 for n in ladder]
+        order, limit = report.richardson(ladder, values)
+        assert order == pytest.approx(2.0, rel=1e-6) and limit == pytest.approx(1.73, rel=1e-9)
+    # oscillatory (non-monotone) or divergent ladders claim no limit
+    assert all(math.isnan(v) for v in report.richardson([20, 30, 45], [1.8, 1.9, 1.85]))
+    assert all(math.isnan(v) for v in report.richardson([20, 30, 45], [1.80, 1.82, 1.86]))
+    assert all(math.isnan(v) for v in report.richardson([30, 45], [1.8, 1.82]))
+
+
+def test_convergence_frame_compares_each_rung_with_the_coarser_one():
+    df = pd.DataFrame({"viscosity": ["takeda"] * 3, "resolution": [45, 20, 30],
+                       "cd_window": [1.76, 1.90, 1.80], "cd_viscous_window": [0.50, 0.52, 0.51],
+                       "max_density_error_window": [0.05] * 3, "cd": [math.nan] * 3, "cd_before_fail": [1.9] * 3,
+                       "status": ["unstable"] * 3, "reason": ["density: x"] * 3, "stop_rule": ["density"] * 3,
+                       "t_fail": [21.0, 28.0, 21.0], "t_stop": [21.0, 28.0, 21.0], "wall_s": [1.0] * 3})
+    rows, extrapolated = report.convergence_frame(df)
+    takeda = rows[rows.viscosity == "takeda"].set_index("resolution")
+    assert list(takeda.index) == [20, 30, 45]
+    assert math.isnan(takeda.loc[20, "change_from_coarser_%"])
+    assert takeda.loc[45, "change_from_coarser_%"] == pytest.approx(100 * (1.76 - 1.80) / 1.80)
+    assert takeda.loc[30, "ended"] == "density at t* 21.0"
+    assert takeda.loc[30, "cd_window_vs_paper_%"] == pytest.approx(100 * (1.80 - 1.73) / 1.73)
+    row = extrapolated.set_index("viscosity").loc["takeda"]
+    assert row.ladder == "20 30 45" and 1.6 < row.cd_extrapolated < 1.76  # 1.90, 1.80, 1.76 converge from above
+    assert math.isnan(extrapolated.set_index("viscosity").loc["morris", "cd_extrapolated"])  # no rungs

@@ -1,0 +1,25 @@
+"""Stage 3 continued (Table 1): where each viscosity formula's Cd converges with resolution.
+
+The paper reports Table 1 at D/dx 30 only.  At D/dx 30 the Takeda and incompressible formulas end on
+the density bound near t* 21-25 before any steady rule holds (session 2), so one number at one
+resolution cannot say whether they differ from the paper through resolution or through the method.
+This study repeats the base case of Section 4.2.3 at three resolutions for every formula; the
+reduction (`report table1_convergence`) compares them over one common window of t* that every run
+reaches (COMMON_WINDOW in sphstudy/report.py) as well as by their steady (or before-failure) Cd.
+paper: every formula at D/dx 20 and 30; Takeda and incompressible also at D/dx 45 (131k particles, about
+1.7 core-hours each to t* 21 on the 2-core dev machine).  Morris and Shao-Lo are within 5 % (total) and
+10 % (viscous) of the paper at D/dx 30, so their D/dx 45 rungs are left out to spend the cores on the two
+formulas that are not; add them to `sweeps` to extend the ladder.
+quick: every formula at D/dx 8, 12, 16 and t_end 30.
+"""
+from sphstudy.studies import PAPER_BASE, Study
+
+STUDY = Study(
+    name="viscosity_resolution", section="4.2.3", title="Viscosity formula against resolution",
+    parameter="resolution", base=PAPER_BASE,
+    sweeps=({"viscosity": ["morris", "shao_lo", "takeda", "incompressible"], "resolution": [20, 30]},
+            {"viscosity": ["takeda", "incompressible"], "resolution": [45]}),
+    quick=dict(t_end=30.0),
+    quick_sweeps=({"viscosity": ["morris", "shao_lo", "takeda", "incompressible"], "resolution": [8, 12, 16]},),
+    ci_sweeps=({"viscosity": ["morris", "takeda"], "resolution": [8, 9]},),
+)
