@@ -49,6 +49,7 @@ ADDED_LATER = {("numerics", "body_density"): "continuity", ("numerics", "outflow
 #: units of the run.SERIES variables (nondimensional: D = U = rho0 = 1); '1' where dimensionless
 UNITS = {
     "t": "1", "cd": "1", "cd_pressure": "1", "cd_viscous": "1", "cl": "1", "cl_pressure": "1", "cl_viscous": "1",
+    "cd_pressure_uniform": "1",
     "max_density_error": "1", "kinetic_energy": "rho0 U^2 D^2", "n_fluid": "1", "dt": "D/U", "penetration": "dx",
     "min_pair_ratio": "1", "mass_flux_in": "rho0 U D", "mass_flux_out": "rho0 U D",
 }

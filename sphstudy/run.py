@@ -29,6 +29,8 @@ SERIES = {
     "cl": "total lift coefficient Fy / (rho0 U^2 D / 2)",
     "cl_pressure": "pressure part of Cl",
     "cl_viscous": "viscous part of Cl",
+    "cd_pressure_uniform": "part of cd_pressure that the rest pressure P(rho0) exerts through the particle sums"
+                           " (zero for a symmetric particle arrangement; sphstudy.solver.forces)",
     "max_density_error": "max |rho - rho0| / rho0 over fluid particles",
     "kinetic_energy": "kinetic energy of the fluid, rho0 U^2 D^2 units per unit span",
     "n_fluid": "number of fluid particles",
@@ -234,7 +236,9 @@ class CylinderRun:
             s.time, s.steps, s.dt = float(sc[0]), int(sc[1]), float(sc[2])
             self.next_sample, self.mass_in, self.mass_out = float(sc[3]), float(sc[4]), float(sc[5])
             self.last_sample_time, self.dt_first, self.particle_steps = float(sc[6]), float(sc[7]), int(sc[8])
-            self.series = {k: list(d["series_" + k]) for k in SERIES}
+            # a checkpoint written before a series existed gets NaN for its past samples
+            length = len(d["series_t"])
+            self.series = {k: list(d["series_" + k]) if "series_" + k in d else [math.nan] * length for k in SERIES}
             if "wall_seconds" in d:
                 self.wall_before = float(d["wall_seconds"])
                 self.segment_start = time.perf_counter()
@@ -279,6 +283,7 @@ class CylinderRun:
         c, p, s = self.case, self.scene.particles, self.solver
         n = p.n
         fpx, fpy, fvx, fvy = s.body_force()
+        f0x, _ = s.body_force_uniform()
         q = 0.5 * c.rho0 * c.velocity**2 * c.diameter
         fluid = p.kind[:n] == FLUID
         rho = p.rho[:n][fluid]
@@ -290,7 +295,7 @@ class CylinderRun:
         min_r2 = s.min_r2[:n][fluid]
         values = {
             "t": t_star, "cd": (fpx + fvx) / q, "cd_pressure": fpx / q, "cd_viscous": fvx / q,
-            "cl": (fpy + fvy) / q, "cl_pressure": fpy / q, "cl_viscous": fvy / q,
+            "cl": (fpy + fvy) / q, "cl_pressure": fpy / q, "cl_viscous": fvy / q, "cd_pressure_uniform": f0x / q,
             "max_density_error": float(np.max(np.abs(rho - c.rho0)) / c.rho0) if len(rho) else 0.0,
             "kinetic_energy": float(0.5 * np.sum(p.mass[:n][fluid] * np.sum(vel * vel, axis=1))),
             "n_fluid": float(len(rho)), "dt": s.dt,

@@ -7,8 +7,10 @@ import numpy as np
 
 from ..registry import BOUNDARY, DEAD, EOS, FLUID, KERNELS, VISCOSITIES
 from .filters import BODY_DENSITY, FILTERS, boundary_fluid_average, kernel_sum_density
+from .forces import uniform_pressure_accel
 from .integrator import max_fluid_accel, time_step, verlet_update
 from .kernels import SUPPORT
+from .physics import pressure
 from .shifting import R_CLUMP, SHIFTS, apply_shift, fickian_shift
 from .step import build_cells, gather_sorted, pair_sums
 
@@ -181,6 +183,7 @@ class Solver:
         self.acc = np.zeros((cap, 2))
         self.drho = np.zeros(cap)
         self.min_r2 = np.full(cap, np.inf)
+        self.acc_uniform = np.zeros((cap, 2))  # the rest pressure's part of acc_p on BOUNDARY particles
         self._shift = None  # shift_particles allocates it: the default run needs no such array
 
     def resize_history(self):
@@ -205,6 +208,9 @@ class Solver:
         pair_sums(*sorted_fields, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic,
                   self._len, k_code, v_code, s.h, s.support, s.mu, s.beta_max,
                   order, self.acc_p, self.acc_v, self.drho, self.min_r2)
+        uniform_pressure_accel(sorted_fields[0], sorted_fields[1], cell_start, cell_sorted, self._ncell, CELL_REACH,
+                               self._periodic, self._len, k_code, s.h, s.support, order,
+                               pressure(e_code, s.rho0, s.rho0, s.cs, s.p0), self.acc_uniform)
         if s.body_density == "fluid_average":
             # the wall density follows the fluid beside it (one step behind the pair sums, which used
             # the fields gathered above); Eq. (1) must then not move it
@@ -270,6 +276,15 @@ class Solver:
                         self.codes[0], s.h, s.support, order, p.rho, s.density_filter == "shepard")
         fluid = p.kind[: p.n] == FLUID
         self.rho_prev[: p.n][fluid] = p.rho[: p.n][fluid]
+
+    def body_force_uniform(self) -> tuple[float, float]:
+        """The part of body_force's pressure force that the rest pressure P(rho0) (P0 for Eq. (5))
+        exerts through the particle sums, (Fx, Fy) (sphstudy.solver.forces); zero for a fluid that sits
+        symmetrically around the body, and a discretisation error otherwise."""
+        n = self.p.n
+        sel = self.p.body[:n]
+        f = (self.p.mass[:n][sel][:, None] * self.acc_uniform[:n][sel]).sum(axis=0)
+        return float(f[0]), float(f[1])
 
     def body_force(self) -> tuple[float, float, float, float]:
         """Force on the body from the last right-hand side: sum over its particles of m a

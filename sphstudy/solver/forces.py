@@ -1,0 +1,77 @@
+"""The part of the body's pressure force that a uniform pressure exerts through the particle sums.
+
+The force on the body is the sum of m a over its particles (paper Section 2.4.1), with Eq. (2)'s
+pressure term for a BOUNDARY particle b and its FLUID neighbours f:
+
+    a_b = - sum_f m_f (P_b / rho_b^2 + P_f / rho_f^2) grad_b W_bf.
+
+A uniform pressure exerts no net force on a closed body, but the discrete sum does not vanish
+unless the fluid sits symmetrically around the body: Eq. (2) is not zeroth-order consistent
+(Monaghan 2005).  With the background-pressure EOS, Eq. (5), every pressure carries P0 = beta Cs^2
+rho0, which is 14 times the dynamic pressure rho0 U^2 / 2 at the paper's beta 0.07 and Cs 10 U, so
+the P0 part of the sum is a discretisation error that the flow's disorder around the body sets, not
+the resolution.  ``uniform_pressure_accel`` evaluates that part, the same sum with both pressures
+replaced by the rest pressure P(rho0), so the run can record it beside Cd (series
+``cd_pressure_uniform``); the motion is not changed.
+"""
+from __future__ import annotations
+
+import numba as nb
+
+from .filters import periodic_cell
+from .kernels import SIGMA, grad_factor
+from .step import MASS, RHO, X, Y
+
+FLUID, BOUNDARY = 0, 1
+
+
+@nb.njit(cache=True)
+def uniform_pressure_accel(fields, skind, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h,
+                           support, order, p_rest, acc_out):
+    """a0_b = - sum_f m_f p_rest (1 / rho_b^2 + 1 / rho_f^2) grad_b W_bf for every BOUNDARY particle b
+    over its FLUID neighbours f, the neighbours that Eq. (2) gives a fixed particle (paper Eq. (2) with
+    P = p_rest; kernel gradients of Eqs. (10)-(13)), written to ``acc_out`` in particle order.
+
+    ``fields``/``skind`` are the cell-ordered arrays of gather_sorted; ``p_rest`` is the EOS pressure at
+    rho0 (P0 for Eq. (5)).  Serial: only the body's few hundred particles do work.
+    """
+    n = fields.shape[0]
+    nx, ny = ncell[0], ncell[1]
+    inv_h = 1.0 / h
+    norm_f = SIGMA[kernel_code, 1] * inv_h**4
+    support2 = support * support
+    for a in range(n):
+        if skind[a] != BOUNDARY:
+            continue
+        xa = fields[a, X]
+        ya = fields[a, Y]
+        inv_rho_a2 = 1.0 / (fields[a, RHO] * fields[a, RHO])
+        c = cell_sorted[a]
+        cy = c // nx
+        cx = c - cy * nx
+        ax = 0.0
+        ay = 0.0
+        for oy in range(-reach, reach + 1):
+            jy, sy, ok_y = periodic_cell(cy + oy, ny, box_len[1], periodic[1])
+            if not ok_y:
+                continue
+            for ox in range(-reach, reach + 1):
+                jx, sx, ok_x = periodic_cell(cx + ox, nx, box_len[0], periodic[0])
+                if not ok_x:
+                    continue
+                cell = jy * nx + jx
+                for b in range(cell_start[cell], cell_start[cell + 1]):
+                    if skind[b] != FLUID:
+                        continue
+                    rx = xa - (fields[b, X] + sx)
+                    ry = ya - (fields[b, Y] + sy)
+                    r2 = rx * rx + ry * ry
+                    if r2 >= support2 or r2 == 0.0:
+                        continue
+                    f_grad = norm_f * grad_factor(kernel_code, (r2**0.5) * inv_h)
+                    rho_b = fields[b, RHO]
+                    coef = fields[b, MASS] * p_rest * (inv_rho_a2 + 1.0 / (rho_b * rho_b)) * f_grad
+                    ax -= coef * rx
+                    ay -= coef * ry
+        acc_out[order[a], 0] = ax
+        acc_out[order[a], 1] = ay
