@@ -69,6 +69,11 @@ class Numerics:
     # lost 5 % of the fluid and made Cd noisier (Cd 2.75 +- 1.07 against 2.78 +- 0.14, t* 18-30)
     shifting: str = "none"
     shift_coef: float = 16.0
+    # fluid lattice points are kept where r >= R + surface_clearance dx (sphstudy.scene).  With 0 (the
+    # removed area equals the body's) some points start almost on the surface, 0.5 dx from the outer ring:
+    # 8 points within 0.01 dx of it at D/dx 45, where Takeda and incompressible ended on the density bound
+    # at t* 3.0 and 3.5, the worst particles being those points pushed 0.35 dx into the body
+    surface_clearance: float = 0.0
     sample_every: float = 0.05  # t* between two samples of the force history
     checkpoint_every_s: float = 60.0  # wall seconds between two checkpoints
     snapshot_times: list = field(default_factory=list)  # t* at which to keep a field snapshot
@@ -212,6 +217,7 @@ _RANGES = {
         "c_cfl": (float, 0.0, True, 1.0), "c_visc": (float, 0.0, True, 1.0), "c_force": (float, 0.0, True, 1.0),
         "density_filter_period": (int, 1, False, None), "sample_every": (float, 0.0, True, None),
         "checkpoint_every_s": (float, 0.0, True, None), "shift_coef": (float, 0.0, False, None),
+        "surface_clearance": (float, 0.0, False, 1.0),
     },
     "steady": {
         "t_min": (float, 0.0, False, None), "window": (float, 0.0, True, None), "tol": (float, 0.0, True, 1.0),

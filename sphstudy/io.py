@@ -44,7 +44,8 @@ NON_PHYSICS = {("numerics", "checkpoint_every_s")}
 #: options added after run files existed, with the value that reproduces the older runs: left out of
 #: the hash while they hold it, so adding an option does not orphan every finished run
 ADDED_LATER = {("numerics", "body_density"): "continuity", ("numerics", "outflow_density"): "frozen",
-               ("numerics", "shifting"): "none", ("numerics", "shift_coef"): 16.0}
+               ("numerics", "shifting"): "none", ("numerics", "shift_coef"): 16.0,
+               ("numerics", "surface_clearance"): 0.0}
 
 #: units of the run.SERIES variables (nondimensional: D = U = rho0 = 1); '1' where dimensionless
 UNITS = {

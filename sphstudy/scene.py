@@ -8,7 +8,9 @@ The fluid fills a square lattice of spacing dx (points at cell centres).  The cy
 equally spaced particles (alternate rings staggered by half a spacing); each ring particle holds
 the mass of its share of the annulus [r_k - dx/2, r_k + dx/2], so the rings' total area equals the
 annulus area exactly and the outer edge of the discrete body lies at R.  Fluid lattice points
-closer than R to the centre are removed, so the fluid represents the region r >= R on average.
+closer than R to the centre are removed, so the fluid represents the region r >= R on average;
+``numerics.surface_clearance`` (in dx, default 0) removes those closer than R + clearance dx too,
+so that no fluid point starts almost on the surface, half a spacing from the outer ring.
 """
 from __future__ import annotations
 
@@ -68,7 +70,8 @@ def cylinder_scene(case: Case, spare: float = 0.25) -> CylinderScene:
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
     lattice = np.column_stack([gx.ravel(), gy.ravel()])
     cx, cy = case.center
-    outside = np.hypot(lattice[:, 0] - cx, lattice[:, 1] - cy) >= case.radius
+    clearance = float(case.numerics.get("surface_clearance", 0.0)) * dx
+    outside = np.hypot(lattice[:, 0] - cx, lattice[:, 1] - cy) >= case.radius + clearance
     hole_area = (len(lattice) - np.count_nonzero(outside)) * dx * dx
     lattice = lattice[outside]
     b = case.buffer_width

@@ -37,6 +37,21 @@ def test_scene_geometry():
     assert scene.x_in >= case.support and case.length - scene.x_out >= case.support
 
 
+def test_surface_clearance_keeps_fluid_off_the_surface():
+    """At D/dx 45 the lattice puts 8 fluid points within 0.01 dx of the surface; a clearance of 0.25 dx
+    removes exactly the points closer than that and no others."""
+    gaps = {}
+    for clearance in (0.0, 0.25):
+        case = derive(dict(TINY, resolution=45, numerics=dict(surface_clearance=clearance)))
+        p = cylinder_scene(case).particles
+        fluid = p.kind[: p.n] == FLUID
+        gaps[clearance] = np.sort((np.hypot(*(p.pos[: p.n][fluid] - np.array(case.center)).T) - case.radius) / case.dx)
+    assert np.count_nonzero(gaps[0.0] < 0.01) == 8
+    assert gaps[0.25].min() >= 0.25
+    kept = gaps[0.0][gaps[0.0] >= 0.25]
+    assert np.array_equal(kept, gaps[0.25])
+
+
 def test_tiny_run_is_sane(tiny_run):
     case, result = tiny_run
     s = result.series
