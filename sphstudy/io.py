@@ -57,6 +57,9 @@ UNITS = {
 
 #: t* width of the window over which summary() averages an unstable run's Cd before it failed
 BEFORE_FAIL_WINDOW = 4.0
+#: t* of the impulsive start's transient (Cd 2.6-2.8 and the density error's first peak of ~0.1 fall
+#: in it); a before-failure window reaching into it says nothing about the flow, so it gets NaN
+START_UP = 2.0
 
 #: per-run scalar attributes that summary() and collect() read
 STEADY_KEYS = ("cd", "cd_uncertainty", "strouhal", "cl_amplitude")
@@ -449,7 +452,8 @@ def summary(ds):
     The means are over the run's steady window (the last ``steady.window`` of t* when the steady
     rule did not hold); Cd and its parts are NaN for unstable runs, Strouhal NaN without shedding.
     For unstable runs ``cd_before_fail`` / ``cd_viscous_before_fail`` hold the means over
-    BEFORE_FAIL_WINDOW t* ending 1 t* before the failure (NaN for finished runs, or when the run failed too early).
+    BEFORE_FAIL_WINDOW t* ending 1 t* before the failure (NaN for finished runs, and when that window
+    would reach back into the first START_UP t* of the impulsive start).
     """
     import pandas as pd
 
@@ -482,7 +486,8 @@ def summary(ds):
         # last t* is left out, where the instability already shows in the force)
         w = BEFORE_FAIL_WINDOW
         t_fail = float(r["t_fail"].values)
-        before = (t > t_fail - 1.0 - w) & (t <= t_fail - 1.0) if not ok and math.isfinite(t_fail) else t < -1
+        after_start = math.isfinite(t_fail) and t_fail - 1.0 - w >= START_UP
+        before = (t > t_fail - 1.0 - w) & (t <= t_fail - 1.0) if not ok and after_start else t < -1
         for key in ("cd", "cd_viscous"):
             row[f"{key}_before_fail"] = float(np.mean(r[key].values[:n][before])) if before.any() else math.nan
         for key in ("status", "reason", "stop_rule"):

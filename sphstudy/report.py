@@ -563,16 +563,22 @@ COMMON_WINDOW = (8.0, 14.0)
 
 def window_means(ds, run_id, window=COMMON_WINDOW) -> dict:
     """Cd, its viscous part and the largest density error of one run over ``window`` (NaN where the
-    run did not reach the window's end)."""
+    run did not reach the window's end), and the change of the fluid count from the start to the end
+    of the run (the outlet lets mass drift, which the density bound also sees)."""
     t, cd = _series(ds, run_id, "cd")
     _, cdv = _series(ds, run_id, "cd_viscous")
     _, err = _series(ds, run_id, "max_density_error")
+    _, count = _series(ds, run_id, "n_fluid")
+    uniform = _series(ds, run_id, "cd_pressure_uniform")[1] if "cd_pressure_uniform" in ds else np.full(len(t), np.nan)
     inside = (t >= window[0]) & (t <= window[1])
     reached = bool(len(t)) and float(np.nanmax(t)) >= window[1] - 1e-9
+    drift = 100.0 * (count[-1] - count[0]) / count[0] if len(count) and count[0] else math.nan
     if not (reached and inside.any()):
-        return {"cd_window": math.nan, "cd_viscous_window": math.nan, "max_density_error_window": math.nan}
+        return {"cd_window": math.nan, "cd_viscous_window": math.nan, "max_density_error_window": math.nan,
+                "cd_pressure_uniform_window": math.nan, "fluid_count_change_%": drift}
     return {"cd_window": float(np.mean(cd[inside])), "cd_viscous_window": float(np.mean(cdv[inside])),
-            "max_density_error_window": float(np.nanmax(err[inside]))}
+            "max_density_error_window": float(np.nanmax(err[inside])),
+            "cd_pressure_uniform_window": float(np.mean(uniform[inside])), "fluid_count_change_%": drift}
 
 
 def richardson(resolutions, values, order_range=(0.5, 6.0)) -> tuple[float, float]:
@@ -613,36 +619,43 @@ def _how_it_ended(r) -> str:
 
 
 def convergence_frame(df):
-    """One row per (formula, resolution) with the change from the next coarser rung, and one row per
-    formula with the observed order and the extrapolated window Cd (``richardson``)."""
+    """One row per (formula, surface clearance, resolution) with the change from the next coarser rung
+    of the same formula and clearance, and one row per (formula, clearance) with the observed order and
+    the extrapolated window Cd (``richardson``)."""
     import pandas as pd
 
     paper = reference_table("paper_values").query("item == 'table1'").set_index("viscosity")
+    if "surface_clearance" not in df:
+        df = df.assign(surface_clearance=0.0)
     rows, extrapolated = [], []
     for visc in ("morris", "shao_lo", "takeda", "incompressible"):
-        g = df[df.viscosity == visc].sort_values("resolution")
         p_cd, p_cdv = float(paper.loc[visc, "cd_total"]), float(paper.loc[visc, "cd_viscous"])
-        previous = math.nan
-        for _, r in g.iterrows():
-            rows.append({"viscosity": visc, "resolution": int(r.resolution), "cd_window": r.cd_window,
-                         "change_from_coarser_%": _rel(r.cd_window, previous),
-                         "cd_window_vs_paper_%": _rel(r.cd_window, p_cd),
-                         "cd_viscous_window": r.cd_viscous_window,
-                         "cd_viscous_window_vs_paper_%": _rel(r.cd_viscous_window, p_cdv),
-                         "max_density_error_window": r.max_density_error_window,
-                         "cd_steady": r.cd, "cd_before_fail": r.cd_before_fail, "cd_paper": p_cd,
-                         "cd_viscous_paper": p_cdv, "status": r.status,
-                         "ended": _how_it_ended(r),
-                         "t_stop": r.t_stop, "wall_s": r.wall_s})
-            previous = r.cd_window
-        order, cd_inf = richardson(g.resolution, g.cd_window)
-        order_v, cdv_inf = richardson(g.resolution, g.cd_viscous_window)
-        extrapolated.append({"viscosity": visc, "ladder": " ".join(str(int(v)) for v in g.resolution),
-                             "cd_window_ladder": " ".join(f"{v:.3f}" for v in g.cd_window),
-                             "observed_order": order, "cd_extrapolated": cd_inf, "cd_paper": p_cd,
-                             "cd_extrapolated_vs_paper_%": _rel(cd_inf, p_cd),
-                             "viscous_order": order_v, "cd_viscous_extrapolated": cdv_inf,
-                             "cd_viscous_paper": p_cdv, "cd_viscous_extrapolated_vs_paper_%": _rel(cdv_inf, p_cdv)})
+        of_formula = df[df.viscosity == visc]
+        for clearance in sorted(set(of_formula.surface_clearance)) or [0.0]:
+            g = of_formula[of_formula.surface_clearance == clearance].sort_values("resolution")
+            previous = math.nan
+            for _, r in g.iterrows():
+                rows.append({"viscosity": visc, "surface_clearance": clearance, "resolution": int(r.resolution),
+                             "cd_window": r.cd_window, "change_from_coarser_%": _rel(r.cd_window, previous),
+                             "cd_window_vs_paper_%": _rel(r.cd_window, p_cd),
+                             "cd_viscous_window": r.cd_viscous_window,
+                             "cd_viscous_window_vs_paper_%": _rel(r.cd_viscous_window, p_cdv),
+                             "cd_pressure_uniform_window": r.get("cd_pressure_uniform_window", math.nan),
+                             "max_density_error_window": r.max_density_error_window,
+                             "fluid_count_change_%": r["fluid_count_change_%"], "cd_steady": r.cd,
+                             "cd_before_fail": r.cd_before_fail, "cd_paper": p_cd, "cd_viscous_paper": p_cdv,
+                             "status": r.status, "ended": _how_it_ended(r), "t_stop": r.t_stop, "wall_s": r.wall_s})
+                previous = r.cd_window
+            order, cd_inf = richardson(g.resolution, g.cd_window)
+            order_v, cdv_inf = richardson(g.resolution, g.cd_viscous_window)
+            extrapolated.append({"viscosity": visc, "surface_clearance": clearance,
+                                 "ladder": " ".join(str(int(v)) for v in g.resolution),
+                                 "cd_window_ladder": " ".join(f"{v:.3f}" for v in g.cd_window),
+                                 "observed_order": order, "cd_extrapolated": cd_inf, "cd_paper": p_cd,
+                                 "cd_extrapolated_vs_paper_%": _rel(cd_inf, p_cd),
+                                 "viscous_order": order_v, "cd_viscous_extrapolated": cdv_inf,
+                                 "cd_viscous_paper": p_cdv,
+                                 "cd_viscous_extrapolated_vs_paper_%": _rel(cdv_inf, p_cdv)})
     return pd.DataFrame(rows), pd.DataFrame(extrapolated)
 
 
@@ -651,7 +664,8 @@ def table1_convergence(fidelity, root, out, window=COMMON_WINDOW):
     per refinement, the Richardson-extrapolated value, and a figure of both against the paper's."""
     ds, df = study_frame(["viscosity_resolution"], fidelity, root)
     extra = [window_means(ds, r, window) for r in df.run] if len(df) else []
-    for key in ("cd_window", "cd_viscous_window", "max_density_error_window"):
+    for key in ("cd_window", "cd_viscous_window", "max_density_error_window", "cd_pressure_uniform_window",
+                "fluid_count_change_%"):
         df[key] = [e[key] for e in extra] if extra else []
     rows, extrapolated = convergence_frame(df)
     note = (_fidelity_note("viscosity_resolution", fidelity)
@@ -666,16 +680,20 @@ def table1_convergence(fidelity, root, out, window=COMMON_WINDOW):
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     for i, visc in enumerate(("morris", "shao_lo", "takeda", "incompressible")):
-        g = rows[rows.viscosity == visc]
         color = f"C{i}"
-        for ax, key, paper_key in ((axes[0], "cd_window", "cd_paper"), (axes[1], "cd_viscous_window",
-                                                                        "cd_viscous_paper")):
-            ax.plot(g.resolution, g[key], "-", color=color, lw=1)
-            ok = g.status == "ok"
-            ax.plot(g.resolution[ok], g[key][ok], "o", color=color, label=f"{visc}")
-            ax.plot(g.resolution[~ok], g[key][~ok], "o", mfc="none", color=color)
-            if len(g):
-                ax.axhline(float(g[paper_key].iloc[0]), color=color, ls="--", lw=0.8)
+        of_formula = rows[rows.viscosity == visc]
+        for clearance, g in of_formula.groupby("surface_clearance"):
+            label = visc + (f", clearance {clearance:g} dx" if clearance else "")
+            style = "-" if clearance == 0 else ":"
+            for ax, key in ((axes[0], "cd_window"), (axes[1], "cd_viscous_window")):
+                ax.plot(g.resolution, g[key], style, color=color, lw=1)
+                ok = (g.status == "ok").to_numpy()
+                ax.plot(g.resolution[ok], g[key][ok], "o", color=color, label=label)
+                ax.plot(g.resolution[~ok], g[key][~ok], "o", mfc="none", color=color,
+                        label=None if ok.any() else label)
+        if len(of_formula):
+            axes[0].axhline(float(of_formula.cd_paper.iloc[0]), color=color, ls="--", lw=0.8)
+            axes[1].axhline(float(of_formula.cd_viscous_paper.iloc[0]), color=color, ls="--", lw=0.8)
     for ax, title in zip(axes, ("total Cd", "viscous Cd"), strict=True):
         ax.set_xlabel("D/dx")
         ax.set_ylabel(f"{title}, mean over t* {window[0]:g}-{window[1]:g}")

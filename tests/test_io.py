@@ -136,6 +136,21 @@ def test_collect_and_summary_use_the_steady_window(tmp_path, capsys):
                                             "strouhal", "status", "reason", "t_stop", "wall_s", "particle_steps"}
 
 
+def test_no_cd_before_a_failure_inside_the_start_up(tmp_path):
+    """A run that fails at t* 3 has no 4 t* of flow before it: its before-failure Cd is NaN, not the
+    impulsive start's transient; one failing at t* 8 gets the mean over t* 3-7."""
+    for t_fail in (3.0, 8.0):
+        t = np.arange(0, t_fail + 1e-9, 0.05)
+        case = derive(dict(TINY, re=20.0 + t_fail))
+        io.write_run(tmp_path / "runs" / io.config_hash(case.config), case,
+                     _fake_result(2.0 + np.exp(-t), 0.5 + 0 * t, t, "unstable"))
+    df = sphstudy.summary(io.collect(tmp_path / "runs")[0]).set_index("re")
+    assert math.isnan(df.loc[23.0, "cd_before_fail"])
+    t = np.arange(0, 8.0 + 1e-9, 0.05)
+    before = (t > 3.0) & (t <= 7.0)
+    assert df.loc[28.0, "cd_before_fail"] == pytest.approx((2.5 + np.exp(-t))[before].mean(), rel=1e-12)
+
+
 def test_option_added_later_keeps_old_hashes_at_its_legacy_value(monkeypatch):
     """A new option at the value that reproduces older runs must leave their hash unchanged."""
     cfg = validate(TINY)
