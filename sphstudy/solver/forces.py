@@ -8,11 +8,14 @@ pressure term for a BOUNDARY particle b and its FLUID neighbours f:
 A uniform pressure exerts no net force on a closed body, but the discrete sum does not vanish
 unless the fluid sits symmetrically around the body: Eq. (2) is not zeroth-order consistent
 (Monaghan 2005).  With the background-pressure EOS, Eq. (5), every pressure carries P0 = beta Cs^2
-rho0, which is 14 times the dynamic pressure rho0 U^2 / 2 at the paper's beta 0.07 and Cs 10 U, so
-the P0 part of the sum is a discretisation error that the flow's disorder around the body sets, not
-the resolution.  ``uniform_pressure_accel`` evaluates that part, the same sum with both pressures
-replaced by the rest pressure P(rho0), so the run can record it beside Cd (series
-``cd_pressure_uniform``); the motion is not changed.
+rho0, 14 times the dynamic pressure rho0 U^2 / 2 at the paper's beta 0.07 and Cs 10 U, so a small
+front-back asymmetry of the wall layer carries a large part of the pressure drag.
+``uniform_pressure_accel`` evaluates that part: the same sum with both pressures replaced by the
+rest pressure P(rho0).  The run records it beside Cd (series ``cd_pressure_uniform``) as a
+diagnostic of the wall layer; it is not subtracted, because the total is what the fluid's momentum
+balance gives (the pair terms are antisymmetric), and the motion is not changed.  Measured on the
+base case at D/dx 12: -0.03 at t* 2-4, -0.77 at t* 20-30 with the paper's wall, within +-0.04 with
+``body_density=fluid_average``.
 """
 from __future__ import annotations
 
