@@ -618,24 +618,39 @@ def _how_it_ended(r) -> str:
     return "t_end" if str(r.stop_rule).startswith("t_end") else f"steady at t* {r.t_stop:.1f}"
 
 
+def method_variant(row) -> str:
+    """'paper', or the options added later (io.ADDED_LATER) that this run sets away from the paper's
+    method, e.g. 'surface_clearance=0.25'."""
+    from .io import ADDED_LATER
+
+    changed = []
+    for (_, key), legacy in ADDED_LATER.items():
+        value = row.get(key, legacy)
+        if value is None or (isinstance(value, float) and math.isnan(value)):
+            continue
+        if value != legacy and not (isinstance(legacy, float) and math.isclose(float(value), legacy)):
+            changed.append(f"{key}={value:g}" if isinstance(value, float) else f"{key}={value}")
+    return ", ".join(changed) or "paper"
+
+
 def convergence_frame(df):
-    """One row per (formula, surface clearance, resolution) with the change from the next coarser rung
-    of the same formula and clearance, and one row per (formula, clearance) with the observed order and
-    the extrapolated window Cd (``richardson``)."""
+    """One row per (formula, method variant, resolution) with the change from the next coarser rung of
+    the same formula and variant, and one row per (formula, variant) with the observed order and the
+    extrapolated window Cd (``richardson``)."""
     import pandas as pd
 
     paper = reference_table("paper_values").query("item == 'table1'").set_index("viscosity")
-    if "surface_clearance" not in df:
-        df = df.assign(surface_clearance=0.0)
+    df = df.assign(variant=[method_variant(r) for _, r in df.iterrows()] if len(df) else [])
     rows, extrapolated = [], []
     for visc in ("morris", "shao_lo", "takeda", "incompressible"):
         p_cd, p_cdv = float(paper.loc[visc, "cd_total"]), float(paper.loc[visc, "cd_viscous"])
         of_formula = df[df.viscosity == visc]
-        for clearance in sorted(set(of_formula.surface_clearance)) or [0.0]:
-            g = of_formula[of_formula.surface_clearance == clearance].sort_values("resolution")
+        variants = sorted(set(of_formula.variant), key=lambda v: (v != "paper", v)) or ["paper"]
+        for variant in variants:
+            g = of_formula[of_formula.variant == variant].sort_values("resolution")
             previous = math.nan
             for _, r in g.iterrows():
-                rows.append({"viscosity": visc, "surface_clearance": clearance, "resolution": int(r.resolution),
+                rows.append({"viscosity": visc, "variant": variant, "resolution": int(r.resolution),
                              "cd_window": r.cd_window, "change_from_coarser_%": _rel(r.cd_window, previous),
                              "cd_window_vs_paper_%": _rel(r.cd_window, p_cd),
                              "cd_viscous_window": r.cd_viscous_window,
@@ -648,7 +663,7 @@ def convergence_frame(df):
                 previous = r.cd_window
             order, cd_inf = richardson(g.resolution, g.cd_window)
             order_v, cdv_inf = richardson(g.resolution, g.cd_viscous_window)
-            extrapolated.append({"viscosity": visc, "surface_clearance": clearance,
+            extrapolated.append({"viscosity": visc, "variant": variant,
                                  "ladder": " ".join(str(int(v)) for v in g.resolution),
                                  "cd_window_ladder": " ".join(f"{v:.3f}" for v in g.cd_window),
                                  "observed_order": order, "cd_extrapolated": cd_inf, "cd_paper": p_cd,
@@ -682,9 +697,9 @@ def table1_convergence(fidelity, root, out, window=COMMON_WINDOW):
     for i, visc in enumerate(("morris", "shao_lo", "takeda", "incompressible")):
         color = f"C{i}"
         of_formula = rows[rows.viscosity == visc]
-        for clearance, g in of_formula.groupby("surface_clearance"):
-            label = visc + (f", clearance {clearance:g} dx" if clearance else "")
-            style = "-" if clearance == 0 else ":"
+        for k, (variant, g) in enumerate(of_formula.groupby("variant", sort=False)):
+            label = visc + ("" if variant == "paper" else f", {variant}")
+            style = ("-", ":", "--", "-.")[k % 4]
             for ax, key in ((axes[0], "cd_window"), (axes[1], "cd_viscous_window")):
                 ax.plot(g.resolution, g[key], style, color=color, lw=1)
                 ok = (g.status == "ok").to_numpy()

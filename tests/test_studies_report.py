@@ -144,3 +144,12 @@ def test_convergence_frame_compares_each_rung_with_the_coarser_one():
     row = extrapolated.set_index("viscosity").loc["takeda"]
     assert row.ladder == "20 30 45" and 1.6 < row.cd_extrapolated < 1.76  # 1.90, 1.80, 1.76 converge from above
     assert math.isnan(extrapolated.set_index("viscosity").loc["morris", "cd_extrapolated"])  # no rungs
+
+
+def test_method_variant_names_the_options_away_from_the_paper():
+    paper_row = {"body_density": "continuity", "outflow_density": "frozen", "shifting": "none", "shift_coef": 16.0,
+                 "surface_clearance": 0.0}
+    assert report.method_variant(paper_row) == "paper"
+    assert report.method_variant(dict(paper_row, surface_clearance=0.25)) == "surface_clearance=0.25"
+    assert report.method_variant(dict(paper_row, body_density="fluid_average", outflow_density="rho0")) == (
+        "body_density=fluid_average, outflow_density=rho0")
