@@ -18,8 +18,9 @@ quick: every formula at D/dx 8, 12, 16 and t_end 30.
 """
 from sphstudy.studies import PAPER_BASE, Study
 
-#: the scene option that keeps fluid lattice points 0.25 dx off the surface (sphstudy.scene)
-CLEARANCE = dict(numerics=dict(surface_clearance=0.25))
+#: the scene option that keeps fluid lattice points 0.25 dx off the surface (sphstudy.scene), run to the
+#: window's end only
+CLEARANCE = dict(numerics=dict(surface_clearance=0.25), t_end=16.0)
 #: the wall whose density follows the fluid (sphstudy.solver.filters), run to the window's end only
 FLUID_AVERAGE_WALL = dict(numerics=dict(body_density="fluid_average"), t_end=16.0)
 
