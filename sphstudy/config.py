@@ -28,6 +28,10 @@ class ConfigError(ValueError):
         super().__init__(f"{parameter}={value!r} is not allowed: {allowed}")
 
 
+#: how the force history is sampled (Numerics.force_sampling)
+FORCE_SAMPLING = ("interval_mean", "instant")
+
+
 @dataclass
 class Numerics:
     """Numerical choices the paper leaves open (DESIGN.md), each a parameter."""
@@ -74,6 +78,12 @@ class Numerics:
     # 8 points within 0.01 dx of it at D/dx 45, where Takeda and incompressible ended on the density bound
     # at t* 3.0 and 3.5, the worst particles being those points pushed 0.35 dx into the body
     surface_clearance: float = 0.0
+    # how a sample of the force history is taken: "interval_mean" averages the force over the steps since
+    # the last sample (weighted by dt); "instant" takes the force of the last step (sessions 1-3).  The
+    # force oscillates with the inflow's column period dx/U, and at D/dx 20 that period equals
+    # sample_every (0.05 t*), so instant samples saw one phase only: Cd 2.167 against 1.908 for the
+    # time average over t* 4-8 (Morris, Re 60).  D/dx 10, 40, 60 and 80 alias the same way.
+    force_sampling: str = "interval_mean"
     sample_every: float = 0.05  # t* between two samples of the force history
     checkpoint_every_s: float = 60.0  # wall seconds between two checkpoints
     snapshot_times: list = field(default_factory=list)  # t* at which to keep a field snapshot
@@ -314,6 +324,8 @@ def validate(cfg) -> dict:
         raise ConfigError("numerics.body_density", numerics["body_density"], f"one of {', '.join(BODY_DENSITY)}")
     if numerics["shifting"] not in SHIFTS:
         raise ConfigError("numerics.shifting", numerics["shifting"], f"one of {', '.join(SHIFTS)}")
+    if numerics["force_sampling"] not in FORCE_SAMPLING:
+        raise ConfigError("numerics.force_sampling", numerics["force_sampling"], f"one of {', '.join(FORCE_SAMPLING)}")
     if numerics["outflow_density"] not in OUTFLOW_DENSITY:
         raise ConfigError("numerics.outflow_density", numerics["outflow_density"],
                           f"one of {', '.join(OUTFLOW_DENSITY)}")

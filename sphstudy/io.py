@@ -45,7 +45,7 @@ NON_PHYSICS = {("numerics", "checkpoint_every_s")}
 #: the hash while they hold it, so adding an option does not orphan every finished run
 ADDED_LATER = {("numerics", "body_density"): "continuity", ("numerics", "outflow_density"): "frozen",
                ("numerics", "shifting"): "none", ("numerics", "shift_coef"): 16.0,
-               ("numerics", "surface_clearance"): 0.0}
+               ("numerics", "surface_clearance"): 0.0, ("numerics", "force_sampling"): "instant"}
 
 #: units of the run.SERIES variables (nondimensional: D = U = rho0 = 1); '1' where dimensionless
 UNITS = {

@@ -189,6 +189,9 @@ class CylinderRun:
         self.dt_first = 0.0
         self.particle_steps = 0
         self.snapshots = []
+        # sum of dt * (Fx_p, Fy_p, Fx_v, Fy_v, Fx_uniform) and of dt since the last sample
+        self.force_sum = np.zeros(6)
+        self.interval_mean = case.numerics.get("force_sampling", "instant") == "interval_mean"
         self.wall_before = 0.0  # wall seconds of earlier segments of a resumed run
         self.segment_start = time.perf_counter()
 
@@ -206,6 +209,7 @@ class CylinderRun:
         for key, values in self.series.items():
             d["series_" + key] = np.asarray(values, dtype=float)
         d["wall_seconds"] = np.array(self.wall_seconds())
+        d["force_sum"] = self.force_sum.copy()
         d["snapshot_count"] = np.array(len(self.snapshots))
         for i, snap in enumerate(self.snapshots):
             for key, value in snap.items():
@@ -239,6 +243,8 @@ class CylinderRun:
             # a checkpoint written before a series existed gets NaN for its past samples
             length = len(d["series_t"])
             self.series = {k: list(d["series_" + k]) if "series_" + k in d else [math.nan] * length for k in SERIES}
+            if "force_sum" in d:
+                self.force_sum[:] = d["force_sum"]
             if "wall_seconds" in d:
                 self.wall_before = float(d["wall_seconds"])
                 self.segment_start = time.perf_counter()
@@ -251,6 +257,11 @@ class CylinderRun:
         """One solver step plus the buffer role changes."""
         p, s, sc = self.scene.particles, self.solver, self.scene
         s.step()
+        if self.interval_mean:
+            # the step's force is that of its right-hand side, at the start of the step
+            self.force_sum[:4] += s.dt * np.asarray(s.body_force())
+            self.force_sum[4] += s.dt * s.body_force_uniform()[0]
+            self.force_sum[5] += s.dt
         if self.dt_first == 0.0:
             self.dt_first = s.dt
         self.particle_steps += p.n
@@ -279,11 +290,17 @@ class CylinderRun:
         p.n = m
 
     def sample(self) -> None:
-        """Record the force on the cylinder (paper Section 2.4.1) and the diagnostics."""
+        """Record the force on the cylinder (paper Section 2.4.1) and the diagnostics: the force as its
+        dt-weighted mean over the steps since the last sample (numerics.force_sampling interval_mean),
+        or that of the last step (instant); the other diagnostics at this instant."""
         c, p, s = self.case, self.scene.particles, self.solver
         n = p.n
-        fpx, fpy, fvx, fvy = s.body_force()
-        f0x, _ = s.body_force_uniform()
+        if self.interval_mean and self.force_sum[5] > 0.0:
+            fpx, fpy, fvx, fvy, f0x = self.force_sum[:5] / self.force_sum[5]
+            self.force_sum[:] = 0.0
+        else:
+            fpx, fpy, fvx, fvy = s.body_force()
+            f0x, _ = s.body_force_uniform()
         q = 0.5 * c.rho0 * c.velocity**2 * c.diameter
         fluid = p.kind[:n] == FLUID
         rho = p.rho[:n][fluid]

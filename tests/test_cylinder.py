@@ -156,3 +156,43 @@ def test_steady_windows_start_after_t_min():
     for t_end, found in ((21.9, False), (22.1, True)):
         t = np.arange(0, t_end, 0.05)
         assert (steady_state(t, np.full_like(t, 1.5), np.zeros_like(t), rule) is not None) == found
+
+
+def test_force_sample_is_the_dt_weighted_mean_since_the_last_sample():
+    """numerics.force_sampling: interval_mean records the dt-weighted mean of the steps' forces since
+    the previous sample, instant the last step's (same motion in both)."""
+    from sphstudy.run import CylinderRun
+
+    runs = {mode: CylinderRun(derive(dict(TINY, resolution=8, side=5.0, numerics=dict(force_sampling=mode))))
+            for mode in ("interval_mean", "instant")}
+    forces, dts = [], []
+    for _ in range(7):
+        for run in runs.values():
+            run.advance()
+        s = runs["instant"].solver
+        forces.append(s.body_force()[0])
+        dts.append(s.dt)
+    for run in runs.values():
+        run.sample()
+    q = 0.5 * runs["instant"].case.rho0 * runs["instant"].case.velocity ** 2 * runs["instant"].case.diameter
+    assert runs["instant"].series["cd_pressure"][-1] == pytest.approx(forces[-1] / q, rel=1e-12)
+    assert runs["interval_mean"].series["cd_pressure"][-1] == pytest.approx(np.dot(forces, dts) / sum(dts) / q, rel=1e-10)
+    assert abs(forces[0] - forces[-1]) > 1e-6  # the steps' forces differ, so the two samples do too
+    np.testing.assert_array_equal(runs["instant"].scene.particles.pos, runs["interval_mean"].scene.particles.pos)
+
+
+def test_interval_mean_sampling_removes_the_inflow_alias():
+    """The force oscillates with the inflow's column period dx/U.  Sampled at exactly that period
+    (D/dx 10, sample_every 0.1) the instant samples see one phase; the interval mean agrees with
+    20-times finer instant sampling (measured: 3.68 instant, 2.37 interval mean, 2.38 fine)."""
+    base = dict(resolution=10, side=5.0, re=60.0, t_end=3.0, steady={"enabled": False},
+                numerics={"final_snapshot": False})
+    means = {}
+    for name, numerics in {"instant": dict(force_sampling="instant", sample_every=0.1),
+                           "interval_mean": dict(force_sampling="interval_mean", sample_every=0.1),
+                           "fine": dict(force_sampling="instant", sample_every=0.005)}.items():
+        result = run_case(derive(dict(base, numerics=dict(base["numerics"], **numerics))))
+        t, cd = np.array(result.series["t"]), np.array(result.series["cd"])
+        means[name] = cd[(t > 1.0) & (t <= 3.0)].mean()
+    assert means["interval_mean"] == pytest.approx(means["fine"], rel=0.02)
+    assert abs(means["instant"] - means["fine"]) > 0.1 * means["fine"]
