@@ -61,6 +61,38 @@ def ensure_runs(cases: list[dict], root: Path, progress: bool = True) -> list[st
 #: False (``--no-run``): build artefacts from the finished runs only, and say which are missing
 RUN_MISSING = True
 
+#: ``--set KEY=VALUE`` overrides applied to every case of every study (dotted keys reach nested
+#: groups, e.g. {"numerics": {"force_sampling": "instant"}}), so a study can be built under a variant
+OVERRIDES: dict = {}
+
+
+def parse_override(text: str) -> dict:
+    """'numerics.force_sampling=instant' -> {'numerics': {'force_sampling': 'instant'}} (the value read
+    as YAML, so numbers and booleans keep their type)."""
+    import yaml
+
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip():
+        raise ValueError(f"--set {text!r} is not KEY=VALUE")
+    out = parsed = {}
+    *parents, leaf = key.strip().split(".")
+    for name in parents:
+        out[name] = {}
+        out = out[name]
+    out[leaf] = yaml.safe_load(value)
+    return parsed
+
+
+def with_overrides(cfg: dict, overrides: dict) -> dict:
+    """``cfg`` with ``overrides`` merged in, nested groups merged key by key."""
+    merged = dict(cfg)
+    for key, value in overrides.items():
+        if isinstance(value, dict):
+            merged[key] = with_overrides(dict(merged.get(key) or {}), value)
+        else:
+            merged[key] = value
+    return merged
+
 
 def study_frame(study_names: list[str], fidelity: str, root: Path, run: bool | None = None):
     """(dataset, summary DataFrame) of the runs of the named studies, each row tagged with its study."""
@@ -73,7 +105,7 @@ def study_frame(study_names: list[str], fidelity: str, root: Path, run: bool | N
     studies = load_studies()
     wanted = {}
     for name in study_names:
-        cases = studies[name].cases(fidelity)
+        cases = [with_overrides(c, OVERRIDES) for c in studies[name].cases(fidelity)]
         hashes = ensure_runs(cases, root) if run else [io.config_hash(derive(c).config) for c in cases]
         missing = [h for h in hashes if not io.is_complete(io.run_dir(root, h) / io.RUN_FILE)]
         if missing:
@@ -754,9 +786,24 @@ def main(argv=None):
                     help="pareto only: comma-separated studies to include (default: all eight stages)")
     ap.add_argument("--no-run", action="store_true",
                     help="build from the finished runs only (list the missing ones) instead of running them")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a parameter in every case, e.g. --set numerics.force_sampling=instant")
     args = ap.parse_args(argv)
-    global RUN_MISSING
+    global RUN_MISSING, OVERRIDES
     RUN_MISSING = not args.no_run
+    try:
+        overrides = {}
+        for text in args.set:
+            overrides = with_overrides(overrides, parse_override(text))
+        from .config import validate
+
+        for study in load_studies().values():  # a bad override fails here, before any compute
+            for cfg in study.cases(args.fidelity if args.fidelity in FIDELITIES else "ci")[:1]:
+                validate(with_overrides(cfg, overrides))
+    except ValueError as exc:
+        print(f"sphstudy.report: {exc}", file=sys.stderr)
+        return 2
+    OVERRIDES = overrides
     studies = args.studies.split(",") if args.studies else None
     known = load_studies()
     for name in studies or []:

@@ -1,5 +1,6 @@
 """Every study at CI fidelity, and every report artefact built from those runs (so none of them rots)."""
 import math
+import re
 
 import pandas as pd
 import pytest
@@ -153,3 +154,22 @@ def test_method_variant_names_the_options_away_from_the_paper():
     assert report.method_variant(dict(paper_row, surface_clearance=0.25)) == "surface_clearance=0.25"
     assert report.method_variant(dict(paper_row, body_density="fluid_average", outflow_density="rho0")) == (
         "body_density=fluid_average, outflow_density=rho0")
+
+
+def test_set_overrides_every_case_and_bad_values_stop_first(tmp_path, capsys):
+    """--set builds a study under a variant: other run hashes, the same study; a bad value stops
+    before any compute and names the parameter."""
+    assert report.main(["table1", "--fidelity", "ci", "--root", str(tmp_path), "--no-run"]) == 0
+    plain = capsys.readouterr().out
+    assert report.main(["table1", "--fidelity", "ci", "--root", str(tmp_path), "--no-run",
+                        "--set", "numerics.force_sampling=instant"]) == 0
+    variant = capsys.readouterr().out
+    hashes = lambda text: set(re.findall(r"\b[0-9a-f]{12}\b", text))  # noqa: E731
+    assert hashes(plain) and hashes(plain).isdisjoint(hashes(variant))
+    assert report.main(["table1", "--fidelity", "ci", "--root", str(tmp_path), "--no-run",
+                        "--set", "numerics.force_sampling=sometimes"]) == 2
+    assert "numerics.force_sampling" in capsys.readouterr().err
+    assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())
+    assert report.with_overrides({"numerics": {"a": 1, "b": 2}}, report.parse_override("numerics.b=3")) == {
+        "numerics": {"a": 1, "b": 3}}
+    report.RUN_MISSING, report.OVERRIDES = True, {}
