@@ -259,8 +259,8 @@ class CylinderRun:
         s.step()
         if self.interval_mean:
             # the step's force is that of its right-hand side, at the start of the step
-            self.force_sum[:4] += s.dt * np.asarray(s.body_force())
-            self.force_sum[4] += s.dt * s.body_force_uniform()[0]
+            sums = s.body_sums()
+            self.force_sum[:5] += s.dt * sums[:5]
             self.force_sum[5] += s.dt
         if self.dt_first == 0.0:
             self.dt_first = s.dt

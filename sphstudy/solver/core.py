@@ -7,7 +7,7 @@ import numpy as np
 
 from ..registry import BOUNDARY, DEAD, EOS, FLUID, KERNELS, VISCOSITIES
 from .filters import BODY_DENSITY, FILTERS, boundary_fluid_average, kernel_sum_density
-from .forces import uniform_pressure_accel
+from .forces import body_force_sums, uniform_pressure_accel
 from .integrator import max_fluid_accel, time_step, verlet_update
 from .kernels import SUPPORT
 from .physics import pressure
@@ -280,19 +280,17 @@ class Solver:
     def body_force_uniform(self) -> tuple[float, float]:
         """The part of body_force's pressure force that the rest pressure P(rho0) (P0 for Eq. (5))
         exerts through the particle sums, (Fx, Fy) (sphstudy.solver.forces); zero for a fluid that sits
-        symmetrically around the body, and a discretisation error otherwise."""
-        n = self.p.n
-        sel = self.p.body[:n]
-        f = (self.p.mass[:n][sel][:, None] * self.acc_uniform[:n][sel]).sum(axis=0)
-        return float(f[0]), float(f[1])
+        symmetrically around the body."""
+        f = self.body_sums()
+        return float(f[4]), float(f[5])
 
     def body_force(self) -> tuple[float, float, float, float]:
         """Force on the body from the last right-hand side: sum over its particles of m a
         (paper Section 2.4.1), as (Fx_pressure, Fy_pressure, Fx_viscous, Fy_viscous)."""
-        n = self.p.n
-        sel = self.p.body[:n]
-        m = self.p.mass[:n][sel]
-        fp = (m[:, None] * self.acc_p[:n][sel]).sum(axis=0)
-        fv = (m[:, None] * self.acc_v[:n][sel]).sum(axis=0)
-        return float(fp[0]), float(fp[1]), float(fv[0]), float(fv[1])
+        f = self.body_sums()
+        return float(f[0]), float(f[1]), float(f[2]), float(f[3])
+
+    def body_sums(self) -> np.ndarray:
+        """(Fx_p, Fy_p, Fx_v, Fy_v, Fx_uniform, Fy_uniform) of the last right-hand side, in one pass."""
+        return body_force_sums(self.p.body, self.p.mass, self.acc_p, self.acc_v, self.acc_uniform, self.p.n)
 

@@ -20,6 +20,7 @@ base case at D/dx 12: -0.03 at t* 2-4, -0.77 at t* 20-30 with the paper's wall, 
 from __future__ import annotations
 
 import numba as nb
+import numpy as np
 
 from .filters import periodic_cell
 from .kernels import SIGMA, grad_factor
@@ -78,3 +79,21 @@ def uniform_pressure_accel(fields, skind, cell_start, cell_sorted, ncell, reach,
                     ay -= coef * ry
         acc_out[order[a], 0] = ax
         acc_out[order[a], 1] = ay
+
+
+@nb.njit(cache=True)
+def body_force_sums(body, mass, acc_p, acc_v, acc_uniform, n):
+    """(Fx_p, Fy_p, Fx_v, Fy_v, Fx_uniform, Fy_uniform): sum over the body's particles of m a for the
+    pressure, viscous and rest-pressure parts (paper Section 2.4.1); one pass, no temporary arrays,
+    because the interval-mean sampling asks for it every step."""
+    out = np.zeros(6)
+    for i in range(n):
+        if body[i]:
+            m = mass[i]
+            out[0] += m * acc_p[i, 0]
+            out[1] += m * acc_p[i, 1]
+            out[2] += m * acc_v[i, 0]
+            out[3] += m * acc_v[i, 1]
+            out[4] += m * acc_uniform[i, 0]
+            out[5] += m * acc_uniform[i, 1]
+    return out
