@@ -15,6 +15,9 @@ also run at D/dx 30 and 45 with those points removed (numerics.surface_clearance
 with the wall density that follows the fluid (numerics.body_density=fluid_average) at D/dx 12, 20, 30,
 to t* 16 only (the window's end): does the window Cd converge once the wall layer keeps its symmetry?
 quick: every formula at D/dx 8, 12, 16 and t_end 30.
+Measured (session 3, README "Table 1 against resolution"): Takeda's window Cd 1.782 / 1.852 / 1.882 at D/dx
+20 / 30 / 45 (the last with the clearance; D/dx 20 with the interval-mean force sampling), 9-10 % above the paper's
+1.73; all four formulas within 1 % of each other at D/dx 30.
 """
 from sphstudy.studies import PAPER_BASE, Study
 
