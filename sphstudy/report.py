@@ -26,7 +26,8 @@ ARTEFACTS = ("table1", "table2", "table3", "fig1", "fig4", "fig5", "fig6", "fig7
              "fig11", "fig12", "pareto", "stability", "boundary", "table1_convergence")
 FIGURE_STUDY = {"fig4": "kernel", "fig5": "alpha", "fig6": "viscosity", "fig7": "beta", "fig8": "lam",
                 "fig9": "domain", "fig10": "resolution", "boundary": "boundary"}
-ARTEFACT_STUDIES = {"table1": ["viscosity"], "table1_convergence": ["viscosity_resolution"], "table2": ["domain"], "table3": ["reynolds"], "fig1": [],
+ARTEFACT_STUDIES = {"table1": ["viscosity"], "table1_convergence": ["viscosity_resolution"], "table2": ["domain"],
+                    "table3": ["reynolds"], "fig1": [],
                     "fig11": ["reynolds"], "fig12": ["reynolds"], "stability": ["stability"],
                     "pareto": ["kernel", "alpha", "viscosity", "beta", "lam", "domain", "resolution", "reynolds",
                                "boundary"],
@@ -750,8 +751,8 @@ def table1_convergence(fidelity, root, out, window=COMMON_WINDOW):
     return paths
 
 
-BUILDERS = {"table1": table1, "table1_convergence": table1_convergence, "table2": table2, "table3": table3, "fig1": fig1, "fig11": fig11, "fig12": fig12,
-            "pareto": pareto, "stability": stability,
+BUILDERS = {"table1": table1, "table1_convergence": table1_convergence, "table2": table2, "table3": table3,
+            "fig1": fig1, "fig11": fig11, "fig12": fig12, "pareto": pareto, "stability": stability,
             **{k: (lambda name: (lambda f, r, o: cd_history_figure(name, f, r, o)))(k) for k in FIGURE_STUDY},
             "boundary": boundary}
 

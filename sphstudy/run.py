@@ -299,8 +299,7 @@ class CylinderRun:
             fpx, fpy, fvx, fvy, f0x = self.force_sum[:5] / self.force_sum[5]
             self.force_sum[:] = 0.0
         else:
-            fpx, fpy, fvx, fvy = s.body_force()
-            f0x, _ = s.body_force_uniform()
+            fpx, fpy, fvx, fvy, f0x, _ = s.body_sums()
         q = 0.5 * c.rho0 * c.velocity**2 * c.diameter
         fluid = p.kind[:n] == FLUID
         rho = p.rho[:n][fluid]

@@ -176,7 +176,8 @@ def test_force_sample_is_the_dt_weighted_mean_since_the_last_sample():
         run.sample()
     q = 0.5 * runs["instant"].case.rho0 * runs["instant"].case.velocity ** 2 * runs["instant"].case.diameter
     assert runs["instant"].series["cd_pressure"][-1] == pytest.approx(forces[-1] / q, rel=1e-12)
-    assert runs["interval_mean"].series["cd_pressure"][-1] == pytest.approx(np.dot(forces, dts) / sum(dts) / q, rel=1e-10)
+    expected = np.dot(forces, dts) / sum(dts) / q
+    assert runs["interval_mean"].series["cd_pressure"][-1] == pytest.approx(expected, rel=1e-10)
     assert abs(forces[0] - forces[-1]) > 1e-6  # the steps' forces differ, so the two samples do too
     np.testing.assert_array_equal(runs["instant"].scene.particles.pos, runs["interval_mean"].scene.particles.pos)
 

@@ -132,7 +132,8 @@ def test_richardson_recovers_a_known_limit_and_order():
 def test_convergence_frame_compares_each_rung_with_the_coarser_one():
     df = pd.DataFrame({"viscosity": ["takeda"] * 3, "resolution": [45, 20, 30],
                        "cd_window": [1.76, 1.90, 1.80], "cd_viscous_window": [0.50, 0.52, 0.51],
-                       "max_density_error_window": [0.05] * 3, "fluid_count_change_%": [-2.0] * 3, "cd": [math.nan] * 3, "cd_before_fail": [1.9] * 3,
+                       "max_density_error_window": [0.05] * 3, "fluid_count_change_%": [-2.0] * 3,
+                       "cd": [math.nan] * 3, "cd_before_fail": [1.9] * 3,
                        "status": ["unstable"] * 3, "reason": ["density: x"] * 3, "stop_rule": ["density"] * 3,
                        "t_fail": [21.0, 28.0, 21.0], "t_stop": [21.0, 28.0, 21.0], "wall_s": [1.0] * 3})
     rows, extrapolated = report.convergence_frame(df)

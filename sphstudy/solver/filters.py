@@ -39,6 +39,19 @@ def periodic_cell(j, n, length, periodic):
     return j - n, length, True
 
 
+@nb.njit(cache=True)
+def neighbour_cell(c, ox, oy, ncell, box_len, periodic):
+    """The cell at offset (ox, oy) from cell c of the grid, folded across periodic edges: (cell index,
+    x and y shifts added to a neighbour's coordinates, usable).  The walk over a particle's
+    neighbourhood that the filter, the shift and the body-force sums share."""
+    nx, ny = ncell[0], ncell[1]
+    cy = c // nx
+    cx = c - cy * nx
+    jy, sy, ok_y = periodic_cell(cy + oy, ny, box_len[1], periodic[1])
+    jx, sx, ok_x = periodic_cell(cx + ox, nx, box_len[0], periodic[0])
+    return jy * nx + jx, sx, sy, ok_x and ok_y
+
+
 @nb.njit(cache=True, parallel=True)
 def kernel_sum_density(fields, skind, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h,
                        support, order, rho_out, normalise=True, target_kind=FLUID, source_kind=-1):
@@ -49,7 +62,6 @@ def kernel_sum_density(fields, skind, cell_start, cell_sorted, ncell, reach, per
     normalised target with no source in its support keeps its density.  ``fields``/``skind`` are the
     cell-ordered arrays of gather_sorted."""
     n = fields.shape[0]
-    nx, ny = ncell[0], ncell[1]
     inv_h = 1.0 / h
     sigma = SIGMA[kernel_code, 1] * inv_h * inv_h
     support2 = support * support
@@ -59,19 +71,13 @@ def kernel_sum_density(fields, skind, cell_start, cell_sorted, ncell, reach, per
         xa = fields[a, X]
         ya = fields[a, Y]
         c = cell_sorted[a]
-        cy = c // nx
-        cx = c - cy * nx
         num = 0.0
         den = 0.0
         for oy in range(-reach, reach + 1):
-            jy, sy, ok_y = periodic_cell(cy + oy, ny, box_len[1], periodic[1])
-            if not ok_y:
-                continue
             for ox in range(-reach, reach + 1):
-                jx, sx, ok_x = periodic_cell(cx + ox, nx, box_len[0], periodic[0])
-                if not ok_x:
+                cell, sx, sy, usable = neighbour_cell(c, ox, oy, ncell, box_len, periodic)
+                if not usable:
                     continue
-                cell = jy * nx + jx
                 for b in range(cell_start[cell], cell_start[cell + 1]):
                     if source_kind >= 0 and skind[b] != source_kind:
                         continue

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .filters import periodic_cell
+from .filters import neighbour_cell
 from .kernels import SIGMA, grad_factor
 from .step import MASS, RHO, X, Y
 
@@ -40,7 +40,6 @@ def uniform_pressure_accel(fields, skind, cell_start, cell_sorted, ncell, reach,
     rho0 (P0 for Eq. (5)).  Serial: only the body's few hundred particles do work.
     """
     n = fields.shape[0]
-    nx, ny = ncell[0], ncell[1]
     inv_h = 1.0 / h
     norm_f = SIGMA[kernel_code, 1] * inv_h**4
     support2 = support * support
@@ -51,19 +50,13 @@ def uniform_pressure_accel(fields, skind, cell_start, cell_sorted, ncell, reach,
         ya = fields[a, Y]
         inv_rho_a2 = 1.0 / (fields[a, RHO] * fields[a, RHO])
         c = cell_sorted[a]
-        cy = c // nx
-        cx = c - cy * nx
         ax = 0.0
         ay = 0.0
         for oy in range(-reach, reach + 1):
-            jy, sy, ok_y = periodic_cell(cy + oy, ny, box_len[1], periodic[1])
-            if not ok_y:
-                continue
             for ox in range(-reach, reach + 1):
-                jx, sx, ok_x = periodic_cell(cx + ox, nx, box_len[0], periodic[0])
-                if not ok_x:
+                cell, sx, sy, usable = neighbour_cell(c, ox, oy, ncell, box_len, periodic)
+                if not usable:
                     continue
-                cell = jy * nx + jx
                 for b in range(cell_start[cell], cell_start[cell + 1]):
                     if skind[b] != FLUID:
                         continue

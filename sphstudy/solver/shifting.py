@@ -42,7 +42,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .filters import periodic_cell
+from .filters import neighbour_cell
 from .kernels import SIGMA, shape
 from .step import MASS, VOL, X, Y
 
@@ -61,7 +61,6 @@ def fickian_shift(fields, skind, cell_start, cell_sorted, ncell, reach, periodic
     4, is written out as products).
     ``fields``/``skind`` are the cell-ordered arrays of gather_sorted."""
     n = fields.shape[0]
-    nx, ny = ncell[0], ncell[1]
     inv_h = 1.0 / h
     sigma = SIGMA[kernel_code, 1] * inv_h * inv_h
     norm_f = sigma * inv_h * inv_h
@@ -74,20 +73,14 @@ def fickian_shift(fields, skind, cell_start, cell_sorted, ncell, reach, periodic
         w0 = sigma * shape(kernel_code, np.sqrt(fields[a, MASS] / rho0) * inv_h)[0]
         inv_w0 = 1.0 / w0 if w0 > 0.0 else 0.0
         c = cell_sorted[a]
-        cy = c // nx
-        cx = c - cy * nx
         sx_sum = 0.0
         sy_sum = 0.0
         near_open = False
         for oy in range(-reach, reach + 1):
-            jy, sy, ok_y = periodic_cell(cy + oy, ny, box_len[1], periodic[1])
-            if not ok_y:
-                continue
             for ox in range(-reach, reach + 1):
-                jx, sx, ok_x = periodic_cell(cx + ox, nx, box_len[0], periodic[0])
-                if not ok_x:
+                cell, sx, sy, usable = neighbour_cell(c, ox, oy, ncell, box_len, periodic)
+                if not usable:
                     continue
-                cell = jy * nx + jx
                 for b in range(cell_start[cell], cell_start[cell + 1]):
                     rx = xa - (fields[b, X] + sx)
                     ry = ya - (fields[b, Y] + sy)
