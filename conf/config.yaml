@@ -12,6 +12,9 @@ defaults:
   - kernel: quintic        # quadratic, cubic, wendland, quintic
   - viscosity: morris      # morris, shao_lo, takeda, incompressible
   - eos: background        # ideal_gas, linear, background
+  # the scheme bundle (sphstudy.schemes): paper | modern; it sets wall, open_boundary, density,
+  # integrator and start (plain top-level keys, each overridable after it: scheme=modern wall=paper)
+  - scheme: paper
   - override hydra/job_logging: stdout   # no log files; run.nc holds the resolved config
   - _self_
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field, fields
 
-from .registry import EOS, KERNELS, VISCOSITIES
+from .registry import EOS, KERNELS, SCHEME_SLOTS, VISCOSITIES
 from .solver.filters import BODY_DENSITY, FILTERS
 from .solver.kernels import SUPPORT
 from .solver.shifting import SHIFTS
@@ -85,6 +85,14 @@ class Numerics:
     # time average over t* 4-8 (Morris, Re 60).  D/dx 10, 40, 60 and 80 alias the same way.
     force_sampling: str = "interval_mean"
     sample_every: float = 0.05  # t* between two samples of the force history
+    # delta-SPH diffusion coefficient (density=delta): D_a += delta h Cs sum_b psi_ab . grad W_ab V_b
+    # (Molteni & Colagrossi 2009; 0.1 is the value of Antuono et al. 2010 and Fourtakas et al. 2019)
+    delta_coef: float = 0.1
+    # t* over which start=ramp brings the inflow from 0 to U
+    ramp_time: float = 1.0
+    # open_boundary=characteristic: the outlet's incoming characteristic relaxes toward P0 at the rate
+    # K = sigma Cs (1 - M^2) / L (Poinsot & Lele 1992; Rudy & Strikwerda 1980 recommend sigma ~ 0.27)
+    outlet_sigma: float = 0.25
     checkpoint_every_s: float = 60.0  # wall seconds between two checkpoints
     snapshot_times: list = field(default_factory=list)  # t* at which to keep a field snapshot
     final_snapshot: bool = True  # keep the fields at the end of the run (paper Fig. 12)
@@ -99,6 +107,9 @@ class Steady:
     window: float = 4.0  # t* window of the running mean of Cd
     tol: float = 0.005  # relative change of the running mean between two windows
     periods: int = 4  # where the lift oscillates: average Cd over this many whole shedding periods
+    # no stop while the lift amplitude grows: the amplitude of the smoothed Cl over the last window may be at
+    # most this factor times that of the window before (a wake still on its way to shedding is not steady)
+    lift_growth: float = 1.1
     cl_threshold: float = 0.02  # Cl amplitude above which the wake counts as shedding
     smooth: float = 1.0  # t* width of the running mean applied to Cl before looking for shedding
 
@@ -134,13 +145,21 @@ class RunConfig:
     re: float = 20.0
     t_end: float = 30.0  # in t* = t U / D
     backend: str = "numba"
+    # the scheme's pieces (sphstudy.registry.SCHEME_SLOTS; bundles in sphstudy.schemes): "paper" is the
+    # paper's method; scheme=modern sets all five, and each stays overridable
+    wall: str = "paper"
+    open_boundary: str = "paper"
+    density: str = "paper"
+    integrator: str = "paper"
+    start: str = "impulsive"
     numerics: Numerics = field(default_factory=Numerics)
     steady: Steady = field(default_factory=Steady)
     limits: Limits = field(default_factory=Limits)
 
 
 #: the parameters a study sweeps; they become coordinates of the study dataset
-SWEPT = ("kernel", "viscosity", "eos", "alpha", "beta", "lam", "domain", "side", "shift", "resolution", "re")
+SWEPT = ("kernel", "viscosity", "eos", "alpha", "beta", "lam", "domain", "side", "shift", "resolution", "re",
+         *SCHEME_SLOTS)
 
 
 @dataclass(frozen=True)
@@ -227,12 +246,13 @@ _RANGES = {
         "c_cfl": (float, 0.0, True, 1.0), "c_visc": (float, 0.0, True, 1.0), "c_force": (float, 0.0, True, 1.0),
         "density_filter_period": (int, 1, False, None), "sample_every": (float, 0.0, True, None),
         "checkpoint_every_s": (float, 0.0, True, None), "shift_coef": (float, 0.0, False, None),
-        "surface_clearance": (float, 0.0, False, 1.0),
+        "surface_clearance": (float, 0.0, False, 1.0), "delta_coef": (float, 0.0, False, 1.0),
+        "ramp_time": (float, 0.0, True, None), "outlet_sigma": (float, 0.0, False, None),
     },
     "steady": {
         "t_min": (float, 0.0, False, None), "window": (float, 0.0, True, None), "tol": (float, 0.0, True, 1.0),
         "periods": (int, 1, False, None), "cl_threshold": (float, 0.0, False, None),
-        "smooth": (float, 0.0, False, None),
+        "smooth": (float, 0.0, False, None), "lift_growth": (float, 1.0, False, None),
     },
     "limits": {
         "max_density_error": (float, 0.0, True, None), "penetration": (float, 0.0, True, None),
@@ -268,6 +288,13 @@ def validate(cfg) -> dict:
     for key, reg in (("kernel", KERNELS), ("viscosity", VISCOSITIES), ("eos", EOS)):
         if merged[key] not in reg.names:
             raise ConfigError(key, merged[key], f"one of {', '.join(reg.names)}")
+    for key, reg in SCHEME_SLOTS.items():
+        if merged[key] not in reg.names:
+            raise ConfigError(key, merged[key], f"one of {', '.join(reg.names)}")
+    if merged["wall"] == "adami" and merged["numerics"].get("body_density", "continuity") != "continuity":
+        raise ConfigError("numerics.body_density", merged["numerics"]["body_density"],
+                          "applies to wall=paper only (wall=adami sets the wall density from the fluid); "
+                          "use continuity")
     if merged["domain"] not in DOMAINS:
         raise ConfigError("domain", merged["domain"], f"one of {', '.join(DOMAINS)}")
     if merged["backend"] not in BACKENDS:

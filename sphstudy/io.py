@@ -45,7 +45,10 @@ NON_PHYSICS = {("numerics", "checkpoint_every_s")}
 #: the hash while they hold it, so adding an option does not orphan every finished run
 ADDED_LATER = {("numerics", "body_density"): "continuity", ("numerics", "outflow_density"): "frozen",
                ("numerics", "shifting"): "none", ("numerics", "shift_coef"): 16.0,
-               ("numerics", "surface_clearance"): 0.0, ("numerics", "force_sampling"): "instant"}
+               ("numerics", "surface_clearance"): 0.0, ("numerics", "force_sampling"): "instant",
+               (None, "wall"): "paper", (None, "open_boundary"): "paper", (None, "density"): "paper",
+               (None, "integrator"): "paper", (None, "start"): "impulsive", ("numerics", "delta_coef"): 0.1,
+               ("numerics", "ramp_time"): 1.0, ("numerics", "outlet_sigma"): 0.25, ("steady", "lift_growth"): 1.1}
 
 #: units of the run.SERIES variables (nondimensional: D = U = rho0 = 1); '1' where dimensionless
 UNITS = {
@@ -73,8 +76,9 @@ def physics_config(config: dict) -> dict:
         if isinstance(out.get(section), dict):
             out[section].pop(key, None)
     for (section, key), legacy in ADDED_LATER.items():
-        if isinstance(out.get(section), dict) and out[section].get(key, legacy) == legacy:
-            out[section].pop(key, None)
+        where = out if section is None else out.get(section)
+        if isinstance(where, dict) and where.get(key, legacy) == legacy:
+            where.pop(key, None)
     return out
 
 
@@ -407,7 +411,7 @@ def collect(root: Path):
     coords = {"run": names, "sample": np.arange(n_sample),
               "t": (("run", "sample"), t, {"long_name": "t* = t U / D", "units": "1"})}
     for key in SWEPT:
-        values = [ds[key].values.item() if key in ds.coords else None for _, ds in runs]
+        values = [ds[key].values.item() if key in ds.coords else ADDED_LATER.get((None, key)) for _, ds in runs]
         if all(isinstance(v, str) for v in values):
             coords[key] = ("run", np.array(values, dtype=object))
         elif all(isinstance(v, int | np.integer) and not isinstance(v, bool) for v in values):
@@ -464,7 +468,7 @@ def summary(ds):
         r = ds.isel(run=i)
         row = {"run": str(r["run"].values)}
         for key in SWEPT:
-            v = r[key].values.item() if key in r.coords else None
+            v = r[key].values.item() if key in r.coords else ADDED_LATER.get((None, key))
             row[key] = str(v) if isinstance(v, str | bytes) else v
         ok = str(r["status"].values) == "ok"
         n = int(r["n_samples"].values)

@@ -75,3 +75,61 @@ FLUID, BOUNDARY, INFLOW, OUTFLOW, DEAD = 0, 1, 2, 3, 4
 KIND_NAMES = {FLUID: "fluid", BOUNDARY: "boundary", INFLOW: "inflow", OUTFLOW: "outflow", DEAD: "dead"}
 
 REGISTRIES = {"kernel": KERNELS, "eos": EOS, "viscosity": VISCOSITIES}
+
+# -- scheme pieces: each a slot of its own, "paper" being the paper's method (sphstudy.schemes) -----------------
+WALLS = Registry(
+    "wall",
+    {"paper": 0, "adami": 1},
+    {
+        "paper": "fixed particles with continuity density and the Morris et al. 1997 mirrored velocity "
+                 "(beta cap), paper Section 2.4.1",
+        "adami": "Adami, Hu & Adams 2012 (J. Comput. Phys. 231, 7057), Eqs. (22), (23), (27): wall pressure "
+                 "extrapolated from the fluid, density from the inverse EOS, wall velocity 2 u_wall - u_fluid",
+    },
+)
+
+OPEN_BOUNDARIES = Registry(
+    "open_boundary",
+    {"paper": 0, "characteristic": 1},
+    {
+        "paper": "inflow imposes u and rho0, outflow freezes every field (paper Section 2.4.2, Federico et al. 2012)",
+        "characteristic": "inflow imposes u and extrapolates p; outflow extrapolates u and sets p through the "
+                          "incoming characteristic relaxed toward P0 (Poinsot & Lele 1992; Lastiwka, Basa & "
+                          "Quinlan 2009; Negi, Ramachandran & Haftu 2020)",
+    },
+)
+
+DENSITIES = Registry(
+    "density",
+    {"paper": 0, "delta": 1},
+    {
+        "paper": "continuity, paper Eq. (1), with numerics.density_filter every density_filter_period steps",
+        "delta": "continuity with delta-SPH diffusion every step, delta = numerics.delta_coef (Molteni & "
+                 "Colagrossi 2009; Fourtakas et al. 2019 without gravity); no filter",
+    },
+)
+
+INTEGRATORS = Registry(
+    "integrator",
+    {"paper": 0, "kdk": 1},
+    {
+        "paper": "modified Verlet with an Euler step every numerics.euler_period steps (Monaghan 1994), "
+                 "CFL on Cs, paper Eqs. (14)-(16)",
+        "kdk": "kick-drift-kick leapfrog, one right-hand side per step (symplectic; stable for viscous damping "
+               "up to lambda dt = 4), CFL on Cs + |u|max",
+    },
+)
+
+STARTS = Registry(
+    "start",
+    {"impulsive": 0, "ramp": 1},
+    {
+        "impulsive": "fluid at U everywhere at t = 0 (paper Section 4)",
+        "ramp": "fluid at rest; the inflow and a uniform body force bring it to U over numerics.ramp_time t*, "
+                "U(t) = U (1 - cos(pi t / T)) / 2",
+    },
+)
+
+#: the scheme slots, in the order a label lists them
+SCHEME_SLOTS = {"wall": WALLS, "open_boundary": OPEN_BOUNDARIES, "density": DENSITIES, "integrator": INTEGRATORS,
+                "start": STARTS}

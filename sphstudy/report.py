@@ -655,9 +655,13 @@ def method_variant(row) -> str:
     """'paper', or the options added later (io.ADDED_LATER) that this run sets away from the paper's
     method, e.g. 'surface_clearance=0.25'."""
     from .io import ADDED_LATER
+    from .schemes import scheme_label
 
-    changed = []
-    for (_, key), legacy in ADDED_LATER.items():
+    label = scheme_label(row)
+    changed = [] if label == "paper" else [label]
+    for (section, key), legacy in ADDED_LATER.items():
+        if section is None:
+            continue
         value = row.get(key, legacy)
         if value is None or (isinstance(value, float) and math.isnan(value)):
             continue

@@ -17,7 +17,7 @@ import numpy as np
 from .config import Case
 from .registry import DEAD, FLUID, INFLOW, OUTFLOW
 from .scene import cylinder_scene
-from .solver.boundaries import update_buffers
+from .solver.boundaries import characteristic_state, impose_velocity, ramp_velocity, update_buffers
 from .solver.core import Solver, SolverSettings
 
 #: the time series every run records, with units (nondimensional unless said)
@@ -116,6 +116,8 @@ def steady_state(t, cd, cl, rule: dict) -> dict | None:
     recent = t >= t[-1] - 2 * rule["window"]
     cl_rec = cl[recent]
     amp = 0.5 * (cl_rec.max() - cl_rec.min()) if cl_rec.size else 0.0
+    if lift_growing(t, cl, rule):
+        return None
     lift_note = ""
     if amp > rule["cl_threshold"]:
         periodic = _periodic_steady(t, cd, cl, cl_raw, cl_rec, amp, rule)
@@ -137,6 +139,23 @@ def steady_state(t, cd, cl, rule: dict) -> dict | None:
     return {"rule": f"mean: running mean of Cd over {w:g} t* changed < {rule['tol']:g} across 3 windows{lift_note}",
             "cd": float(last), "cd_uncertainty": float(spread), "strouhal": float("nan"),
             "cl_amplitude": float(amp), "window": (float(t[-1] - w), float(t[-1]))}
+
+
+def lift_growing(t, cl, rule: dict) -> bool:
+    """Whether the amplitude (half range) of the smoothed lift over the last ``window`` t* exceeds
+    ``lift_growth`` times that of the window before, above a floor of a tenth of ``cl_threshold``: a wake
+    on its way to shedding has a Cd that barely moves while its lift grows, and is not steady yet."""
+    growth = rule.get("lift_growth")
+    w = rule["window"]
+    if growth is None or t[-1] - t[0] < 2 * w:
+        return False
+    last = cl[t > t[-1] - w]
+    before = cl[(t > t[-1] - 2 * w) & (t <= t[-1] - w)]
+    if not last.size or not before.size:
+        return False
+    amp_last = 0.5 * (last.max() - last.min())
+    amp_before = 0.5 * (before.max() - before.min())
+    return amp_last > 0.1 * rule["cl_threshold"] and amp_last > growth * amp_before
 
 
 def _periodic_steady(t, cd, cl, cl_raw, cl_rec, amp, rule):
@@ -168,19 +187,29 @@ def _periodic_steady(t, cd, cl, cl_raw, cl_rec, amp, rule):
 class CylinderRun:
     """The state of one run; can checkpoint to and resume from an .npz file."""
 
-    def __init__(self, case: Case):
+    def __init__(self, case: Case, body: bool = True):
         self.case = case
-        self.scene = cylinder_scene(case)
+        self.scene = cylinder_scene(case, body=body)
         num = case.numerics
         settings = SolverSettings(
             kernel=case.kernel, viscosity=case.viscosity, eos=case.eos, h=case.h, cs=case.cs, nu=case.nu,
             rho0=case.rho0, p0=case.p0, beta_max=num["beta_max"], euler_period=int(num["euler_period"]),
             c_cfl=num["c_cfl"], c_visc=num["c_visc"], c_force=num["c_force"],
             density_filter=num["density_filter"], density_filter_period=int(num["density_filter_period"]),
-            body_density=num.get("body_density", "continuity"),
-            shifting=num.get("shifting", "none"), shift_coef=float(num.get("shift_coef", 16.0)),
+            body_density=num["body_density"], shifting=num["shifting"], shift_coef=float(num["shift_coef"]),
+            wall=case.config["wall"], density=case.config["density"], delta_coef=float(num["delta_coef"]),
+            integrator=case.config["integrator"],
         )
         self.solver = Solver(settings, self.scene.box, self.scene.particles)
+        self.characteristic = case.config["open_boundary"] == "characteristic"
+        self.ramp_time = float(num["ramp_time"]) * case.diameter / case.velocity if (
+            case.config["start"] == "ramp") else 0.0
+        # per lateral bin, the characteristic buffers' state (sphstudy.solver.boundaries.characteristic_state)
+        bins = max(int(case.width / case.support), 1)
+        self.boundary_state = np.zeros((bins, 6))
+        self.outlet_rate = float(num["outlet_sigma"]) * case.cs * (1.0 - case.mach**2) / case.length
+        if self.ramp_time > 0:
+            self.set_inflow(0.0)
         self.series = {k: [] for k in SERIES}
         self.next_sample = 0.0
         self.mass_in = 0.0
@@ -191,7 +220,7 @@ class CylinderRun:
         self.snapshots = []
         # sum of dt * (Fx_p, Fy_p, Fx_v, Fy_v, Fx_uniform) and of dt since the last sample
         self.force_sum = np.zeros(6)
-        self.interval_mean = case.numerics.get("force_sampling", "instant") == "interval_mean"
+        self.interval_mean = case.numerics["force_sampling"] == "interval_mean"
         self.wall_before = 0.0  # wall seconds of earlier segments of a resumed run
         self.segment_start = time.perf_counter()
 
@@ -202,8 +231,10 @@ class CylinderRun:
     # -- checkpoints ---------------------------------------------------------------------------
     def state_dict(self) -> dict:
         p, s = self.scene.particles, self.solver
-        d = {name: getattr(p, name)[: p.n] for name in ("pos", "vel", "rho", "mass", "kind", "normal", "depth", "body")}
-        d.update(vel_prev=s.vel_prev[: p.n], rho_prev=s.rho_prev[: p.n],
+        d = {name: getattr(p, name)[: p.n] for name in p.FIELDS}
+        d.update({f"solver_{name}": getattr(s, name)[: p.n] for name in s.STATE})
+        d.update(rhs_current=np.array(s.rhs_current), body_accel=s.body_accel.copy(),
+                 boundary_state=self.boundary_state.copy(),
                  scalars=np.array([s.time, s.steps, s.dt, self.next_sample, self.mass_in, self.mass_out,
                                    self.last_sample_time, self.dt_first, self.particle_steps], dtype=float))
         for key, values in self.series.items():
@@ -227,15 +258,23 @@ class CylinderRun:
             n = len(d["pos"])
             p.n = 0
             p.ensure_capacity(n + 1)
-            s.resize_history()
-            for name in ("pos", "vel", "rho", "mass", "kind", "normal", "depth", "body"):
+            s.resize()
+            for name in p.FIELDS:
                 arr = getattr(p, name)
                 arr[:n] = d[name]
-                if name == "kind":
-                    arr[n:] = DEAD
+                arr[n:] = DEAD if name == "kind" else 0
             p.n = n
-            s.vel_prev[:n] = d["vel_prev"]
-            s.rho_prev[:n] = d["rho_prev"]
+            for name, fill in s.PER_PARTICLE.items():
+                arr = getattr(s, name)
+                key = f"solver_{name}" if f"solver_{name}" in d else name  # older files: the Verlet pair only
+                if key in d:
+                    arr[:n] = d[key]
+                arr[n:] = fill
+            s.rhs_current = bool(d["rhs_current"]) if "rhs_current" in d else False
+            if "body_accel" in d:
+                s.body_accel[:] = d["body_accel"]
+            if "boundary_state" in d:
+                self.boundary_state[:] = d["boundary_state"]
             sc = d["scalars"]
             s.time, s.steps, s.dt = float(sc[0]), int(sc[1]), float(sc[2])
             self.next_sample, self.mass_in, self.mass_out = float(sc[3]), float(sc[4]), float(sc[5])
@@ -253,8 +292,23 @@ class CylinderRun:
                                for key in ("t", "pos", "vel", "rho")} for i in range(count)]
 
     # -- the loop ----------------------------------------------------------------------------------
+    def set_inflow(self, t: float) -> float:
+        """The inflow velocity at time t (start=ramp: rising to U over ramp_time, the fluid pushed along by
+        the same acceleration as a body force); returns it.  During the ramp the paper's outlet moves
+        at it too, since its particles would otherwise stay frozen at the rest they started from."""
+        p, s, c = self.scene.particles, self.solver, self.case
+        if self.ramp_time <= 0:
+            return c.velocity
+        u_in, du = ramp_velocity(t, self.ramp_time, c.velocity)
+        s.body_accel[0] = du
+        if t <= self.ramp_time:
+            impose_velocity(p.vel, p.kind, p.n, INFLOW, u_in)
+            if not self.characteristic:
+                impose_velocity(p.vel, p.kind, p.n, OUTFLOW, u_in)
+        return u_in
+
     def advance(self) -> None:
-        """One solver step plus the buffer role changes."""
+        """One solver step plus the buffer role changes and the buffers' state."""
         p, s, sc = self.scene.particles, self.solver, self.scene
         s.step()
         if self.interval_mean:
@@ -268,26 +322,29 @@ class CylinderRun:
         n_inflow_max = self.case.ny + 1
         if p.pos.shape[0] < p.n + n_inflow_max:
             p.ensure_capacity(n_inflow_max)
-            s.resize_history()
+            s.resize()
+        c = self.case
+        u_in = self.set_inflow(s.time)
         n_new, m_in, m_out, removed = update_buffers(
-            p.pos, p.vel, p.rho, s.vel_prev, s.rho_prev, p.mass, p.kind, p.n, sc.x_in, sc.x_out, sc.x_end,
-            sc.buffer_width, self.case.velocity, self.case.rho0,
-            self.case.rho0 if self.case.numerics.get("outflow_density", "frozen") == "rho0" else -1.0)
+            p.pos, p.vel, p.rho, s.vel_prev, s.rho_prev, p.mass, p.kind, p.normal, p.depth, p.body, p.n,
+            sc.x_in, sc.x_out, sc.x_end, sc.buffer_width, u_in, c.rho0,
+            c.rho0 if c.numerics["outflow_density"] == "rho0" else -1.0)
         p.n = n_new
+        if self.characteristic:
+            characteristic_state(p.pos, p.vel, p.rho, p.kind, p.n, sc.x_in, sc.x_out, sc.buffer_width,
+                                 sc.box.lo[1], sc.box.length[1], u_in, s.codes[2], c.rho0, c.cs, c.p0,
+                                 self.outlet_rate * s.dt, self.boundary_state)
         self.mass_in += m_in
         self.mass_out += m_out
         if removed and np.count_nonzero(p.kind[: p.n] == DEAD) > 0.05 * p.n:
             self.compact()
 
     def compact(self) -> None:
+        """Drop the DEAD rows from the particles and, row for row, from the solver's arrays."""
         p, s = self.scene.particles, self.solver
-        n = p.n
-        keep = p.kind[:n] != DEAD
-        m = int(np.count_nonzero(keep))
-        for arr in (p.pos, p.vel, p.normal, s.vel_prev, p.rho, p.mass, p.depth, s.rho_prev, p.body, p.kind):
-            arr[:m] = arr[:n][keep]
-        p.kind[m:n] = DEAD
-        p.n = m
+        keep = p.kind[: p.n] != DEAD
+        s.compact(keep)
+        p.compact(keep)
 
     def sample(self) -> None:
         """Record the force on the cylinder (paper Section 2.4.1) and the diagnostics: the force as its

@@ -62,8 +62,10 @@ def cylinder_rings(center, radius, dx, layers, rho0):
     return np.array(pos), np.array(normal), np.array(depth), np.array(mass)
 
 
-def cylinder_scene(case: Case, spare: float = 0.25) -> CylinderScene:
-    """All particles of the cylinder case, with fluid moving at U everywhere (impulsive start)."""
+def cylinder_scene(case: Case, spare: float = 0.25, body: bool = True) -> CylinderScene:
+    """All particles of the cylinder case, with fluid moving at U everywhere (impulsive start) or at rest
+    (start=ramp).  ``body=False`` leaves the cylinder out: the same stream through an empty box (the
+    open-boundary tests)."""
     dx, u, rho0 = case.dx, case.velocity, case.rho0
     xs = (np.arange(case.nx) + 0.5) * dx
     ys = (np.arange(case.ny) + 0.5) * dx
@@ -71,7 +73,7 @@ def cylinder_scene(case: Case, spare: float = 0.25) -> CylinderScene:
     lattice = np.column_stack([gx.ravel(), gy.ravel()])
     cx, cy = case.center
     clearance = float(case.numerics.get("surface_clearance", 0.0)) * dx
-    outside = np.hypot(lattice[:, 0] - cx, lattice[:, 1] - cy) >= case.radius + clearance
+    outside = np.hypot(lattice[:, 0] - cx, lattice[:, 1] - cy) >= (case.radius + clearance if body else -1.0)
     hole_area = (len(lattice) - np.count_nonzero(outside)) * dx * dx
     lattice = lattice[outside]
     b = case.buffer_width
@@ -79,16 +81,21 @@ def cylinder_scene(case: Case, spare: float = 0.25) -> CylinderScene:
     kind[lattice[:, 0] < b] = INFLOW
     kind[lattice[:, 0] >= case.length - b] = OUTFLOW
     nf = len(lattice)
-    flow = Particles(pos=lattice, vel=np.tile([u, 0.0], (nf, 1)), rho=np.full(nf, rho0),
+    # start=ramp: the fluid starts at rest and the run brings it to U (sphstudy.run.CylinderRun.set_inflow)
+    u0 = 0.0 if case.config.get("start", "impulsive") == "ramp" else u
+    flow = Particles(pos=lattice, vel=np.tile([u0, 0.0], (nf, 1)), rho=np.full(nf, rho0),
                      mass=np.full(nf, case.particle_mass), kind=kind)
-    bpos, bnormal, bdepth, bmass = cylinder_rings(case.center, case.radius, dx, case.body_layers, rho0)
+    bpos, bnormal, bdepth, bmass = cylinder_rings(case.center, case.radius, dx, case.body_layers if body else 0,
+                                                  rho0)
     nb_ = len(bpos)
+    if not body:
+        bpos, bnormal, bdepth, bmass = np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), np.zeros(0)
     body = Particles(pos=bpos, vel=np.zeros((nb_, 2)), rho=np.full(nb_, rho0), mass=bmass,
                      kind=np.full(nb_, BOUNDARY), normal=bnormal, depth=bdepth, body=np.ones(nb_, dtype=bool))
     particles = Particles.concat(flow, body, spare=spare)
     inner = max(case.radius - case.body_layers * dx, 0.0)
     exact = math.pi * (case.radius**2 - inner**2)
-    area_error = (bmass.sum() / rho0 - exact) / exact
+    area_error = (bmass.sum() / rho0 - exact) / exact if nb_ else 0.0
     outer_ring = case.radius - 0.5 * dx
     return CylinderScene(
         particles=particles,

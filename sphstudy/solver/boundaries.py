@@ -1,14 +1,20 @@
-"""Open boundaries: inflow and outflow buffers after Federico et al. (2012), paper Section 2.4.2."""
+"""Open boundaries: inflow and outflow buffers after Federico et al. (2012), paper Section 2.4.2, and the
+non-reflecting buffer state of ``open_boundary=characteristic``."""
 from __future__ import annotations
 
+import math
+
 import numba as nb
+import numpy as np
+
+from .walls import inverse_pressure
 
 FLUID, BOUNDARY, INFLOW, OUTFLOW, DEAD = 0, 1, 2, 3, 4
 
 
 @nb.njit(cache=True)
-def update_buffers(pos, vel, rho, vel_prev, rho_prev, mass, kind, n, x_in, x_out, x_end, buffer_width,
-                   u_in, rho_in, rho_out=-1.0):
+def update_buffers(pos, vel, rho, vel_prev, rho_prev, mass, kind, normal, depth, body, n, x_in, x_out, x_end,
+                   buffer_width, u_in, rho_in, rho_out=-1.0):
     """Change particle roles at the thresholds, in place.
 
     An INFLOW particle that passes x_in becomes FLUID and a new INFLOW particle with velocity
@@ -18,7 +24,9 @@ def update_buffers(pos, vel, rho, vel_prev, rho_prev, mass, kind, n, x_in, x_out
     density rho_out: the outlet then holds the pressure P(rho_out), one of the "specific outflow
     conditions" the paper allows (Federico et al. 2012 impose the pressure at their outlet); an
     OUTFLOW particle past x_end is removed (DEAD).
-    New particles are appended at rows n, n+1, ...; the caller guarantees the capacity.
+    New particles are appended at rows n, n+1, ...; the caller guarantees the capacity.  Every field of
+    such a row is written, the wall ones (normal, depth, body flag) reset, since the row may have held a
+    boundary particle before a compaction.
     Returns (new n, mass that entered the fluid, mass that left the fluid, removed count).
     """
     n_new = n
@@ -43,6 +51,10 @@ def update_buffers(pos, vel, rho, vel_prev, rho_prev, mass, kind, n, x_in, x_out
                 rho_prev[j] = rho_in
                 mass[j] = mass[i]
                 kind[j] = INFLOW
+                normal[j, 0] = 0.0
+                normal[j, 1] = 0.0
+                depth[j] = 0.0
+                body[j] = False
         elif k == FLUID:
             if pos[i, 0] >= x_out:
                 kind[i] = OUTFLOW
@@ -56,3 +68,105 @@ def update_buffers(pos, vel, rho, vel_prev, rho_prev, mass, kind, n, x_in, x_out
                 removed += 1
     return n_new, mass_in, mass_out, removed
 
+
+
+@nb.njit(cache=True)
+def characteristic_state(pos, vel, rho, kind, n, x_in, x_out, strip, y_lo, width, u_in, eos_code, rho0, cs, p0,
+                         relax_dt, state):
+    """Set the buffer particles' velocity and density for ``open_boundary=characteristic``, in place.
+
+    The fluid in a strip of width ``strip`` beside each threshold is averaged per lateral bin (the bins of
+    ``state``, which holds per bin: outlet u, v, p and the inlet p; a bin with no fluid keeps its values).
+
+    Inflow (Lastiwka, Basa & Quinlan 2009): u = (u_in, 0) imposed, the pressure extrapolated from the fluid
+    (zero gradient), so the inlet does not fix the pressure level and the domain cannot be pumped.
+
+    Outflow: u and v extrapolated from the fluid; the pressure through the incoming characteristic
+    J- = p - rho0 Cs (u - u_in), which an outgoing wave does not change and which relaxes toward the
+    reference state: d J- / dt = -K (p - P(rho0)), K = sigma Cs (1 - M^2) / L (the partially non-reflecting
+    outlet of Poinsot & Lele 1992, J. Comput. Phys. 101, Eq. (40); with SPH buffers, Negi, Ramachandran &
+    Haftu 2020).  The velocity is taken relative to the imposed inflow u_in so that a change of the whole
+    stream (the ramped start) is not read as a wave.  ``relax_dt`` is K dt.  Densities follow from the
+    inverse EOS.  ``state`` columns: outlet u, v, p, inlet p, the u_in of the last call, initialised (0/1);
+    the first call initialises the outlet state from the fluid.
+    """
+    nbins = state.shape[0]
+    sums = np.zeros((nbins, 6))
+    for i in range(n):
+        if kind[i] != 0:
+            continue
+        x = pos[i, 0]
+        if x < x_in + strip:
+            side = 0
+        elif x >= x_out - strip:
+            side = 1
+        else:
+            continue
+        bin_ = int((pos[i, 1] - y_lo) / width * nbins)
+        bin_ = min(max(bin_, 0), nbins - 1)
+        r = rho[i]
+        if r <= 0.0:
+            continue
+        p = (cs * cs * r if eos_code == 0 else (cs * cs * (r - rho0) if eos_code == 1 else p0 + cs * cs * (r - rho0)))
+        if side == 0:
+            sums[bin_, 0] += 1.0
+            sums[bin_, 1] += p
+        else:
+            sums[bin_, 2] += 1.0
+            sums[bin_, 3] += vel[i, 0]
+            sums[bin_, 4] += vel[i, 1]
+            sums[bin_, 5] += p
+    p_ref = p0 if eos_code == 2 else (0.0 if eos_code == 1 else cs * cs * rho0)
+    first = state[0, 5] == 0.0
+    du_ref = u_in - state[0, 4]
+    for k in range(nbins):
+        if sums[k, 0] > 0.0:
+            state[k, 3] = sums[k, 1] / sums[k, 0]
+        elif first:
+            state[k, 3] = p_ref
+        if sums[k, 2] > 0.0:
+            u_new = sums[k, 3] / sums[k, 2]
+            v_new = sums[k, 4] / sums[k, 2]
+            if first:
+                state[k, 2] = sums[k, 5] / sums[k, 2]
+            else:
+                state[k, 2] += rho0 * cs * (u_new - state[k, 0] - du_ref) - relax_dt * (state[k, 2] - p_ref)
+            state[k, 0] = u_new
+            state[k, 1] = v_new
+        elif first:
+            state[k, 0] = u_in
+            state[k, 1] = 0.0
+            state[k, 2] = p_ref
+    state[:, 4] = u_in
+    state[:, 5] = 1.0
+    for i in range(n):
+        k_ = kind[i]
+        if k_ != 2 and k_ != 3:
+            continue
+        bin_ = int((pos[i, 1] - y_lo) / width * nbins)
+        bin_ = min(max(bin_, 0), nbins - 1)
+        if k_ == 2:
+            vel[i, 0] = u_in
+            vel[i, 1] = 0.0
+            rho[i] = inverse_pressure(eos_code, state[bin_, 3], rho0, cs, p0)
+        else:
+            vel[i, 0] = state[bin_, 0]
+            vel[i, 1] = state[bin_, 1]
+            rho[i] = inverse_pressure(eos_code, state[bin_, 2], rho0, cs, p0)
+
+
+@nb.njit(cache=True)
+def impose_velocity(vel, kind, n, which, u):
+    """Set the x velocity of every particle of kind ``which`` to u (the inflow of a ramped start)."""
+    for i in range(n):
+        if kind[i] == which:
+            vel[i, 0] = u
+            vel[i, 1] = 0.0
+
+
+def ramp_velocity(t: float, ramp_time: float, u: float) -> tuple[float, float]:
+    """Inflow velocity and its rate of change for ``start=ramp``: U (1 - cos(pi t / T)) / 2 for t < T, then U."""
+    if ramp_time <= 0 or t >= ramp_time:
+        return u, 0.0
+    phase = math.pi * t / ramp_time
+    return 0.5 * u * (1.0 - math.cos(phase)), 0.5 * u * math.pi / ramp_time * math.sin(phase)

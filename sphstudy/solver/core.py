@@ -5,14 +5,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..registry import BOUNDARY, DEAD, EOS, FLUID, KERNELS, VISCOSITIES
+from ..config import Numerics
+from ..registry import BOUNDARY, DEAD, DENSITIES, EOS, FLUID, INTEGRATORS, KERNELS, VISCOSITIES, WALLS
 from .filters import BODY_DENSITY, FILTERS, boundary_fluid_average, kernel_sum_density
 from .forces import body_force_sums, uniform_pressure_accel
-from .integrator import max_fluid_accel, time_step, verlet_update
+from .integrator import kdk_density, kdk_drift, kdk_kick, max_fluid_accel, max_fluid_speed, time_step, verlet_update
 from .kernels import SUPPORT
 from .physics import pressure
 from .shifting import R_CLUMP, SHIFTS, apply_shift, fickian_shift
-from .step import build_cells, gather_sorted, pair_sums
+from .step import build_cells, continuity_sums, gather_sorted, pair_sums
+from .walls import adami_wall_state
+
+#: the numerical defaults of a run (sphstudy.config.Numerics), the one source of them
+_NUM = Numerics()
 
 #: cells are support / CELL_REACH wide; 2 scans 5 x 5 cells, about 30% fewer candidate pairs than 3 x 3
 CELL_REACH = 2
@@ -20,7 +25,9 @@ CELL_REACH = 2
 
 @dataclass(frozen=True)
 class SolverSettings:
-    """Physical and numerical values a run needs; names are the registries' public names."""
+    """Physical and numerical values a run needs; names are the registries' public names.  The numerical
+    defaults are those of a cylinder run (sphstudy.config.Numerics) and the scheme pieces default to the
+    paper's (sphstudy.schemes)."""
 
     kernel: str
     viscosity: str
@@ -30,25 +37,29 @@ class SolverSettings:
     nu: float
     rho0: float = 1.0
     p0: float = 0.0
-    beta_max: float = 1.5
-    euler_period: int = 40
-    c_cfl: float = 0.25
-    c_visc: float = 0.125
-    c_force: float = 0.25
+    beta_max: float = _NUM.beta_max
+    euler_period: int = _NUM.euler_period
+    c_cfl: float = _NUM.c_cfl
+    c_visc: float = _NUM.c_visc
+    c_force: float = _NUM.c_force
     body_accel: tuple[float, float] = (0.0, 0.0)
     dt_fixed: float = 0.0  # > 0: use this step instead of Eqs. (14)-(16)
-    density_filter: str = "none"  # "shepard": re-initialise fluid density every density_filter_period steps
-    density_filter_period: int = 30
-    body_density: str = "continuity"  # or "fluid_average" (sphstudy.solver.filters.BODY_DENSITY)
+    density_filter: str = _NUM.density_filter  # with density="paper" (sphstudy.solver.filters)
+    density_filter_period: int = _NUM.density_filter_period
+    body_density: str = _NUM.body_density  # or "fluid_average" (sphstudy.solver.filters.BODY_DENSITY)
     # particle shifting (sphstudy.solver.shifting), not in the paper: "fickian" shifts FLUID particles
-    # every step by D = shift_coef h |u|max dt times the concentration gradient (Sun et al. 2017);
-    # 16 holds the Taylor-Green decay rate within 0.5% (tests/test_taylor_green.py)
-    shifting: str = "none"
-    shift_coef: float = 16.0
+    # every step by D = shift_coef h |u|max dt times the concentration gradient (Sun et al. 2017)
+    shifting: str = _NUM.shifting
+    shift_coef: float = _NUM.shift_coef
     shift_cap: float = 0.1  # largest shift per step, in units of h
+    wall: str = "paper"  # sphstudy.registry.WALLS
+    density: str = "paper"  # sphstudy.registry.DENSITIES: "delta" adds delta-SPH diffusion, no filter
+    delta_coef: float = _NUM.delta_coef
+    integrator: str = "paper"  # sphstudy.registry.INTEGRATORS
 
     def __post_init__(self):
-        for slot, reg in (("kernel", KERNELS), ("viscosity", VISCOSITIES), ("eos", EOS)):
+        for slot, reg in (("kernel", KERNELS), ("viscosity", VISCOSITIES), ("eos", EOS), ("wall", WALLS),
+                          ("density", DENSITIES), ("integrator", INTEGRATORS)):
             reg.code(getattr(self, slot))
         if self.h <= 0 or self.cs <= 0 or self.nu < 0 or self.rho0 <= 0:
             raise ValueError(f"need h > 0, cs > 0, nu >= 0, rho0 > 0; got {self}")
@@ -64,6 +75,8 @@ class SolverSettings:
             raise ValueError(f"need shift_coef >= 0 and shift_cap >= 0; got {self.shift_coef}, {self.shift_cap}")
         if self.density_filter_period < 1:
             raise ValueError(f"density_filter_period={self.density_filter_period} must be >= 1")
+        if self.delta_coef < 0:
+            raise ValueError(f"delta_coef={self.delta_coef} must be >= 0")
 
     @property
     def support(self) -> float:
@@ -113,7 +126,7 @@ class Particles:
     def concat(cls, *parts: Particles, spare: float = 0.0) -> Particles:
         n = sum(p.n for p in parts)
         cap = n + int(spare * n)
-        names = ("pos", "vel", "rho", "mass", "kind", "normal", "depth", "body")
+        names = cls.FIELDS
         arrays = {}
         for name in names:
             first = getattr(parts[0], name)
@@ -129,13 +142,25 @@ class Particles:
         if self.n + extra <= cap:
             return
         new_cap = int((self.n + extra) * 1.25) + 16
-        for name in ("pos", "vel", "rho", "mass", "kind", "normal", "depth", "body"):
+        for name in self.FIELDS:
             old = getattr(self, name)
             new = np.zeros((new_cap,) + old.shape[1:], dtype=old.dtype)
             if name == "kind":
                 new[:] = DEAD
             new[:cap] = old
             setattr(self, name, new)
+
+    FIELDS = ("pos", "vel", "rho", "mass", "kind", "normal", "depth", "body")
+
+    def compact(self, keep: np.ndarray) -> None:
+        """Drop the rows where ``keep`` (over the first n rows) is False; every field of a freed row is
+        reset (kind DEAD, no wall normal, depth or body flag), so nothing stale is read if it is reused."""
+        n, m = self.n, int(np.count_nonzero(keep))
+        for name in self.FIELDS:
+            arr = getattr(self, name)
+            arr[:m] = arr[:n][keep]
+            arr[m:n] = DEAD if name == "kind" else 0
+        self.n = m
 
     def count(self, kind: int) -> int:
         return int(np.count_nonzero(self.kind[: self.n] == kind))
@@ -144,17 +169,34 @@ class Particles:
 class Solver:
     """Weakly-compressible SPH (paper Section 2) on a 2D particle set.
 
-    Each ``step`` rebuilds the cell list, evaluates Eqs. (1)-(2), picks dt from Eqs. (14)-(16)
-    and advances by modified Verlet (Monaghan 1994); options that the paper does not have: a
-    particle shift after the update (``shifting``, sphstudy.solver.shifting) and a density
-    re-initialisation every few steps (``density_filter``, sphstudy.solver.filters).
+    Each ``step`` evaluates Eqs. (1)-(2) on a fresh cell list, picks dt from Eqs. (14)-(16) and
+    advances the particles: by modified Verlet (Monaghan 1994; ``integrator="paper"``) or by
+    kick-drift-kick (``integrator="kdk"``).  The wall (``wall``: the paper's fixed particles with the
+    mirrored velocity, or Adami et al. 2012, sphstudy.solver.walls), the density treatment (``density``:
+    the paper's continuity with a re-initialisation every few steps, or delta-SPH) and the particle shift
+    (``shifting``) are options of the settings.
+
+    The per-particle arrays the solver owns besides the particles' (``PER_PARTICLE``) are kept row for
+    row with them: ``resize`` after the particle arrays grow, ``compact`` when dead rows are dropped.
     """
+
+    #: per-particle arrays of the solver, with the value of an unused row
+    PER_PARTICLE = {"vel_prev": 0.0, "rho_prev": 0.0, "acc_p": 0.0, "acc_v": 0.0, "acc": 0.0, "drho": 0.0,
+                    "min_r2": np.inf, "acc_uniform": 0.0}
+    #: the arrays that carry state from one step to the next (checkpointed): the Verlet history, and
+    #: for kick-drift-kick the right-hand side of the last step, which the next step's first kick uses
+    STATE = ("vel_prev", "rho_prev", "acc_p", "acc_v", "acc", "drho", "min_r2", "acc_uniform")
 
     def __init__(self, settings: SolverSettings, box: Box, particles: Particles):
         self.settings = settings
         self.box = box
         self.p = particles
         self.codes = (KERNELS.code(settings.kernel), VISCOSITIES.code(settings.viscosity), EOS.code(settings.eos))
+        self.wall_code = WALLS.code(settings.wall)
+        self.kdk = settings.integrator == "kdk"
+        self.delta_hc = settings.delta_coef * settings.h * settings.cs if settings.density == "delta" else 0.0
+        self.filtering = settings.density == "paper" and settings.density_filter != "none"
+        self.body_accel = np.asarray(settings.body_accel, dtype=float).copy()  # the run may change it (ramp)
         self._lo = np.asarray(box.lo, dtype=float)
         self._len = np.asarray(box.length, dtype=float)
         self._periodic = np.asarray(box.periodic, dtype=np.bool_)
@@ -168,16 +210,9 @@ class Solver:
                 )
         self._ncell = ncell
         self._cell_size = self._len / ncell
+        cap = self.p.pos.shape[0]
         self.vel_prev = self.p.vel.copy()
         self.rho_prev = self.p.rho.copy()
-        self.time = 0.0
-        self.steps = 0
-        self.dt = 0.0
-        self.dt_criterion = ""
-        self._alloc_rhs()
-
-    def _alloc_rhs(self):
-        cap = self.p.pos.shape[0]
         self.acc_p = np.zeros((cap, 2))
         self.acc_v = np.zeros((cap, 2))
         self.acc = np.zeros((cap, 2))
@@ -185,66 +220,116 @@ class Solver:
         self.min_r2 = np.full(cap, np.inf)
         self.acc_uniform = np.zeros((cap, 2))  # the rest pressure's part of acc_p on BOUNDARY particles
         self._shift = None  # shift_particles allocates it: the default run needs no such array
+        self.rhs_current = False  # acc / drho hold the right-hand side of the present state
+        self.time = 0.0
+        self.steps = 0
+        self.dt = 0.0
+        self.dt_criterion = ""
 
-    def resize_history(self):
-        """Keep the Verlet history arrays the size of the particle arrays after growth."""
+    def resize(self) -> None:
+        """Grow the solver's per-particle arrays to the particle arrays' capacity, keeping their rows."""
         cap = self.p.pos.shape[0]
-        if self.vel_prev.shape[0] != cap:
-            vp = np.zeros((cap, 2))
-            rp = np.zeros(cap)
-            old = self.vel_prev.shape[0]
-            vp[:old] = self.vel_prev
-            rp[:old] = self.rho_prev
-            self.vel_prev, self.rho_prev = vp, rp
-            self._alloc_rhs()
+        for name, fill in self.PER_PARTICLE.items():
+            old = getattr(self, name)
+            if old.shape[0] == cap:
+                continue
+            new = np.full((cap,) + old.shape[1:], fill)
+            new[: old.shape[0]] = old
+            setattr(self, name, new)
+
+    def compact(self, keep: np.ndarray) -> None:
+        """Drop the rows where ``keep`` (over the first p.n rows) is False from the solver's arrays, as
+        Particles.compact does from the particles'; freed rows get the unused value."""
+        n, m = keep.shape[0], int(np.count_nonzero(keep))
+        for name, fill in self.PER_PARTICLE.items():
+            arr = getattr(self, name)
+            arr[:m] = arr[:n][keep]
+            arr[m:n] = fill
 
     def compute_rhs(self) -> None:
-        """Evaluate Eqs. (1)-(2) at the current state into acc_p, acc_v, acc, drho."""
+        """Evaluate Eqs. (1)-(2) at the current state into acc_p, acc_v, acc, drho (and, with the
+        Adami wall, the wall particles' density)."""
         s, p = self.settings, self.p
         k_code, v_code, e_code = self.codes
         order, cell_start, cell_sorted, _ = build_cells(p.pos, p.kind, p.n, self._lo, self._ncell, self._cell_size)
         sorted_fields = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
                                       e_code, s.rho0, s.cs, s.p0)
+        if self.wall_code == 1:
+            adami_wall_state(*sorted_fields, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic,
+                             self._len, k_code, s.h, s.support, e_code, s.rho0, s.cs, s.p0,
+                             float(self.body_accel[0]), float(self.body_accel[1]), order, p.rho)
         pair_sums(*sorted_fields, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic,
-                  self._len, k_code, v_code, s.h, s.support, s.mu, s.beta_max,
+                  self._len, k_code, v_code, s.h, s.support, s.mu, s.beta_max, self.wall_code, self.delta_hc,
                   order, self.acc_p, self.acc_v, self.drho, self.min_r2)
         uniform_pressure_accel(sorted_fields[0], sorted_fields[1], cell_start, cell_sorted, self._ncell, CELL_REACH,
                                self._periodic, self._len, k_code, s.h, s.support, order,
                                pressure(e_code, s.rho0, s.rho0, s.cs, s.p0), self.acc_uniform)
-        if s.body_density == "fluid_average":
+        if self.wall_code == 0 and s.body_density == "fluid_average":
             # the wall density follows the fluid beside it (one step behind the pair sums, which used
             # the fields gathered above); Eq. (1) must then not move it
             boundary_fluid_average(sorted_fields[0], sorted_fields[1], cell_start, cell_sorted, self._ncell,
                                    CELL_REACH, self._periodic, self._len, k_code, s.h, s.support, order, p.rho)
+        if self.wall_code == 1 or s.body_density == "fluid_average":
             wall = p.kind[: p.n] == BOUNDARY
             self.drho[: p.n][wall] = 0.0
             self.rho_prev[: p.n][wall] = p.rho[: p.n][wall]
         np.add(self.acc_p, self.acc_v, out=self.acc)
-        if s.body_accel[0] or s.body_accel[1]:
+        if self.body_accel[0] or self.body_accel[1]:
             fluid = p.kind[: p.n] == FLUID
-            self.acc[: p.n][fluid] += np.asarray(s.body_accel)
+            self.acc[: p.n][fluid] += self.body_accel
+        self.rhs_current = True
+
+    def continuity(self) -> None:
+        """Evaluate d rho / dt alone (Eq. (1), with delta-SPH if set) at the current state into drho."""
+        s, p = self.settings, self.p
+        order, cell_start, cell_sorted, _ = build_cells(p.pos, p.kind, p.n, self._lo, self._ncell, self._cell_size)
+        fields, skind, _wall = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
+                                             self.codes[2], s.rho0, s.cs, s.p0)
+        continuity_sums(fields, skind, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic, self._len,
+                        self.codes[0], s.h, s.support, self.delta_hc, order, self.drho)
+        if self.wall_code == 1 or s.body_density == "fluid_average":
+            self.drho[: p.n][p.kind[: p.n] == BOUNDARY] = 0.0
 
     def choose_dt(self) -> None:
+        """dt from paper Eqs. (14)-(16); kick-drift-kick takes the CFL criterion on Cs + |u|max."""
         s = self.settings
         if s.dt_fixed > 0:
             self.dt, self.dt_criterion = s.dt_fixed, "fixed"
             return
         amax = max_fluid_accel(self.acc, self.p.kind, self.p.n)
-        self.dt, self.dt_criterion = time_step(s.h, s.cs, s.nu, amax, s.c_cfl, s.c_visc, s.c_force)
+        signal = s.cs + (max_fluid_speed(self.p.vel, self.p.kind, self.p.n) if self.kdk else 0.0)
+        self.dt, self.dt_criterion = time_step(s.h, signal, s.nu, amax, s.c_cfl, s.c_visc, s.c_force)
 
     def step(self) -> None:
-        """Advance one modified-Verlet step; the first step and every ``euler_period``-th are Euler.
-        With ``shifting`` the FLUID particles are then shifted (positions only)."""
-        self.compute_rhs()
-        self.choose_dt()
-        euler = self.steps % self.settings.euler_period == 0
-        verlet_update(self.p.pos, self.p.vel, self.p.rho, self.vel_prev, self.rho_prev, self.acc, self.drho,
-                      self.p.kind, self.p.n, self.dt, euler, self._lo, self._len, self._periodic)
+        """Advance one step: modified Verlet (the first step and every ``euler_period``-th are Euler) or
+        kick-drift-kick.  With ``shifting`` the FLUID particles are then shifted (positions only)."""
+        p = self.p
+        if self.kdk:
+            # kick-drift-kick: v += dt/2 a^n; x += dt v; rho += dt D(x^n+1, v^n+1/2); a^n+1 from the new x and
+            # rho; v += dt/2 a^n+1.  The density is updated from the half-step velocity before the pressure is
+            # evaluated (sphstudy.solver.step.continuity_sums says why); a^n+1 starts the next step.
+            if not self.rhs_current:
+                self.compute_rhs()
+            self.choose_dt()
+            kdk_kick(p.vel, self.acc, p.kind, p.n, 0.5 * self.dt)
+            kdk_drift(p.pos, p.vel, p.kind, p.n, self.dt, self._lo, self._len, self._periodic)
+            self.continuity()
+            kdk_density(p.rho, self.drho, p.kind, p.n, self.dt)
+            self.compute_rhs()
+            kdk_kick(p.vel, self.acc, p.kind, p.n, 0.5 * self.dt)
+        else:
+            self.compute_rhs()
+            self.choose_dt()
+            euler = self.steps % self.settings.euler_period == 0
+            verlet_update(p.pos, p.vel, p.rho, self.vel_prev, self.rho_prev, self.acc, self.drho,
+                          p.kind, p.n, self.dt, euler, self._lo, self._len, self._periodic)
+            self.rhs_current = False
         if self.settings.shifting != "none":
             self.shift_particles()
+            self.rhs_current = False
         self.time += self.dt
         self.steps += 1
-        if self.settings.density_filter != "none" and self.steps % self.settings.density_filter_period == 0:
+        if self.filtering and self.steps % self.settings.density_filter_period == 0:
             self.filter_density()
 
     def shift_particles(self) -> None:
@@ -266,16 +351,19 @@ class Solver:
         apply_shift(p.pos, p.kind, p.n, self._shift, self._lo, self._len, self._periodic)
 
     def filter_density(self) -> None:
-        """Shepard re-initialisation of the fluid density (sphstudy.solver.filters); the Verlet
-        history takes the filtered value too, so the leapfrog pair does not bring the drift back."""
+        """Re-initialise the fluid density by a kernel sum (sphstudy.solver.filters).  The Verlet history
+        moves by the same correction, rho_prev += rho_filtered - rho, so the next leapfrog step adds its
+        own increment 2 dt D once to the filtered value, whatever the filter and Euler periods."""
         s, p = self.settings, self.p
         order, cell_start, cell_sorted, _ = build_cells(p.pos, p.kind, p.n, self._lo, self._ncell, self._cell_size)
         fields, skind, _wall = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
                                              self.codes[2], s.rho0, s.cs, s.p0)
-        kernel_sum_density(fields, skind, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic, self._len,
-                        self.codes[0], s.h, s.support, order, p.rho, s.density_filter == "shepard")
         fluid = p.kind[: p.n] == FLUID
-        self.rho_prev[: p.n][fluid] = p.rho[: p.n][fluid]
+        before = p.rho[: p.n][fluid]
+        kernel_sum_density(fields, skind, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic, self._len,
+                           self.codes[0], s.h, s.support, order, p.rho, s.density_filter == "shepard")
+        self.rho_prev[: p.n][fluid] += p.rho[: p.n][fluid] - before
+        self.rhs_current = False
 
     def body_force_uniform(self) -> tuple[float, float]:
         """The part of body_force's pressure force that the rest pressure P(rho0) (P0 for Eq. (5))
@@ -292,5 +380,5 @@ class Solver:
 
     def body_sums(self) -> np.ndarray:
         """(Fx_p, Fy_p, Fx_v, Fy_v, Fx_uniform, Fy_uniform) of the last right-hand side, in one pass."""
-        return body_force_sums(self.p.body, self.p.mass, self.acc_p, self.acc_v, self.acc_uniform, self.p.n)
-
+        return body_force_sums(self.p.body, self.p.kind, self.p.mass, self.acc_p, self.acc_v, self.acc_uniform,
+                               self.p.n)

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .filters import neighbour_cell
+from .cells import neighbour_cell
 from .kernels import SIGMA, grad_factor
 from .step import MASS, RHO, X, Y
 
@@ -75,13 +75,14 @@ def uniform_pressure_accel(fields, skind, cell_start, cell_sorted, ncell, reach,
 
 
 @nb.njit(cache=True)
-def body_force_sums(body, mass, acc_p, acc_v, acc_uniform, n):
+def body_force_sums(body, kind, mass, acc_p, acc_v, acc_uniform, n):
     """(Fx_p, Fy_p, Fx_v, Fy_v, Fx_uniform, Fy_uniform): sum over the body's particles of m a for the
     pressure, viscous and rest-pressure parts (paper Section 2.4.1); one pass, no temporary arrays,
-    because the interval-mean sampling asks for it every step."""
+    because the interval-mean sampling asks for it every step.  A body particle is a BOUNDARY particle
+    with the body flag: the flag alone could be that of a row reused by another kind."""
     out = np.zeros(6)
     for i in range(n):
-        if body[i]:
+        if body[i] and kind[i] == BOUNDARY:
             m = mass[i]
             out[0] += m * acc_p[i, 0]
             out[1] += m * acc_p[i, 1]

@@ -1,4 +1,5 @@
-"""Modified Verlet time integration (Monaghan 1994) and the time-step criteria, paper Eqs. (14)-(16)."""
+"""Time integration: modified Verlet (Monaghan 1994), kick-drift-kick, and the time-step criteria, paper
+Eqs. (14)-(16)."""
 from __future__ import annotations
 
 import numba as nb
@@ -57,6 +58,57 @@ def verlet_update(pos, vel, rho, vel_prev, rho_prev, acc, drho, kind, n, dt, eul
 
 
 @nb.njit(cache=True, parallel=True)
+def kdk_kick(vel, acc, kind, n, half_dt):
+    """A half kick of kick-drift-kick (leapfrog in velocity-Verlet form; e.g. Leimkuhler & Reich 2004):
+    v += dt/2 a for FLUID particles; the other kinds keep their imposed velocity.
+
+    For the viscous damping dv/dt = -lambda v the two half kicks around a drift give the amplification
+    (1 - lambda dt / 2)^2 per step, stable up to lambda dt = 4, where modified Verlet with an Euler step
+    every N steps is unstable beyond about 0.36 (N = 10)."""
+    for i in nb.prange(n):
+        if kind[i] == FLUID:
+            vel[i, 0] += half_dt * acc[i, 0]
+            vel[i, 1] += half_dt * acc[i, 1]
+
+
+@nb.njit(cache=True, parallel=True)
+def kdk_density(rho, drho, kind, n, dt):
+    """The density update of kick-drift-kick: rho += dt D for FLUID and BOUNDARY particles, D evaluated at
+    the new positions with the half-step velocity (sphstudy.solver.step.continuity_sums), so that density
+    and velocity advance in turn, as positions and velocities do (symplectic for the acoustic waves)."""
+    for i in nb.prange(n):
+        k = kind[i]
+        if k == FLUID or k == BOUNDARY:
+            rho[i] += dt * drho[i]
+
+
+@nb.njit(cache=True, parallel=True)
+def kdk_drift(pos, vel, kind, n, dt, lo, box_len, periodic):
+    """The drift of kick-drift-kick: x += dt v for every live particle (buffers and walls move with their
+    imposed velocity); positions wrap along periodic axes."""
+    for i in nb.prange(n):
+        if kind[i] == DEAD:
+            continue
+        for d in range(2):
+            pos[i, d] += dt * vel[i, d]
+            if periodic[d]:
+                if pos[i, d] < lo[d]:
+                    pos[i, d] += box_len[d]
+                elif pos[i, d] >= lo[d] + box_len[d]:
+                    pos[i, d] -= box_len[d]
+
+
+@nb.njit(cache=True, parallel=True)
+def max_fluid_speed(vel, kind, n):
+    """Largest |u| over the fluid particles, for the CFL criterion on Cs + |u|max."""
+    best = np.zeros(n)
+    for i in nb.prange(n):
+        if kind[i] == FLUID:
+            best[i] = np.sqrt(vel[i, 0] ** 2 + vel[i, 1] ** 2)
+    return best.max() if n > 0 else 0.0
+
+
+@nb.njit(cache=True, parallel=True)
 def max_fluid_accel(acc, kind, n):
     """Largest |a| over the fluid particles, for the force criterion, paper Eq. (16)."""
     best = np.zeros(n)
@@ -70,7 +122,7 @@ def time_step(h: float, cs: float, nu: float, max_accel: float,
               c_cfl: float = 0.25, c_visc: float = 0.125, c_force: float = 0.25) -> tuple[float, str]:
     """Time step and its limiting criterion.
 
-    CFL: dt <= c_cfl h / Cs, paper Eq. (14); viscous diffusion: dt <= c_visc h^2 / nu, Eq. (15);
+    CFL: dt <= c_cfl h / Cs, paper Eq. (14) (``cs`` may carry + |u|max: the signal speed); viscous diffusion: dt <= c_visc h^2 / nu, Eq. (15);
     force per unit mass: dt <= c_force sqrt(h / |a|max), Eq. (16).  Coefficients are parameters
     (the authors' later code uses 0.0025 for the force criterion).
     """

@@ -42,7 +42,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .filters import neighbour_cell
+from .cells import neighbour_cell
 from .kernels import SIGMA, shape
 from .step import MASS, VOL, X, Y
 

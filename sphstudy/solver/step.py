@@ -46,6 +46,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from .cells import neighbour_cell
 from .kernels import SIGMA, grad_factor, shape
 from .physics import pressure, viscous_pair
 
@@ -143,7 +144,8 @@ def gather_sorted(order, pos, vel, rho, mass, kind, normal, depth, eos_code, rho
 
 @nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, reach, periodic, box_len,
-                kernel_code, visc_code, h, support, mu, beta_max, order, acc_p, acc_v, drho, min_r2):
+                kernel_code, visc_code, h, support, mu, beta_max, wall_code, delta_hc, order, acc_p, acc_v, drho,
+                min_r2):
     """Eqs. (1) and (2) for the sorted particles a0 <= a < a1 (one parallel work item).
 
     Everything that touches arrays is written out in this one function on purpose: a call to
@@ -328,6 +330,7 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
             pa_term = fields[a, P_RHO2]
             mu_over_rho_a = mu / rho_a
             sum_div = 0.0
+            sum_diff = 0.0
             apx = 0.0
             apy = 0.0
             avx = 0.0
@@ -355,6 +358,7 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
                         vy = vya - fields[b, VY]
                         vol_b = fields[b, VOL]
                         sum_div += vol_b * (vx * gx + vy * gy)
+                        sum_diff += vol_b * (fields[b, RHO] - rho_a) * f_grad
                         pcoef = m_b * (pa_term + fields[b, P_RHO2])
                         apx -= pcoef * gx
                         apy -= pcoef * gy
@@ -376,6 +380,7 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
                         vy = vya - fields[b, VY]
                         vol_b = fields[b, VOL]
                         sum_div += vol_b * (vx * gx + vy * gy)
+                        sum_diff += vol_b * (fields[b, RHO] - rho_a) * f_grad
                         pcoef = m_b * (pa_term + fields[b, P_RHO2])
                         apx -= pcoef * gx
                         apy -= pcoef * gy
@@ -403,25 +408,40 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
                     apx -= pcoef * gx
                     apy -= pcoef * gy
                     if kind_b == BOUNDARY or not is_fluid_a:
-                        if is_fluid_a:
-                            d_wall = wall[b, 2]
-                            d_fluid = rx * wall[b, 0] + ry * wall[b, 1] - d_wall
+                        if wall_code == 1:
+                            # Adami et al. (2012) Eq. (23): the wall particle's velocity in the viscous term
+                            # is 2 u_wall - (Shepard average of the fluid's), held in its wall row
+                            if is_fluid_a:
+                                vx = vxa - wall[b, 0]
+                                vy = vya - wall[b, 1]
+                            else:
+                                vx = wall[a, 0] - fields[b, VX]
+                                vy = wall[a, 1] - fields[b, VY]
                         else:
-                            d_wall = wall[a, 2]
-                            d_fluid = -(rx * wall[a, 0] + ry * wall[a, 1]) - d_wall
-                        beta = beta_max
-                        if d_fluid > 0.0:
-                            beta = min(beta_max, 1.0 + d_wall / d_fluid)
-                        vx *= beta
-                        vy *= beta
-                    elif kind_b == FLUID and r2 < r2min:
-                        r2min = r2
+                            if is_fluid_a:
+                                d_wall = wall[b, 2]
+                                d_fluid = rx * wall[b, 0] + ry * wall[b, 1] - d_wall
+                            else:
+                                d_wall = wall[a, 2]
+                                d_fluid = -(rx * wall[a, 0] + ry * wall[a, 1]) - d_wall
+                            beta = beta_max
+                            if d_fluid > 0.0:
+                                beta = min(beta_max, 1.0 + d_wall / d_fluid)
+                            vx *= beta
+                            vy *= beta
+                    else:
+                        # delta-SPH diffusion between fluid-phase particles only (not across the wall)
+                        sum_diff += vol_b * (fields[b, RHO] - rho_a) * f_grad
+                        if kind_b == FLUID and r2 < r2min:
+                            r2min = r2
                     dvx, dvy = viscous_pair(visc_code, 2, m_b, vol_b, rho_a, fields[b, RHO], mu, mu_over_rho_a,
                                             vx, vy, rx, ry, r2, f_grad, d2[j])
                     avx += dvx
                     avy += dvy
             i = order[a]
-            drho[i] = rho_a * sum_div
+            # Eq. (1) plus the delta-SPH term delta h Cs sum_b 2 (rho_b - rho_a) (x_ba . grad_a W) / r^2 V_b
+            # = -2 delta h Cs sum_b (rho_b - rho_a) F_ab V_b (Molteni & Colagrossi 2009); delta_hc = 0 is Eq. (1)
+            drho[i] = rho_a * sum_div - 2.0 * delta_hc * sum_diff
             acc_p[i, 0] = apx
             acc_p[i, 1] = apy
             acc_v[i, 0] = avx
@@ -435,7 +455,7 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
 
 @nb.njit(cache=True, parallel=True)
 def pair_sums(fields, skind, wall, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code,
-              visc_code, h, support, mu, beta_max, order, acc_p, acc_v, drho, min_r2):
+              visc_code, h, support, mu, beta_max, wall_code, delta_hc, order, acc_p, acc_v, drho, min_r2):
     """Continuity, paper Eq. (1), and momentum, paper Eq. (2), for every live particle.
 
     The leading arguments are the cell-ordered fields from ``gather_sorted``; ``order`` is the
@@ -451,7 +471,14 @@ def pair_sums(fields, skind, wall, cell_start, cell_sorted, ncell, reach, period
     No-slip at BOUNDARY particles: for the viscous term only, the relative velocity of fluid a and
     boundary b is beta (v_a - v_b) with beta = min(beta_max, 1 + d_b / d_a), d_b the depth of b
     below the surface and d_a the distance of a above the tangent plane through b's surface point
-    (Morris et al. 1997, Takeda et al. 1994; paper Section 2.4.1).
+    (Morris et al. 1997, Takeda et al. 1994; paper Section 2.4.1), with ``wall_code`` 0.  With
+    ``wall_code`` 1 (Adami, Hu & Adams 2012) the boundary rows of ``fields`` carry the extrapolated wall
+    density and pressure (sphstudy.solver.walls) and ``wall[:, :2]`` the wall velocity of the viscous term;
+    the continuity sum keeps the wall's own velocity.
+
+    ``delta_hc`` = delta h Cs adds the delta-SPH density diffusion to Eq. (1) over the fluid-phase pairs
+    (FLUID, INFLOW, OUTFLOW neighbours of a FLUID particle; Molteni & Colagrossi 2009, Fourtakas et al.
+    2019 without gravity); 0 leaves Eq. (1) as printed.
 
     The parallel loop runs over blocks of particles and only calls ``_pair_block``: the loop
     body the parallel compiler must analyse stays tiny, which keeps the first compile short.
@@ -461,6 +488,55 @@ def pair_sums(fields, skind, wall, cell_start, cell_sorted, ncell, reach, period
     nblock = (n + BLOCK - 1) // BLOCK
     for blk in nb.prange(nblock):
         _pair_block(blk * BLOCK, min(n, (blk + 1) * BLOCK), fields, skind, wall, cell_start, cell_sorted, ncell,
-                    reach, periodic, box_len, kernel_code, visc_code, h, support, mu, beta_max, order,
-                    acc_p, acc_v, drho, min_r2)
+                    reach, periodic, box_len, kernel_code, visc_code, h, support, mu, beta_max, wall_code,
+                    delta_hc, order, acc_p, acc_v, drho, min_r2)
+
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
+def continuity_sums(fields, skind, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h, support,
+                    delta_hc, order, drho):
+    """d rho / dt alone: paper Eq. (1) plus the delta-SPH term of ``pair_sums`` (``delta_hc`` = delta h Cs),
+    for the FLUID particles (over every live neighbour, delta-SPH over the fluid-phase ones) and the
+    BOUNDARY particles (over their FLUID neighbours), written to ``drho`` in particle order.
+
+    The kick-drift-kick step needs the density at the new positions from the half-step velocity before
+    it evaluates the pressure there: evaluating both in one pass would update density and velocity from
+    each other's old values, an explicit Euler step for the acoustic waves, which grows them."""
+    n = fields.shape[0]
+    inv_h = 1.0 / h
+    norm_f = SIGMA[kernel_code, 1] * inv_h**4
+    support2 = support * support
+    for a in nb.prange(n):
+        kind_a = skind[a]
+        if kind_a != FLUID and kind_a != BOUNDARY:
+            continue
+        xa = fields[a, X]
+        ya = fields[a, Y]
+        vxa = fields[a, VX]
+        vya = fields[a, VY]
+        rho_a = fields[a, RHO]
+        c = cell_sorted[a]
+        sum_div = 0.0
+        sum_diff = 0.0
+        for oy in range(-reach, reach + 1):
+            for ox in range(-reach, reach + 1):
+                cell, sx, sy, usable = neighbour_cell(c, ox, oy, ncell, box_len, periodic)
+                if not usable:
+                    continue
+                for b in range(cell_start[cell], cell_start[cell + 1]):
+                    kind_b = skind[b]
+                    if kind_a == BOUNDARY and kind_b != FLUID:
+                        continue
+                    rx = xa - (fields[b, X] + sx)
+                    ry = ya - (fields[b, Y] + sy)
+                    r2 = rx * rx + ry * ry
+                    if r2 >= support2 or r2 == 0.0:
+                        continue
+                    f_grad = norm_f * grad_factor(kernel_code, np.sqrt(r2) * inv_h)
+                    vol_b = fields[b, VOL]
+                    sum_div += vol_b * f_grad * ((vxa - fields[b, VX]) * rx + (vya - fields[b, VY]) * ry)
+                    if kind_a == FLUID and kind_b != BOUNDARY:
+                        sum_diff += vol_b * (fields[b, RHO] - rho_a) * f_grad
+        drho[order[a]] = rho_a * sum_div - 2.0 * delta_hc * sum_diff
 

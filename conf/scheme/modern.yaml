@@ -1,0 +1,9 @@
+# @package _global_
+# generated from sphstudy.schemes.BUNDLES['modern'] by sphstudy.schemes.write_scheme_group(); do not edit
+wall: adami
+open_boundary: characteristic
+density: delta
+integrator: kdk
+start: ramp
+numerics:
+  c_visc: 0.125

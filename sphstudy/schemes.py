@@ -1,0 +1,68 @@
+"""The two scheme bundles (``scheme=paper``, ``scheme=modern``) and the label of a run's method.
+
+A scheme is a set of slot values (sphstudy.registry.SCHEME_SLOTS) plus the numerical settings the
+pieces need; every slot stays a parameter of its own, so ``scheme=modern wall=paper`` is the modern
+scheme with the paper's wall, and an ablation is one sweep.  The Hydra group ``conf/scheme/`` is
+generated from ``BUNDLES`` (``write_scheme_group``), so the two cannot drift apart.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .registry import SCHEME_SLOTS
+
+#: slot values and nested settings of each bundle.  The modern bundle returns c_visc to the paper's
+#: Eq. (15) coefficient 0.125: the kick-drift-kick step is stable for the viscous damping there
+#: (lambda dt ~ 0.7 against its limit 4), where modified Verlet with Euler resets needed 0.025.
+BUNDLES = {
+    "paper": {"wall": "paper", "open_boundary": "paper", "density": "paper", "integrator": "paper",
+              "start": "impulsive", "numerics": {}},
+    "modern": {"wall": "adami", "open_boundary": "characteristic", "density": "delta", "integrator": "kdk",
+               "start": "ramp", "numerics": {"c_visc": 0.125}},
+}
+
+
+def scheme_label(config: dict) -> str:
+    """'paper' or 'modern' where a run's slots and the bundle's settings are those of one bundle, else
+    the nearer bundle with the pieces set away from it, e.g. 'modern-wall' (the modern scheme with the
+    paper's wall) or 'paper+density' (the paper's scheme with delta-SPH)."""
+    def distance(name):
+        bundle = BUNDLES[name]
+        return [slot for slot in SCHEME_SLOTS if config.get(slot, BUNDLES["paper"][slot]) != bundle[slot]]
+
+    off_paper, off_modern = distance("paper"), distance("modern")
+    if not off_paper:
+        return "paper"
+    if not off_modern:
+        return "modern"
+    if len(off_modern) < len(off_paper):
+        return "modern-" + "-".join(off_modern)
+    return "paper+" + "+".join(off_paper)
+
+
+def scheme_group_text(name: str) -> str:
+    """The text of ``conf/scheme/<name>.yaml``."""
+    bundle = BUNDLES[name]
+    lines = ["# @package _global_",
+             f"# generated from sphstudy.schemes.BUNDLES[{name!r}] by sphstudy.schemes.write_scheme_group(); "
+             "do not edit"]
+    for slot in SCHEME_SLOTS:
+        lines.append(f"{slot}: {bundle[slot]}")
+    if bundle["numerics"]:
+        lines.append("numerics:")
+        lines.extend(f"  {key}: {value}" for key, value in bundle["numerics"].items())
+    return "\n".join(lines) + "\n"
+
+
+def write_scheme_group(conf_root: Path) -> list[Path]:
+    """(Re)write ``conf/scheme/*.yaml`` from BUNDLES."""
+    group = Path(conf_root) / "scheme"
+    group.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name in BUNDLES:
+        path = group / f"{name}.yaml"
+        text = scheme_group_text(name)
+        if not path.exists() or path.read_text() != text:
+            path.write_text(text)
+        written.append(path)
+    return written
