@@ -3,14 +3,20 @@
 A run folder ``<output>/runs/<hash>/`` is named by :func:`config_hash` of the resolved physics
 config.  It holds
 
-``config.yaml``      the resolved physics config, written when the run starts
+``config.yaml``      the resolved physics config plus ``physics_version``, written when the run starts
 ``checkpoint.npz``   the run's state while it runs (``run_case(checkpoint=...)``), removed at the end
-``running.json``     host and pid of the process running it, removed at the end
+``running.json``     the run's lock (:mod:`sphstudy.lock`): owner host, pid, heartbeat; removed at the end
 ``snapshots.nc``     field snapshots (``numerics.snapshot_times``), when any were asked for
 ``run.nc``           the result: time series along ``sample`` (coordinate ``t`` = t*), swept
                      parameters as scalar coordinates, flat attributes (config, derived values,
-                     status, steady answer, cost, versions, ``complete = 1``); written atomically
+                     status, steady answer, cost, versions, ``physics_version``, ``complete = 1``);
+                     written atomically
 ``cd.png``           Cd(t*): total, pressure and viscous parts
+
+A complete run file is reused only when its ``physics_version`` equals :data:`PHYSICS_VERSION`
+(:func:`is_current`); a run computed by solver code of another version is *stale*: the next job
+moves its files aside (``run.stale-v<N>.nc`` ..., :func:`set_aside`) and computes it again in the
+same folder.  The hash names the config only, so the folder of a stale run is found again.
 
 :func:`collect` gathers every ``run.nc`` under a directory into one study dataset (``run`` x
 ``sample``); :func:`open_study` reads it back and :func:`summary` reduces it to a DataFrame.
@@ -41,11 +47,18 @@ STUDY_FILE = "study.nc"
 #: config keys that do not change the physics of a run: left out of its hash
 NON_PHYSICS = {("numerics", "checkpoint_every_s")}
 
-#: options added after run files existed, with the value that reproduces the older runs: left out of
-#: the hash while they hold it, so adding an option does not orphan every finished run
-ADDED_LATER = {("numerics", "body_density"): "continuity", ("numerics", "outflow_density"): "frozen",
-               ("numerics", "shifting"): "none", ("numerics", "shift_coef"): 16.0,
-               ("numerics", "surface_clearance"): 0.0, ("numerics", "force_sampling"): "instant"}
+#: options whose value here is left out of the hash: a config holding this value hashes as one
+#: without the key.  Each value is the one that reproduces run files written without the option,
+#: so those files keep their folder; it need not be the option's default (``config.Numerics``)
+IMPLICIT_DEFAULTS = {("numerics", "body_density"): "continuity", ("numerics", "outflow_density"): "frozen",
+                     ("numerics", "shifting"): "none", ("numerics", "shift_coef"): 16.0,
+                     ("numerics", "surface_clearance"): 0.0, ("numerics", "force_sampling"): "instant"}
+
+#: version of the solver's physics, written into every run file and config.yaml as
+#: ``physics_version``.  Raise it with every change of the solver that changes the numbers a run
+#: gives for the same config; run files of another version are then stale and are recomputed.  A run
+#: file without the attribute is version 0.
+PHYSICS_VERSION = 1
 
 #: units of the run.SERIES variables (nondimensional: D = U = rho0 = 1); '1' where dimensionless
 UNITS = {
@@ -67,13 +80,14 @@ STEADY_KEYS = ("cd", "cd_uncertainty", "strouhal", "cl_amplitude")
 
 # -- hashing and folders ------------------------------------------------------------------------------
 def physics_config(config: dict) -> dict:
-    """The validated config without the keys that do not change the physics (``NON_PHYSICS``)."""
+    """The validated config without the keys that do not change the physics (``NON_PHYSICS``) and
+    without the options that hold their implicit value (``IMPLICIT_DEFAULTS``)."""
     out = json.loads(json.dumps(config))
     for section, key in NON_PHYSICS:
         if isinstance(out.get(section), dict):
             out[section].pop(key, None)
-    for (section, key), legacy in ADDED_LATER.items():
-        if isinstance(out.get(section), dict) and out[section].get(key, legacy) == legacy:
+    for (section, key), implicit in IMPLICIT_DEFAULTS.items():
+        if isinstance(out.get(section), dict) and out[section].get(key, implicit) == implicit:
             out[section].pop(key, None)
     return out
 
@@ -107,13 +121,20 @@ def write_text_atomic(path: Path, text: str) -> None:
 
 
 def config_yaml(config: dict) -> str:
-    import yaml
-
     return yaml.safe_dump(json.loads(json.dumps(config)), sort_keys=False)
 
 
 def write_config(folder: Path, config: dict) -> None:
-    write_text_atomic(Path(folder) / CONFIG_FILE, config_yaml(config))
+    """config.yaml: the physics config, then ``physics_version`` (the code's PHYSICS_VERSION)."""
+    text = config_yaml(config) + yaml.safe_dump({"physics_version": PHYSICS_VERSION})
+    write_text_atomic(Path(folder) / CONFIG_FILE, text)
+
+
+def read_config(folder: Path) -> tuple[dict, int]:
+    """(physics config, physics version) from a run folder's config.yaml (version 0 without the key)."""
+    data = yaml.safe_load((Path(folder) / CONFIG_FILE).read_text()) or {}
+    version = int(data.pop("physics_version", 0))
+    return data, version
 
 
 def checkpoint_time(path: Path) -> float | None:
@@ -218,6 +239,7 @@ def run_dataset(case, result, resumed_from: float | None = None):
         "title": "sphstudy WCSPH cylinder run",
         "config_yaml": config_yaml(case.config),
         "config_hash": config_hash(case.config),
+        "physics_version": PHYSICS_VERSION,
         "status": result.status, "reason": result.reason, "stop_rule": result.stop_rule,
         "t_stop": float(result.t_stop), "t_fail": float(result.t_fail),
         "steady_rule": str(st.get("rule", "none")),
@@ -335,6 +357,41 @@ def is_complete(path: Path) -> bool:
         return False
 
 
+def physics_version(path: Path) -> int:
+    """The ``physics_version`` of a run file; 0 for a file written without it."""
+    import netCDF4
+
+    with netCDF4.Dataset(path) as nc:
+        return int(getattr(nc, "physics_version", 0))
+
+
+def is_current(path: Path) -> bool:
+    """True when ``path`` is complete (:func:`is_complete`) and of this code's PHYSICS_VERSION."""
+    return is_complete(path) and physics_version(path) == PHYSICS_VERSION
+
+
+def set_aside(folder: Path, version: int, names=(RUN_FILE, SNAPSHOT_FILE, FIGURE_FILE)) -> list[Path]:
+    """Move a stale run's files (default: run.nc, snapshots.nc, cd.png) out of the way, to
+    ``run.stale-v<version>.nc`` etc. (``.2``, ``.3`` ... before the suffix if taken); return the new
+    paths.  Nothing is deleted."""
+    folder = Path(folder)
+    moved = []
+    for name in names:
+        src = folder / name
+        if not src.exists():
+            continue
+        stem, suffix = src.stem, src.suffix
+        k = 1
+        while True:
+            dst = folder / f"{stem}.stale-v{version}{'' if k == 1 else f'.{k}'}{suffix}"
+            if not dst.exists():
+                break
+            k += 1
+        os.replace(src, dst)
+        moved.append(dst)
+    return moved
+
+
 def read_summary(path: Path) -> dict:
     """The scalar attributes of a run file (status, steady Cd, cost ...)."""
     import netCDF4
@@ -352,7 +409,9 @@ def open_run(path: Path):
 
 # -- the study dataset ------------------------------------------------------------------------------------
 def find_runs(root: Path) -> dict:
-    """Run folders under ``root``: {'complete': [run.nc ...], 'corrupt': [...], 'incomplete': [folder ...]}."""
+    """Run folders under ``root``: {'complete': [run.nc ...], 'corrupt': [...], 'incomplete': [folder ...]}.
+
+    'complete' includes stale run files (another PHYSICS_VERSION); :func:`collect` flags them."""
     root = Path(root)
     found = {"complete": [], "corrupt": [], "incomplete": []}
     folders = {p.parent for name in (RUN_FILE, CONFIG_FILE, CHECKPOINT_FILE) for p in root.rglob(name)}
@@ -370,9 +429,12 @@ def find_runs(root: Path) -> dict:
 def collect(root: Path):
     """Every complete run.nc under ``root`` as one dataset (run x sample) and the report of the others.
 
-    Returns ``(dataset, report)``; ``report`` has lists 'complete', 'corrupt', 'incomplete', 'unstable'.
+    Returns ``(dataset, report)``; ``report`` has lists 'complete', 'corrupt', 'incomplete', 'unstable'
+    and 'stale' (complete run files of another PHYSICS_VERSION: still in the dataset, flagged).
     Parameters (config.SWEPT) are coordinates along ``run`` (the run hash); per-run scalars (status,
-    steady Cd, cost, derived values ...) are variables along ``run``; series are NaN padded.
+    steady Cd, cost, derived values ...) are variables along ``run``, among them ``physics_version``
+    (0 for files written without it) and ``stale`` (1 where it differs from PHYSICS_VERSION); series
+    are NaN padded.
     """
     import xarray as xr
 
@@ -387,6 +449,8 @@ def collect(root: Path):
             found["corrupt"].append(path)
     found["complete"] = [p for p, _ in runs]
     found["unstable"] = [p for p, ds in runs if ds.attrs.get("status") != "ok"]
+    versions = [int(ds.attrs.get("physics_version", 0)) for _, ds in runs]
+    found["stale"] = [p for (p, _), v in zip(runs, versions, strict=True) if v != PHYSICS_VERSION]
     if not runs:
         return None, found
     n_sample = max(ds.sizes["sample"] for _, ds in runs)
@@ -422,6 +486,9 @@ def collect(root: Path):
         else:
             data[key] = ("run", np.array([np.nan if not isinstance(v, int | float | np.number) else v
                                           for v in values], dtype=float))
+    data["physics_version"] = ("run", np.array(versions, dtype=np.int64))
+    data["stale"] = ("run", np.array([int(v != PHYSICS_VERSION) for v in versions], dtype=np.int64),
+                     {"long_name": f"1: computed with another physics version than {PHYSICS_VERSION}"})
     data["n_samples"] = ("run", np.array([ds.sizes["sample"] for _, ds in runs]))
     data["run_file"] = ("run", np.array([str(p) for p, _ in runs], dtype=object))
     study = xr.Dataset(data, coords=coords)
@@ -447,7 +514,8 @@ def open_study(path):
 
 def summary(ds):
     """One row per run: every parameter, steady Cd (+ uncertainty), its pressure and viscous parts,
-    Cl amplitude, Strouhal number, status, reason, t_stop, wall_s, particle_steps.
+    Cl amplitude, Strouhal number, status, reason, t_stop, wall_s, particle_steps, the options of
+    IMPLICIT_DEFAULTS, ``physics_version`` and ``stale`` (True where it is not PHYSICS_VERSION).
 
     The means are over the run's steady window (the last ``steady.window`` of t* when the steady
     rule did not hold); Cd and its parts are NaN for unstable runs, Strouhal NaN without shedding.
@@ -493,9 +561,12 @@ def summary(ds):
         for key in ("status", "reason", "stop_rule"):
             row[key] = str(r[key].values)
         numerics = (yaml.safe_load(str(r["config_yaml"].values)) or {}).get("numerics", {})
-        for (section, key), legacy in ADDED_LATER.items():
-            if section == "numerics":
-                row[key] = numerics.get(key, legacy)
+        for (section, key), implicit in IMPLICIT_DEFAULTS.items():
+            if section == "numerics":  # a file written without the option ran with its implicit value
+                row[key] = numerics.get(key, implicit)
+        version = int(r["physics_version"].values) if "physics_version" in r else 0
+        row["physics_version"] = version
+        row["stale"] = version != PHYSICS_VERSION
         for key in ("t_stop", "t_fail", "wall_s"):
             row[key] = float(r[key].values)
         row["particle_steps"] = int(r["particle_steps"].values)

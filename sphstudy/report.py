@@ -53,7 +53,7 @@ def ensure_runs(cases: list[dict], root: Path, progress: bool = True) -> list[st
     for i, cfg in enumerate(cases):
         digest = io.config_hash(derive(cfg).config)
         hashes.append(digest)
-        if io.is_complete(io.run_dir(root, digest) / io.RUN_FILE):
+        if io.is_current(io.run_dir(root, digest) / io.RUN_FILE):
             continue
         execute(dict(cfg, output=str(root), progress=progress), label=f"{i + 1}/{len(cases)}")
     return hashes
@@ -108,10 +108,10 @@ def study_frame(study_names: list[str], fidelity: str, root: Path, run: bool | N
     for name in study_names:
         cases = [with_overrides(c, OVERRIDES) for c in studies[name].cases(fidelity)]
         hashes = ensure_runs(cases, root) if run else [io.config_hash(derive(c).config) for c in cases]
-        missing = [h for h in hashes if not io.is_complete(io.run_dir(root, h) / io.RUN_FILE)]
+        missing = [h for h in hashes if not io.is_current(io.run_dir(root, h) / io.RUN_FILE)]
         if missing:
             print(f"sphstudy.report: study {name} ({fidelity}): {len(missing)} of {len(hashes)} runs not finished "
-                  f"(left out): {' '.join(missing)}", flush=True)
+                  f"or stale (left out): {' '.join(missing)}", flush=True)
         for h in hashes:
             wanted.setdefault(h, name)
     ds, _ = io.collect(root)
@@ -119,7 +119,8 @@ def study_frame(study_names: list[str], fidelity: str, root: Path, run: bool | N
         from .config import SWEPT
 
         return None, pd.DataFrame(columns=[*SWEPT, "run", "study", "cd", "cd_viscous", "cd_pressure", "status"])
-    keep = [r for r in ds["run"].values if str(r) in wanted]
+    stale = set(ds["run"].values[ds["stale"].values == 1].tolist()) if "stale" in ds else set()
+    keep = [r for r in ds["run"].values if str(r) in wanted and str(r) not in stale]
     ds = ds.sel(run=keep)
     df = io.summary(ds)
     df["study"] = [wanted[r] for r in df["run"]]
@@ -652,16 +653,25 @@ def _how_it_ended(r) -> str:
 
 
 def method_variant(row) -> str:
-    """'paper', or the options added later (io.ADDED_LATER) that this run sets away from the paper's
-    method, e.g. 'surface_clearance=0.25'."""
-    from .io import ADDED_LATER
+    """'paper', or the options this run sets away from the paper's method, e.g. 'surface_clearance=0.25'.
 
+    The paper's method is the default of each option of io.IMPLICIT_DEFAULTS (``config.Numerics``);
+    a row without an option (NaN, None, absent) is taken as at the default."""
+    from .config import Numerics
+    from .io import IMPLICIT_DEFAULTS
+
+    paper = Numerics()
     changed = []
-    for (_, key), legacy in ADDED_LATER.items():
-        value = row.get(key, legacy)
+    for section, key in IMPLICIT_DEFAULTS:
+        if section != "numerics":
+            continue
+        default = getattr(paper, key)
+        value = row.get(key, default)
         if value is None or (isinstance(value, float) and math.isnan(value)):
             continue
-        if value != legacy and not (isinstance(legacy, float) and math.isclose(float(value), legacy)):
+        same = (math.isclose(float(value), float(default)) if isinstance(default, float)
+                and isinstance(value, int | float) else value == default)
+        if not same:
             changed.append(f"{key}={value:g}" if isinstance(value, float) else f"{key}={value}")
     return ", ".join(changed) or "paper"
 

@@ -124,7 +124,8 @@ def test_collect_and_summary_use_the_steady_window(tmp_path, capsys):
     df = sphstudy.summary(ds)
     row = df.query("kernel == 'quintic' and re == 60").iloc[0]
     assert row["cd"] == pytest.approx(steady["cd"], rel=1e-12)
-    assert row["cd_pressure"] + row["cd_viscous"] == pytest.approx(row["cd"], rel=1e-12)
+    assert row["cd_pressure"] == pytest.approx(cd_p[sel].mean(), rel=1e-12)  # over the steady window
+    assert row["cd_viscous"] == pytest.approx(cd_v[sel].mean(), rel=1e-12)
     assert row["cd_uncertainty"] == 0.01 and math.isnan(row["strouhal"]) and row["status"] == "ok"
     bad = df.query("status == 'unstable'").iloc[0]
     assert math.isnan(bad["cd"]) and bad["re"] == 20
@@ -151,14 +152,15 @@ def test_no_cd_before_a_failure_inside_the_start_up(tmp_path):
     assert df.loc[28.0, "cd_before_fail"] == pytest.approx((2.5 + np.exp(-t))[before].mean(), rel=1e-12)
 
 
-def test_option_added_later_keeps_old_hashes_at_its_legacy_value(monkeypatch):
-    """A new option at the value that reproduces older runs must leave their hash unchanged."""
+def test_an_option_at_its_implicit_default_keeps_the_hash_of_configs_without_it(monkeypatch):
+    """An option listed in IMPLICIT_DEFAULTS, at its listed value, hashes as a config without the key."""
     cfg = validate(TINY)
-    older = {k: (dict(v) if isinstance(v, dict) else v) for k, v in cfg.items()}
-    del older["numerics"]["euler_period"]  # as if the option had not existed yet
-    before = io.config_hash(older)
-    monkeypatch.setattr(io, "ADDED_LATER", {**io.ADDED_LATER,
-                                            ("numerics", "euler_period"): cfg["numerics"]["euler_period"]})
+    without = {k: (dict(v) if isinstance(v, dict) else v) for k, v in cfg.items()}
+    del without["numerics"]["euler_period"]
+    before = io.config_hash(without)
+    assert io.config_hash(cfg) != before  # not listed: the key is hashed
+    monkeypatch.setattr(io, "IMPLICIT_DEFAULTS", {**io.IMPLICIT_DEFAULTS,
+                                                  ("numerics", "euler_period"): cfg["numerics"]["euler_period"]})
     assert io.config_hash(cfg) == before
     assert io.config_hash(validate(dict(TINY, numerics={"euler_period": 30}))) != before
 
@@ -172,3 +174,4 @@ def test_runs_from_before_the_boundary_options_keep_their_hash():
     assert io.config_hash(cfg) == io.config_hash(older)
     fixed = validate(dict(TINY, numerics={"body_density": "fluid_average", "outflow_density": "rho0"}))
     assert io.config_hash(fixed) != io.config_hash(cfg)
+
