@@ -1,8 +1,11 @@
 """``python -m sphstudy``: compose a run (or a sweep) with Hydra, check it, run it or skip it.
 
 One job = one run folder ``<output>/runs/<hash>/`` named by the hash of the resolved physics
-config (:func:`sphstudy.io.config_hash`).  A job whose complete run file exists computes nothing
-and says so in one line; a job with a checkpoint resumes from it.  Every launcher (basic, joblib,
+config (:func:`sphstudy.io.config_hash`).  A job whose complete run file of this code's
+``io.PHYSICS_VERSION`` exists computes nothing and says so in one line; a stale one (another
+version) is moved aside and computed again; a job with a checkpoint resumes from it.  A job takes
+the folder's lock (:class:`sphstudy.lock.RunLock`, valid across hosts) before it writes anything
+and skips the run while another live process holds it.  Every launcher (basic, joblib,
 ``hydra/launcher=dask``) calls the same task function, :func:`execute`.
 
 Bad input never reaches a launcher: :func:`preflight` composes and validates every job of the
@@ -15,17 +18,16 @@ source of truth; a built wheel carries the same files as package data ``sphstudy
 """
 from __future__ import annotations
 
-import json
 import os
-import socket
 import sys
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
 from hydra.core.config_store import ConfigStore
 
+from . import io
 from .config import RunConfig
+from .lock import RunLock
 from .registry import REGISTRIES
 
 #: keys of the composed config that are not physics (never part of the run hash)
@@ -112,27 +114,6 @@ def _label() -> str:
         return ""
 
 
-def _pid_alive(pid: int, started: float | None = None) -> bool:
-    """Whether process ``pid`` of this host is alive (not a zombie) and is the one that wrote the lock."""
-    try:
-        import psutil
-    except ImportError:  # pragma: no cover - psutil comes with dask.distributed
-        try:
-            os.kill(pid, 0)
-        except ProcessLookupError:
-            return False
-        except PermissionError:
-            return True
-        return True
-    try:
-        proc = psutil.Process(pid)
-        if proc.status() == psutil.STATUS_ZOMBIE:
-            return False
-        return started is None or proc.create_time() <= float(started) + 1.0  # not a recycled pid
-    except (psutil.NoSuchProcess, psutil.AccessDenied, psutil.ZombieProcess):
-        return False
-
-
 def _fmt(x, spec=".4f") -> str:
     try:
         x = float(x)
@@ -151,13 +132,55 @@ def _progress_bar(case, label: str, enabled: bool):
                 bar_format="{desc}: {percentage:3.0f}%|{bar}| t*={n:.2f}/{total:g} [{elapsed}{postfix}]")
 
 
+class LockLost(RuntimeError):
+    """The run's lock was taken over (its heartbeat was judged stale): another process computes it."""
+
+
+#: test hook: set to a file path, the first run (in any process) that writes a checkpoint creates that
+#: file and kills its own process with SIGKILL, as a node failure would; later runs are left alone
+KILL_AFTER_CHECKPOINT_ENV = "SPHSTUDY_TEST_KILL_AFTER_CHECKPOINT"
+
+
+def _kill_after_checkpoint(checkpoint: Path):
+    """A callable for each progress call: SIGKILLs this process once it has written ``checkpoint``,
+    when KILL_AFTER_CHECKPOINT_ENV names a marker file not yet created (else it does nothing)."""
+    marker = os.environ.get(KILL_AFTER_CHECKPOINT_ENV)
+    if not marker:
+        return lambda: None
+    before = checkpoint.stat().st_mtime_ns if checkpoint.exists() else None
+
+    def check():
+        try:
+            mtime = checkpoint.stat().st_mtime_ns
+        except FileNotFoundError:
+            return
+        if mtime == before:
+            return  # the checkpoint this run resumed from
+        try:
+            os.close(os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644))
+        except FileExistsError:
+            return
+        import signal
+
+        os.kill(os.getpid(), signal.SIGKILL)
+
+    return check
+
+
+def _skip_complete(tag: str, run_file: Path, folder: Path, digest: str) -> dict:
+    info = io.read_summary(run_file)
+    print(f"sphstudy: skip {tag}: complete result exists, {run_file} "
+          f"[{info['status']}, Cd = {_fmt(info['steady_cd'])}]", flush=True)
+    return dict(info, run_dir=str(folder), hash=digest, skipped=True)
+
+
 def execute(cfg, label: str | None = None) -> dict:
     """Run one job or skip it: the task function of every launcher.
 
     ``cfg`` is a composed config (DictConfig or dict: physics keys plus ``output``/``progress``).
-    Returns a dict with the run folder, whether it was skipped, status and steady Cd.
+    Returns a dict with the run folder, whether it was skipped, status and steady Cd (status
+    'running' when another process holds the run's lock).
     """
-    from . import io
     from .config import derive
     from .run import run_case
 
@@ -169,52 +192,68 @@ def execute(cfg, label: str | None = None) -> dict:
     run_file = folder / io.RUN_FILE
     label = _label() if label is None else label
     tag = f"{digest}" + (f" ({label})" if label else "")
-    if io.is_complete(run_file):
-        info = io.read_summary(run_file)
-        print(f"sphstudy: skip {tag}: complete result exists, {run_file} "
-              f"[{info['status']}, Cd = {_fmt(info['steady_cd'])}]", flush=True)
-        return dict(info, run_dir=str(folder), hash=digest, skipped=True)
-    lock = folder / io.LOCK_FILE
-    host = socket.gethostname()
-    if lock.exists():
-        try:
-            owner = json.loads(lock.read_text())
-        except (OSError, ValueError):
-            owner = {}
-        pid = int(owner.get("pid", -1))
-        if owner.get("host") == host and pid not in (-1, os.getpid()) and _pid_alive(pid, owner.get("started")):
-            print(f"sphstudy: skip {tag}: running in process {pid} on {host} ({lock})", flush=True)
-            return dict(run_dir=str(folder), hash=digest, skipped=True, status="running")
-    if run_file.exists():
-        print(f"sphstudy: redo {tag}: {run_file} is incomplete or unreadable", flush=True)
-        run_file.unlink()
-    folder.mkdir(parents=True, exist_ok=True)
-    io.write_text_atomic(lock, json.dumps({"host": host, "pid": os.getpid(), "started": time.time()}))
-    io.write_config(folder, case.config)
-    checkpoint = folder / io.CHECKPOINT_FILE
-    resumed_from = io.checkpoint_time(checkpoint)
-    if resumed_from is not None:
-        print(f"sphstudy: resume {tag} from its checkpoint at t* = {resumed_from:.3f}", flush=True)
-    threads = os.environ.get("SPHSTUDY_NUMBA_THREADS")
-    if threads:
-        import numba
-
-        numba.set_num_threads(min(int(threads), numba.config.NUMBA_NUM_THREADS))
-    bar = _progress_bar(case, digest if not label else label, bool(app.get("progress", True)))
-
-    def progress(t_star, cd, eta_s):
-        if bar is not None:
-            bar.update(min(t_star, case.t_end) - bar.n)
-            bar.set_postfix_str(f"Cd={cd:.4f}, ETA {max(eta_s, 0.0):.0f} s", refresh=True)
-
+    if io.is_current(run_file):
+        return _skip_complete(tag, run_file, folder, digest)
+    lock = RunLock(folder / io.LOCK_FILE)
+    if not lock.acquire():
+        owner = lock.owner or {}
+        print(f"sphstudy: skip {tag}: running in process {owner.get('pid', '?')} on {owner.get('host', '?')} "
+              f"({lock.path})", flush=True)
+        return dict(run_dir=str(folder), hash=digest, skipped=True, status="running")
     try:
-        result = run_case(case, progress=progress, checkpoint=checkpoint)
+        if lock.took_over is not None:
+            print(f"sphstudy: take over {tag}: the lock of process {lock.took_over.get('pid', '?')} on "
+                  f"{lock.took_over.get('host', '?')} was stale (dead, or no heartbeat for {lock.timeout:g} s)",
+                  flush=True)
+        if io.is_current(run_file):  # finished while this job waited for the lock
+            return _skip_complete(tag, run_file, folder, digest)
+        if io.is_complete(run_file):
+            version = io.physics_version(run_file)
+            moved = io.set_aside(folder, version)
+            print(f"sphstudy: stale {tag}: {run_file} was computed with physics version {version}, this code has "
+                  f"{io.PHYSICS_VERSION}; moved to {', '.join(p.name for p in moved)}, computing it again", flush=True)
+        elif run_file.exists():
+            print(f"sphstudy: redo {tag}: {run_file} is incomplete or unreadable", flush=True)
+            run_file.unlink()
+        checkpoint = folder / io.CHECKPOINT_FILE
+        if checkpoint.exists():
+            version = io.read_config(folder)[1] if (folder / io.CONFIG_FILE).exists() else 0
+            if version != io.PHYSICS_VERSION:
+                moved = io.set_aside(folder, version, names=(io.CHECKPOINT_FILE,))
+                print(f"sphstudy: stale {tag}: its checkpoint is of physics version {version}, this code has "
+                      f"{io.PHYSICS_VERSION}; moved to {moved[0].name}, starting again", flush=True)
+        io.write_config(folder, case.config)
+        resumed_from = io.checkpoint_time(checkpoint)
+        if resumed_from is not None:
+            print(f"sphstudy: resume {tag} from its checkpoint at t* = {resumed_from:.3f}", flush=True)
+        threads = os.environ.get("SPHSTUDY_NUMBA_THREADS")
+        if threads:
+            import numba
+
+            numba.set_num_threads(min(int(threads), numba.config.NUMBA_NUM_THREADS))
+        bar = _progress_bar(case, digest if not label else label, bool(app.get("progress", True)))
+        kill_after = _kill_after_checkpoint(checkpoint)
+
+        def progress(t_star, cd, eta_s):
+            if lock.lost.is_set():
+                raise LockLost(f"the lock {lock.path} was taken over by another process")
+            kill_after()
+            if bar is not None:
+                bar.update(min(t_star, case.t_end) - bar.n)
+                bar.set_postfix_str(f"Cd={cd:.4f}, ETA {max(eta_s, 0.0):.0f} s", refresh=True)
+
+        try:
+            result = run_case(case, progress=progress, checkpoint=checkpoint)
+        except LockLost as exc:
+            print(f"sphstudy: stop {tag}: {exc}; that process computes it", flush=True)
+            return dict(run_dir=str(folder), hash=digest, skipped=True, status="running")
+        finally:
+            if bar is not None:
+                bar.close()
+        io.write_run(folder, case, result, resumed_from=resumed_from)
+        checkpoint.unlink(missing_ok=True)
     finally:
-        if bar is not None:
-            bar.close()
-    io.write_run(folder, case, result, resumed_from=resumed_from)
-    for leftover in (checkpoint, lock):
-        leftover.unlink(missing_ok=True)
+        lock.release()
     st = result.steady
     if st:
         answer = (f"Cd = {_fmt(st.get('cd'))} +- {_fmt(st.get('cd_uncertainty'), '.2g')}, "

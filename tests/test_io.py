@@ -175,3 +175,87 @@ def test_runs_from_before_the_boundary_options_keep_their_hash():
     fixed = validate(dict(TINY, numerics={"body_density": "fluid_average", "outflow_density": "rho0"}))
     assert io.config_hash(fixed) != io.config_hash(cfg)
 
+
+def test_run_file_and_config_record_the_physics_version(tiny_run):
+    out, info = tiny_run
+    folder = out / "runs" / info["hash"]
+    assert io.physics_version(folder / "run.nc") == io.PHYSICS_VERSION >= 1
+    assert io.read_summary(folder / "run.nc")["physics_version"] == io.PHYSICS_VERSION
+    config, version = io.read_config(folder)
+    assert version == io.PHYSICS_VERSION and config == validate(TINY)
+    assert io.is_current(folder / "run.nc")
+
+
+def _stale_copy(tiny_run, tmp_path, version: int | None):
+    """A copy of the tiny run's folder whose run.nc says physics ``version`` (None: no attribute)."""
+    import shutil
+
+    out, info = tiny_run
+    folder = tmp_path / "runs" / info["hash"]
+    shutil.copytree(out / "runs" / info["hash"], folder)
+    with netCDF4.Dataset(folder / "run.nc", "a") as nc:
+        if version is None:
+            nc.delncattr("physics_version")
+        else:
+            nc.physics_version = version
+    return folder
+
+
+@pytest.mark.parametrize("version", [None, io.PHYSICS_VERSION + 1])
+def test_stale_run_is_moved_aside_and_computed_again_in_its_folder(tiny_run, tmp_path, capsys, version):
+    """A complete run of another physics version (a file without the attribute is version 0) is not
+    reused: it is moved to run.stale-v<N>.nc, with its figure, and run.nc is computed again."""
+    folder = _stale_copy(tiny_run, tmp_path, version)
+    old = version or 0
+    assert io.is_complete(folder / "run.nc") and not io.is_current(folder / "run.nc")
+    assert io.physics_version(folder / "run.nc") == old
+    old_cd = io.open_run(folder / "run.nc")["cd"].values
+    again = cli.execute(_job(tmp_path), label="tiny")
+    assert not again["skipped"] and again["hash"] == folder.name
+    assert f"stale {folder.name}" in capsys.readouterr().out
+    aside = folder / f"run.stale-v{old}.nc"
+    assert io.physics_version(aside) == old and (folder / f"cd.stale-v{old}.png").is_file()
+    np.testing.assert_array_equal(io.open_run(aside)["cd"].values, old_cd)
+    assert io.is_current(folder / "run.nc")
+    assert cli.execute(_job(tmp_path), label="tiny")["skipped"]
+
+
+def test_a_second_stale_copy_does_not_overwrite_the_first(tmp_path):
+    folder = tmp_path / "f"
+    folder.mkdir()
+    for text in ("one", "two"):
+        (folder / "run.nc").write_text(text)
+        io.set_aside(folder, 0)
+    assert (folder / "run.stale-v0.nc").read_text() == "one" and (folder / "run.stale-v0.2.nc").read_text() == "two"
+
+
+def test_checkpoint_of_another_physics_version_is_not_resumed(tmp_path, capsys):
+    case = derive(TINY)
+    folder = tmp_path / "runs" / io.config_hash(case.config)
+    folder.mkdir(parents=True)
+    io.write_text_atomic(folder / "config.yaml", io.config_yaml(case.config))  # no physics_version: 0
+    (folder / "checkpoint.npz").write_bytes(b"state of older code")
+    info = cli.execute(_job(tmp_path), label="tiny")
+    printed = capsys.readouterr().out
+    assert not info["skipped"] and "resume" not in printed and "checkpoint is of physics version 0" in printed
+    assert (folder / "checkpoint.stale-v0.npz").read_bytes() == b"state of older code"
+    assert io.is_current(folder / "run.nc") and np.isnan(io.read_summary(folder / "run.nc")["resumed_from_t"])
+
+
+def test_collect_flags_stale_runs(tiny_run, tmp_path, capsys):
+    from sphstudy import collect
+
+    folder = _stale_copy(tiny_run, tmp_path, None)
+    assert collect.main([str(tmp_path)]) == 0
+    printed = capsys.readouterr().out
+    assert f"stale: {folder / 'run.nc'}" in printed and "1 stale" in printed
+    ds = sphstudy.open_study(tmp_path / "study.nc")
+    assert ds["stale"].values.tolist() == [1] and ds["physics_version"].values.tolist() == [0]
+    row = sphstudy.summary(ds).iloc[0]
+    assert bool(row["stale"]) and row["physics_version"] == 0
+    assert collect.main([str(tmp_path), "--stale"]) == 0
+    assert capsys.readouterr().out.split() == [str(folder / "run.nc")]
+    out, _ = tiny_run
+    assert collect.main([str(out), "--stale"]) == 0 and capsys.readouterr().out == ""
+    df = sphstudy.summary(io.collect(out)[0])
+    assert df["stale"].tolist() == [False] and df["physics_version"].tolist() == [io.PHYSICS_VERSION]
