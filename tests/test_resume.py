@@ -1,7 +1,7 @@
 """A run killed with SIGKILL resumes from its checkpoint and ends with the same series as an
 uninterrupted run (bitwise: the run loop is deterministic); a dask worker killed mid-sweep does not
 lose the sweep."""
-import json
+import math
 import os
 import signal
 import subprocess
@@ -13,26 +13,20 @@ import numpy as np
 import pytest
 
 from sphstudy import io
+from sphstudy.cli import KILL_AFTER_CHECKPOINT_ENV
 
-# long enough to be caught mid-way (hundreds of steps), stable to its end
-CASE = ["resolution=8", "side=6", "t_end=1.2", "steady.enabled=false", "numerics.checkpoint_every_s=0"]
+# a checkpoint at every sample (checkpoint_every_s=1e-6), stable to its end
+CASE = ["resolution=8", "side=6", "t_end=1.2", "steady.enabled=false", "numerics.checkpoint_every_s=1e-6"]
 
 
-def start(args, cwd):
+def start(args, cwd, env=None):
     return subprocess.Popen([sys.executable, "-m", "sphstudy", *args], cwd=cwd, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+                            stderr=subprocess.STDOUT, text=True, env=None if env is None else {**os.environ, **env})
 
 
-def wait_for(predicate, proc, timeout=240):
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < timeout:
-        found = predicate()
-        if found:
-            return found
-        if proc.poll() is not None:
-            return None
-        time.sleep(0.02)
-    raise TimeoutError
+def kill_after_checkpoint(marker: Path) -> dict:
+    """The environment that makes the first run to write a checkpoint SIGKILL its own process."""
+    return {KILL_AFTER_CHECKPOINT_ENV: str(marker)}
 
 
 def series(run_file: Path) -> dict:
@@ -42,16 +36,15 @@ def series(run_file: Path) -> dict:
 
 def test_sigkill_then_rerun_resumes_to_the_same_result(tmp_path):
     out = tmp_path / "killed"
-    proc = start([*CASE, f"output={out}"], tmp_path)
-    ckpt = wait_for(lambda: next(iter(out.glob("runs/*/checkpoint.npz")), None), proc)
-    if ckpt is None:
-        pytest.skip("the run finished before its first checkpoint was seen")
-    time.sleep(0.3)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait(timeout=30)
-    folder = ckpt.parent
-    if (folder / "run.nc").exists():
-        pytest.skip("the run finished before it was killed")
+    marker = tmp_path / "killed.marker"
+    proc = start([*CASE, f"output={out}"], tmp_path, env=kill_after_checkpoint(marker))
+    log, _ = proc.communicate(timeout=300)
+    assert proc.returncode == -signal.SIGKILL, log  # killed right after its first checkpoint
+    assert marker.exists()
+    folders = list(out.glob("runs/*"))
+    assert len(folders) == 1, log
+    folder = folders[0]
+    assert not (folder / "run.nc").exists()
     assert (folder / "checkpoint.npz").exists() and (folder / "running.json").exists()
     t_ckpt = io.checkpoint_time(folder / "checkpoint.npz")
     rerun = subprocess.run([sys.executable, "-m", "sphstudy", *CASE, f"output={out}"], cwd=tmp_path,
@@ -73,29 +66,21 @@ def test_sigkill_then_rerun_resumes_to_the_same_result(tmp_path):
 
 
 def test_killed_dask_worker_does_not_lose_the_sweep(tmp_path):
+    """One worker SIGKILLs itself right after its first checkpoint; its job moves to a live worker,
+    which takes over the dead worker's lock and resumes from the checkpoint."""
     out = tmp_path / "results"
+    marker = tmp_path / "killed.marker"
     proc = start(["-m", "re=20,40", *CASE, f"output={out}", "hydra/launcher=dask", "hydra.launcher.n_workers=2",
-                  "hydra.launcher.threads_per_worker=1"], tmp_path)
-
-    def a_running_job():
-        for lock in out.glob("runs/*/running.json"):
-            try:
-                owner = json.loads(lock.read_text())
-            except (OSError, ValueError):
-                continue
-            if owner["pid"] != proc.pid and (lock.parent / "checkpoint.npz").exists():
-                return owner["pid"]
-        return None
-
-    pid = wait_for(a_running_job, proc)
-    if pid is None:
-        pytest.skip("the sweep finished before a worker could be killed")
-    os.kill(pid, signal.SIGKILL)
+                  "hydra.launcher.threads_per_worker=1"], tmp_path, env=kill_after_checkpoint(marker))
     log, _ = proc.communicate(timeout=400)
     assert proc.returncode == 0, log
+    assert marker.exists(), log  # a worker was killed
     files = sorted(out.glob("runs/*/run.nc"))
-    assert len(files) == 2 and all(io.is_complete(f) for f in files), log
-    assert "resume" in log
+    assert len(files) == 2 and all(io.is_current(f) for f in files), log
+    assert "sphstudy: take over" in log and "sphstudy: resume" in log, log
+    resumed = [f for f in files if math.isfinite(io.read_summary(f)["resumed_from_t"])]
+    assert len(resumed) == 1 and io.read_summary(resumed[0])["resumed_from_t"] > 0
+    assert not list(out.glob("runs/*/running.json")) and not list(out.glob("runs/*/checkpoint.npz"))
 
 
 def test_checkpoint_keeps_snapshots_and_wall_time(tmp_path):

@@ -9,8 +9,11 @@ outflow and dead particles, for all 48 kernel x viscosity x EOS combinations.
 from __future__ import annotations
 
 import itertools
+import os
+import subprocess
+import sys
+from pathlib import Path
 
-import numba
 import numpy as np
 import pytest
 
@@ -145,21 +148,32 @@ def test_reference_sees_the_mirrored_wall():
     assert np.abs(a - b).max() > 1e-3 * np.abs(a).max()
 
 
+THREADS_CHECK = """
+import sys
+import numba
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+from test_rhs_reference import channel_scene, numba_rhs, settings_for
+assert numba.config.NUMBA_NUM_THREADS == 2, numba.config.NUMBA_NUM_THREADS
+fields, box = channel_scene()
+s = settings_for(*sys.argv[2:5])
+numba.set_num_threads(1)
+one = numba_rhs(fields, box, s)
+numba.set_num_threads(2)
+two = numba_rhs(fields, box, s)
+for i, (x, y) in enumerate(zip(one, two, strict=True)):
+    assert np.array_equal(x, y), f"output {i} differs between 1 and 2 threads"
+print("same")
+"""
+
+
 @pytest.mark.parametrize("kernel,viscosity,eos", [("quintic", "morris", "background"),
                                                   ("wendland", "takeda", "ideal_gas"),
                                                   ("cubic", "incompressible", "linear")])
 def test_thread_count_does_not_change_results(kernel, viscosity, eos):
-    if numba.config.NUMBA_NUM_THREADS < 2:
-        pytest.skip("needs at least 2 Numba threads")
-    fields, box = channel_scene()
-    s = settings_for(kernel, viscosity, eos)
-    old = numba.get_num_threads()
-    try:
-        numba.set_num_threads(1)
-        one = numba_rhs(fields, box, s)
-        numba.set_num_threads(2)
-        two = numba_rhs(fields, box, s)
-    finally:
-        numba.set_num_threads(old)
-    for x, y in zip(one, two, strict=True):
-        assert np.array_equal(x, y)
+    """1 and 2 Numba threads give the same right-hand side, bit for bit (in a process started with
+    NUMBA_NUM_THREADS=2, whatever this one has)."""
+    env = {**os.environ, "NUMBA_NUM_THREADS": "2"}
+    p = subprocess.run([sys.executable, "-c", THREADS_CHECK, str(Path(__file__).parent), kernel, viscosity, eos],
+                       capture_output=True, text=True, env=env, timeout=600)
+    assert p.returncode == 0 and p.stdout.strip() == "same", p.stdout + p.stderr
