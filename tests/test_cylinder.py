@@ -1,15 +1,19 @@
 """The cylinder scene end to end on a tiny case (issue: flow past a circular cylinder, item 1)."""
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from sphstudy import io
 from sphstudy.config import derive
 from sphstudy.registry import BOUNDARY, FLUID, INFLOW, OUTFLOW
 from sphstudy.run import run_case, steady_state
 from sphstudy.scene import cylinder_scene
 
 TINY = dict(resolution=10, side=8.0, re=20.0, t_end=10.0)
+REGRESSION = json.loads((Path(__file__).parent / "data" / "regression.json").read_text())
 
 
 @pytest.fixture(scope="module")
@@ -73,9 +77,20 @@ def test_tiny_run_is_sane(tiny_run):
     assert mass_in / (t[-1] - t[0]) == pytest.approx(case.rho0 * case.velocity * case.width, rel=0.05)
     assert abs(np.mean(s["cl"][after])) < 0.02
     assert s["penetration"][-1] >= 0.0  # no fluid particle ends inside the cylinder
-    cd = s["cd"][after]
-    assert np.all(np.isfinite(cd)) and np.mean(cd) > 0
-    assert np.isclose(s["cd"], s["cd_pressure"] + s["cd_viscous"]).all()
+    assert all(np.all(np.isfinite(s[k])) for k in ("cd", "cd_pressure", "cd_viscous", "cl"))
+
+
+def test_tiny_run_drag_stays_in_its_regression_band(tiny_run):
+    """Mean Cd, pressure and viscous parts over t* 5-10 against the values stored in
+    tests/data/regression.json (measured by tests/data/measure_regression.py, tolerance stated there)."""
+    _, result = tiny_run
+    reg = REGRESSION["cylinder"]
+    assert REGRESSION["physics_version"] == io.PHYSICS_VERSION, "re-measure tests/data/regression.json"
+    assert reg["config"] == TINY and result.status == reg["status"]
+    s = result.series
+    sel = (s["t"] > reg["window"][0]) & (s["t"] <= reg["window"][1])
+    for key in ("cd", "cd_pressure", "cd_viscous"):
+        assert np.mean(s[key][sel]) == pytest.approx(reg[f"{key}_mean"], rel=REGRESSION["rel_tol"]), key
 
 
 def test_symmetric_start_keeps_lift_zero(tiny_run):

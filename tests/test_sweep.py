@@ -1,5 +1,6 @@
 """A 4-run sweep as typed on the command line: run folders, study dataset, idempotence, and the same
 Cd series from the basic, dask and joblib launchers."""
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -35,9 +36,8 @@ def basic(tmp_path_factory):
 def test_sweep_writes_one_run_file_per_job_and_a_study(basic):
     out, log = basic
     files = sorted((out / "runs").glob("*/run.nc"))
-    assert len(files) == 4 and all(io.is_complete(f) for f in files)
-    assert sum(line.startswith("sphstudy: ok ") or line.startswith("sphstudy: unstable ")
-               for line in log.splitlines()) == 4
+    assert len(files) == 4 and all(io.is_current(f) for f in files)
+    assert sum(line.startswith("sphstudy: ok ") for line in log.splitlines()) == 4, log
     assert not (out.parent / "outputs").exists() and not (out.parent / "multirun").exists()
     assert [p.name for p in (out / "sweeps").glob("*/multirun.yaml")]  # Hydra's record stays under output
     sphstudy_cli(str(out), cwd=out.parent, module="sphstudy.collect")
@@ -48,6 +48,27 @@ def test_sweep_writes_one_run_file_per_job_and_a_study(basic):
     assert set(ds["kernel"].values.tolist()) == {"quintic"}
     df = sphstudy.summary(ds)
     assert len(df.query("kernel == 'quintic' and re == 40")) == 2
+    assert (df.status == "ok").all() and not df.stale.any()
+    for key in ("cd", "cd_pressure", "cd_viscous", "t_stop", "wall_s"):
+        assert np.isfinite(df[key].to_numpy(dtype=float)).all(), key
+    assert (df.particle_steps > 0).all()
+
+
+def test_sweep_cd_stays_in_its_regression_band(basic):
+    """The last Cd and viscous Cd of each run against tests/data/regression.json (tolerance there)."""
+    out, _ = basic
+    reg = json.loads((Path(__file__).parent / "data" / "regression.json").read_text())
+    assert reg["physics_version"] == io.PHYSICS_VERSION, "re-measure tests/data/regression.json"
+    seen = set()
+    for f in sorted((out / "runs").glob("*/run.nc")):
+        ds = io.open_run(f)
+        name = f"re={float(ds['re'].values):g} alpha={float(ds['alpha'].values):g}"
+        want = reg["sweep"]["runs"][name]
+        seen.add(name)
+        assert ds.attrs["status"] == want["status"], name
+        assert ds["cd"].values[-1] == pytest.approx(want["cd_last"], rel=reg["rel_tol"]), name
+        assert ds["cd_viscous"].values[-1] == pytest.approx(want["cd_viscous_last"], rel=reg["rel_tol"]), name
+    assert seen == set(reg["sweep"]["runs"])
 
 
 def test_typing_it_again_computes_nothing(basic):
