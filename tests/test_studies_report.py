@@ -44,15 +44,28 @@ def ci_root(tmp_path_factory):
                                       "fig9", "fig10", "fig11", "fig12", "pareto", "stability", "boundary",
                                       "table1_convergence"])
 def test_artefact_builds_at_ci_fidelity(artefact, ci_root):
+    """Each table has a row per CSV row in its Markdown, some finished run, and a finite Cd on every
+    finished row; each figure is a readable image with something drawn on it."""
     paths = report.build(artefact, "ci", ci_root)
     assert paths
     for path in paths:
-        assert path.exists() and path.stat().st_size > 0
         if path.suffix == ".md":
-            csv = path.with_suffix(".csv")
-            assert csv.exists()
-            frame = pd.read_csv(csv)
+            frame = pd.read_csv(path.with_suffix(".csv"))
             assert len(frame) >= 1
+            rows = [line for line in path.read_text().splitlines() if line.startswith("|")]
+            assert len(rows) == len(frame) + 2, path  # header and rule, then one line per row
+            if "status" in frame:
+                ok = frame[frame.status == "ok"]
+                assert len(ok) >= 1, (path, set(frame.status))
+                if "cd" in frame:
+                    assert ok.cd.map(math.isfinite).all(), path
+        else:
+            assert path.suffix == ".png", path
+            from matplotlib.image import imread
+
+            image = imread(path)
+            assert image.ndim == 3 and min(image.shape[:2]) >= 200, (path, image.shape)
+            assert image[..., :3].std() > 0.01, path  # not a blank canvas
 
 
 def test_table1_puts_paper_values_beside_ours(ci_root):
@@ -108,14 +121,14 @@ def test_boundary_table_tells_the_wall_and_outlet_options_apart(ci_root):
     assert pairs == {("continuity", "frozen"), ("fluid_average", "rho0")}
 
 
-def test_no_run_builds_from_finished_runs_only(tmp_path, capsys):
+def test_no_run_builds_from_finished_runs_only(tmp_path, capsys, monkeypatch):
     """--no-run computes nothing: on an empty root the table lists every run as missing."""
+    monkeypatch.setattr(report, "RUN_MISSING", True)  # main() sets it; put back after the test
     assert report.main(["table1", "--fidelity", "ci", "--root", str(tmp_path), "--no-run"]) == 0
     assert "not finished" in capsys.readouterr().out
     assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())
     frame = pd.read_csv(tmp_path / "report" / "ci" / "table1.csv")
     assert set(frame.status) == {"missing"}
-    report.RUN_MISSING = True
 
 
 def test_richardson_recovers_a_known_limit_and_order():
@@ -149,17 +162,60 @@ def test_convergence_frame_compares_each_rung_with_the_coarser_one():
 
 
 def test_method_variant_names_the_options_away_from_the_paper():
-    paper_row = {"body_density": "continuity", "outflow_density": "frozen", "shifting": "none", "shift_coef": 16.0,
-                 "surface_clearance": 0.0}
+    """The paper's method is the config.Numerics defaults: a default run is 'paper' whatever value
+    keeps its hash (force_sampling's implicit value is 'instant', its default 'interval_mean')."""
+    from sphstudy.config import Numerics
+    from sphstudy.io import IMPLICIT_DEFAULTS
+
+    defaults = Numerics()
+    paper_row = {key: getattr(defaults, key) for _, key in IMPLICIT_DEFAULTS}
+    assert paper_row["force_sampling"] == "interval_mean"
     assert report.method_variant(paper_row) == "paper"
+    assert report.method_variant({}) == "paper"  # options absent: at their defaults
     assert report.method_variant(dict(paper_row, surface_clearance=0.25)) == "surface_clearance=0.25"
+    assert report.method_variant(dict(paper_row, force_sampling="instant")) == "force_sampling=instant"
     assert report.method_variant(dict(paper_row, body_density="fluid_average", outflow_density="rho0")) == (
         "body_density=fluid_average, outflow_density=rho0")
+    assert report.method_variant(dict(paper_row, shift_coef=16)) == "paper"  # 16 and 16.0 are one value
 
 
-def test_set_overrides_every_case_and_bad_values_stop_first(tmp_path, capsys):
+def test_summary_rows_of_default_runs_are_the_paper_method(tmp_path):
+    """A default run's summary row (options read from its config) is labelled 'paper'; a row of a run
+    file written without force_sampling ran with 'instant' and is labelled so."""
+    import math as m
+
+    import numpy as np
+
+    from sphstudy import io
+    from sphstudy.config import derive
+    from sphstudy.run import SERIES, RunResult
+
+    t = np.arange(0, 1.0001, 0.05)
+    series = {k: np.ones(len(t)) for k in SERIES}
+    series["t"] = t
+    result = RunResult(series=series, status="ok", reason="t_end", t_stop=1.0, t_fail=m.nan, stop_rule="t_end",
+                       wall_s=1.0, compile_s=0.1, particle_steps=10, steps=1, n_particles=1, threads=1, steady={})
+    case = derive(dict(resolution=6, side=5.0, t_end=1.0))
+    io.write_run(tmp_path / "runs" / "a", case, result)
+    df = io.summary(io.collect(tmp_path)[0])
+    assert report.method_variant(df.iloc[0]) == "paper"
+    import netCDF4
+    import yaml
+
+    path = tmp_path / "runs" / "a" / "run.nc"
+    config = yaml.safe_load(io.read_summary(path)["config_yaml"])
+    del config["numerics"]["force_sampling"]
+    with netCDF4.Dataset(path, "a") as nc:
+        nc.config_yaml = yaml.safe_dump(config)
+    df = io.summary(io.collect(tmp_path)[0])
+    assert report.method_variant(df.iloc[0]) == "force_sampling=instant"
+
+
+def test_set_overrides_every_case_and_bad_values_stop_first(tmp_path, capsys, monkeypatch):
     """--set builds a study under a variant: other run hashes, the same study; a bad value stops
     before any compute and names the parameter."""
+    monkeypatch.setattr(report, "RUN_MISSING", True)  # main() sets both; put back after the test
+    monkeypatch.setattr(report, "OVERRIDES", {})
     assert report.main(["table1", "--fidelity", "ci", "--root", str(tmp_path), "--no-run"]) == 0
     plain = capsys.readouterr().out
     assert report.main(["table1", "--fidelity", "ci", "--root", str(tmp_path), "--no-run",
@@ -173,4 +229,3 @@ def test_set_overrides_every_case_and_bad_values_stop_first(tmp_path, capsys):
     assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())
     assert report.with_overrides({"numerics": {"a": 1, "b": 2}}, report.parse_override("numerics.b=3")) == {
         "numerics": {"a": 1, "b": 3}}
-    report.RUN_MISSING, report.OVERRIDES = True, {}
