@@ -35,7 +35,7 @@ def test_run_file_is_self_describing(tiny_run):
         snap = io.open_run(folder / "snapshots.nc")
         assert snap.attrs["complete"] == 1 and snap["rho"].dims == ("snapshot", "particle")
     ds = io.open_run(folder / "run.nc")
-    assert ds.attrs["complete"] == 1 and ds.attrs["status"] in ("ok", "unstable")
+    assert ds.attrs["complete"] == 1 and ds.attrs["status"] == "ok", ds.attrs["reason"]
     assert set(ds.data_vars) == set(SERIES) - {"t"} and "t" in ds.coords and ds["t"].dims == ("sample",)
     for name in SERIES:
         assert ds[name].attrs["units"] and ds[name].attrs["long_name"] == SERIES[name]
