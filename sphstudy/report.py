@@ -590,7 +590,7 @@ def boundary(fidelity, root, out):
 
 # -- Table 1 against resolution --------------------------------------------------------------------------
 #: the t* window over which the Table 1 convergence study compares resolutions: after the impulsive
-#: start (Cd has settled by t* 8 in every D/dx 30 run of session 2) and before the wall drift lifts the
+#: start (Cd had settled by t* 8 in every D/dx 30 run measured) and before the wall drift lifts the
 #: Takeda and incompressible Cd (from t* ~15 at D/dx 30, before they fail at t* 21 and 24.6)
 COMMON_WINDOW = (8.0, 14.0)
 
