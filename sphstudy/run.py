@@ -205,7 +205,9 @@ class CylinderRun:
         self.ramp_time = float(num["ramp_time"]) * case.diameter / case.velocity if (
             case.config["start"] == "ramp") else 0.0
         # per lateral bin, the characteristic buffers' state (sphstudy.solver.boundaries.characteristic_state)
-        bins = max(int(case.width / case.support), 1)
+        # bins four kernel supports wide: the strip beside a threshold is one lattice column (a wider strip lags
+        # the wave it averages: a pulse's reflection was 7.4 % with the buffer width, 4.7 % with one column)
+        bins = max(int(case.width / (4 * case.support)), 1)
         self.boundary_state = np.zeros((bins, 6))
         self.outlet_rate = float(num["outlet_sigma"]) * case.cs * (1.0 - case.mach**2) / case.length
         if self.ramp_time > 0:
@@ -331,7 +333,7 @@ class CylinderRun:
             c.rho0 if c.numerics["outflow_density"] == "rho0" else -1.0)
         p.n = n_new
         if self.characteristic:
-            characteristic_state(p.pos, p.vel, p.rho, p.kind, p.n, sc.x_in, sc.x_out, sc.buffer_width,
+            characteristic_state(p.pos, p.vel, p.rho, p.kind, p.n, sc.x_in, sc.x_out, c.dx,
                                  sc.box.lo[1], sc.box.length[1], u_in, s.codes[2], c.rho0, c.cs, c.p0,
                                  self.outlet_rate * s.dt, self.boundary_state)
         self.mass_in += m_in

@@ -35,7 +35,7 @@ def test_run_file_is_self_describing(tiny_run):
         snap = io.open_run(folder / "snapshots.nc")
         assert snap.attrs["complete"] == 1 and snap["rho"].dims == ("snapshot", "particle")
     ds = io.open_run(folder / "run.nc")
-    assert ds.attrs["complete"] == 1 and ds.attrs["status"] in ("ok", "unstable")
+    assert ds.attrs["complete"] == 1 and ds.attrs["status"] == "ok", ds.attrs["reason"]
     assert set(ds.data_vars) == set(SERIES) - {"t"} and "t" in ds.coords and ds["t"].dims == ("sample",)
     for name in SERIES:
         assert ds[name].attrs["units"] and ds[name].attrs["long_name"] == SERIES[name]
@@ -124,7 +124,8 @@ def test_collect_and_summary_use_the_steady_window(tmp_path, capsys):
     df = sphstudy.summary(ds)
     row = df.query("kernel == 'quintic' and re == 60").iloc[0]
     assert row["cd"] == pytest.approx(steady["cd"], rel=1e-12)
-    assert row["cd_pressure"] + row["cd_viscous"] == pytest.approx(row["cd"], rel=1e-12)
+    assert row["cd_pressure"] == pytest.approx(cd_p[sel].mean(), rel=1e-12)  # over the steady window
+    assert row["cd_viscous"] == pytest.approx(cd_v[sel].mean(), rel=1e-12)
     assert row["cd_uncertainty"] == 0.01 and math.isnan(row["strouhal"]) and row["status"] == "ok"
     bad = df.query("status == 'unstable'").iloc[0]
     assert math.isnan(bad["cd"]) and bad["re"] == 20
@@ -151,14 +152,15 @@ def test_no_cd_before_a_failure_inside_the_start_up(tmp_path):
     assert df.loc[28.0, "cd_before_fail"] == pytest.approx((2.5 + np.exp(-t))[before].mean(), rel=1e-12)
 
 
-def test_option_added_later_keeps_old_hashes_at_its_legacy_value(monkeypatch):
-    """A new option at the value that reproduces older runs must leave their hash unchanged."""
+def test_an_option_at_its_implicit_default_keeps_the_hash_of_configs_without_it(monkeypatch):
+    """An option listed in IMPLICIT_DEFAULTS, at its listed value, hashes as a config without the key."""
     cfg = validate(TINY)
-    older = {k: (dict(v) if isinstance(v, dict) else v) for k, v in cfg.items()}
-    del older["numerics"]["euler_period"]  # as if the option had not existed yet
-    before = io.config_hash(older)
-    monkeypatch.setattr(io, "ADDED_LATER", {**io.ADDED_LATER,
-                                            ("numerics", "euler_period"): cfg["numerics"]["euler_period"]})
+    without = {k: (dict(v) if isinstance(v, dict) else v) for k, v in cfg.items()}
+    del without["numerics"]["euler_period"]
+    before = io.config_hash(without)
+    assert io.config_hash(cfg) != before  # not listed: the key is hashed
+    monkeypatch.setattr(io, "IMPLICIT_DEFAULTS", {**io.IMPLICIT_DEFAULTS,
+                                                  ("numerics", "euler_period"): cfg["numerics"]["euler_period"]})
     assert io.config_hash(cfg) == before
     assert io.config_hash(validate(dict(TINY, numerics={"euler_period": 30}))) != before
 
@@ -172,3 +174,88 @@ def test_runs_from_before_the_boundary_options_keep_their_hash():
     assert io.config_hash(cfg) == io.config_hash(older)
     fixed = validate(dict(TINY, numerics={"body_density": "fluid_average", "outflow_density": "rho0"}))
     assert io.config_hash(fixed) != io.config_hash(cfg)
+
+
+def test_run_file_and_config_record_the_physics_version(tiny_run):
+    out, info = tiny_run
+    folder = out / "runs" / info["hash"]
+    assert io.physics_version(folder / "run.nc") == io.PHYSICS_VERSION >= 1
+    assert io.read_summary(folder / "run.nc")["physics_version"] == io.PHYSICS_VERSION
+    config, version = io.read_config(folder)
+    assert version == io.PHYSICS_VERSION and config == validate(TINY)
+    assert io.is_current(folder / "run.nc")
+
+
+def _stale_copy(tiny_run, tmp_path, version: int | None):
+    """A copy of the tiny run's folder whose run.nc says physics ``version`` (None: no attribute)."""
+    import shutil
+
+    out, info = tiny_run
+    folder = tmp_path / "runs" / info["hash"]
+    shutil.copytree(out / "runs" / info["hash"], folder)
+    with netCDF4.Dataset(folder / "run.nc", "a") as nc:
+        if version is None:
+            nc.delncattr("physics_version")
+        else:
+            nc.physics_version = version
+    return folder
+
+
+@pytest.mark.parametrize("version", [None, io.PHYSICS_VERSION + 1])
+def test_stale_run_is_moved_aside_and_computed_again_in_its_folder(tiny_run, tmp_path, capsys, version):
+    """A complete run of another physics version (a file without the attribute is version 0) is not
+    reused: it is moved to run.stale-v<N>.nc, with its figure, and run.nc is computed again."""
+    folder = _stale_copy(tiny_run, tmp_path, version)
+    old = version or 0
+    assert io.is_complete(folder / "run.nc") and not io.is_current(folder / "run.nc")
+    assert io.physics_version(folder / "run.nc") == old
+    old_cd = io.open_run(folder / "run.nc")["cd"].values
+    again = cli.execute(_job(tmp_path), label="tiny")
+    assert not again["skipped"] and again["hash"] == folder.name
+    assert f"stale {folder.name}" in capsys.readouterr().out
+    aside = folder / f"run.stale-v{old}.nc"
+    assert io.physics_version(aside) == old and (folder / f"cd.stale-v{old}.png").is_file()
+    np.testing.assert_array_equal(io.open_run(aside)["cd"].values, old_cd)
+    assert io.is_current(folder / "run.nc")
+    assert cli.execute(_job(tmp_path), label="tiny")["skipped"]
+
+
+def test_a_second_stale_copy_does_not_overwrite_the_first(tmp_path):
+    folder = tmp_path / "f"
+    folder.mkdir()
+    for text in ("one", "two"):
+        (folder / "run.nc").write_text(text)
+        io.set_aside(folder, 0)
+    assert (folder / "run.stale-v0.nc").read_text() == "one" and (folder / "run.stale-v0.2.nc").read_text() == "two"
+
+
+def test_checkpoint_of_another_physics_version_is_not_resumed(tmp_path, capsys):
+    case = derive(TINY)
+    folder = tmp_path / "runs" / io.config_hash(case.config)
+    folder.mkdir(parents=True)
+    io.write_text_atomic(folder / "config.yaml", io.config_yaml(case.config))  # no physics_version: 0
+    (folder / "checkpoint.npz").write_bytes(b"state of older code")
+    info = cli.execute(_job(tmp_path), label="tiny")
+    printed = capsys.readouterr().out
+    assert not info["skipped"] and "resume" not in printed and "checkpoint is of physics version 0" in printed
+    assert (folder / "checkpoint.stale-v0.npz").read_bytes() == b"state of older code"
+    assert io.is_current(folder / "run.nc") and np.isnan(io.read_summary(folder / "run.nc")["resumed_from_t"])
+
+
+def test_collect_flags_stale_runs(tiny_run, tmp_path, capsys):
+    from sphstudy import collect
+
+    folder = _stale_copy(tiny_run, tmp_path, None)
+    assert collect.main([str(tmp_path)]) == 0
+    printed = capsys.readouterr().out
+    assert f"stale: {folder / 'run.nc'}" in printed and "1 stale" in printed
+    ds = sphstudy.open_study(tmp_path / "study.nc")
+    assert ds["stale"].values.tolist() == [1] and ds["physics_version"].values.tolist() == [0]
+    row = sphstudy.summary(ds).iloc[0]
+    assert bool(row["stale"]) and row["physics_version"] == 0
+    assert collect.main([str(tmp_path), "--stale"]) == 0
+    assert capsys.readouterr().out.split() == [str(folder / "run.nc")]
+    out, _ = tiny_run
+    assert collect.main([str(out), "--stale"]) == 0 and capsys.readouterr().out == ""
+    df = sphstudy.summary(io.collect(out)[0])
+    assert df["stale"].tolist() == [False] and df["physics_version"].tolist() == [io.PHYSICS_VERSION]

@@ -62,6 +62,9 @@ def taylor_green(n: int, **settings) -> Solver:
     vel = np.c_[U * np.sin(k * x) * np.cos(k * y), -U * np.cos(k * x) * np.sin(k * y)]
     p = 0.25 * U * U * (np.cos(2 * k * x) + np.cos(2 * k * y))  # analytic pressure, rho0 = 1
     rho = 1.0 + p / CS**2
+    # the paper's modified Verlet as these tests measured it: an Euler step every 40 steps, Eq. (15)'s
+    # 0.125, no density filter (the cylinder's defaults differ; a keyword overrides any of them)
+    settings = {"euler_period": 40, "c_visc": 0.125, "density_filter": "none", **settings}
     s = SolverSettings(kernel="quintic", viscosity="morris", eos="background", h=1.1 * dx, cs=CS, nu=NU,
                        rho0=1.0, p0=0.5 * U * U, **settings)
     m = len(pos)
@@ -134,3 +137,19 @@ def test_shifted_decay_rate_until_amplitude_halves_100x100():
 @pytest.mark.xfail(strict=True, reason="plain WCSPH loses the lattice at the stagnation points (see module doc)")
 def test_plain_decay_rate_until_amplitude_halves_100x100():
     check(decay_rates(100, T_HALF))
+
+
+#: the modern scheme's pieces that act in a periodic box (kick-drift-kick, delta-SPH; the wall, open
+#: boundaries and ramp have nothing to act on), with Eq. (15)'s coefficient that kick-drift-kick allows
+MODERN = {"integrator": "kdk", "density": "delta", "c_visc": 0.125, "euler_period": 1}
+
+
+def test_modern_scheme_with_shifting_decay_rate_until_amplitude_halves_50x50():
+    """Measured 1.001-1.004 of the analytic rate at 50 x 50."""
+    check(decay_rates(50, T_HALF, shifting="fickian", **MODERN), tol=0.01)
+
+
+@pytest.mark.xfail(strict=True, reason="kick-drift-kick and delta-SPH do not keep the lattice at the stagnation "
+                                       "points either: measured 2.1-3.0x the analytic rate without the shift")
+def test_modern_scheme_without_shifting_decay_rate_until_amplitude_halves_50x50():
+    check(decay_rates(50, T_HALF, **MODERN))

@@ -305,17 +305,28 @@ class Solver:
         kick-drift-kick.  With ``shifting`` the FLUID particles are then shifted (positions only)."""
         p = self.p
         if self.kdk:
-            # kick-drift-kick: v += dt/2 a^n; x += dt v; rho += dt D(x^n+1, v^n+1/2); a^n+1 from the new x and
-            # rho; v += dt/2 a^n+1.  The density is updated from the half-step velocity before the pressure is
-            # evaluated (sphstudy.solver.step.continuity_sums says why); a^n+1 starts the next step.
+            # kick-drift-kick: v += dt/2 a^n; x += dt/2 v; rho += dt D(x^n+1/2, v^n+1/2); x += dt/2 v; a^n+1
+            # from the new x and rho; v += dt/2 a^n+1.  The density advances from the half-step state before
+            # the pressure is evaluated (sphstudy.solver.step.continuity_sums says why), at the midpoint so
+            # that it is second order; a^n+1 starts the next step.
             if not self.rhs_current:
                 self.compute_rhs()
             self.choose_dt()
             kdk_kick(p.vel, self.acc, p.kind, p.n, 0.5 * self.dt)
-            kdk_drift(p.pos, p.vel, p.kind, p.n, self.dt, self._lo, self._len, self._periodic)
+            kdk_drift(p.pos, p.vel, p.kind, p.n, 0.5 * self.dt, self._lo, self._len, self._periodic)
+            # D at the midpoint needs the midpoint density too: rho^n + dt/2 D^n (D^n from the last pair sums)
+            rho_n = p.rho[: p.n].copy()
+            kdk_density(p.rho, self.drho, p.kind, p.n, 0.5 * self.dt)
             self.continuity()
+            p.rho[: p.n] = rho_n
             kdk_density(p.rho, self.drho, p.kind, p.n, self.dt)
+            kdk_drift(p.pos, p.vel, p.kind, p.n, 0.5 * self.dt, self._lo, self._len, self._periodic)
+            # the viscous term at x^n+1 needs v^n+1: take the prediction v^n+1/2 + dt/2 a^n (error O(dt^2));
+            # with v^n+1/2 itself the step would be first order in the viscous part
+            half = p.vel[: p.n].copy()
+            kdk_kick(p.vel, self.acc, p.kind, p.n, 0.5 * self.dt)
             self.compute_rhs()
+            p.vel[: p.n] = half
             kdk_kick(p.vel, self.acc, p.kind, p.n, 0.5 * self.dt)
         else:
             self.compute_rhs()

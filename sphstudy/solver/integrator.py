@@ -122,7 +122,8 @@ def time_step(h: float, cs: float, nu: float, max_accel: float,
               c_cfl: float = 0.25, c_visc: float = 0.125, c_force: float = 0.25) -> tuple[float, str]:
     """Time step and its limiting criterion.
 
-    CFL: dt <= c_cfl h / Cs, paper Eq. (14) (``cs`` may carry + |u|max: the signal speed); viscous diffusion: dt <= c_visc h^2 / nu, Eq. (15);
+    CFL: dt <= c_cfl h / Cs, paper Eq. (14) (``cs`` may be Cs + |u|max, the signal speed);
+    viscous diffusion: dt <= c_visc h^2 / nu, Eq. (15);
     force per unit mass: dt <= c_force sqrt(h / |a|max), Eq. (16).  Coefficients are parameters
     (the authors' later code uses 0.0025 for the force criterion).
     """
