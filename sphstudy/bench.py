@@ -1,13 +1,17 @@
-"""Benchmark of the paper's time step: ``python -m sphstudy.bench``.
+"""Benchmark of the time step of each scheme: ``python -m sphstudy.bench``.
 
 Times ``Solver.step()`` (sphstudy.solver.core) in a periodic unit box: cell-list rebuild,
 continuity (paper Eq. (1)), momentum (Eq. (2)) with pressure and the Morris et al. (1997)
-viscosity (Eq. (6)), the ``background`` equation of state (Eq. (5)), time-step choice and one
-modified-Verlet step (Monaghan 1994).  Particles start on a square lattice (spacing dx = 1 / n,
-N = n^2) jittered by 5% of dx, with small random velocities (rms 0.01); h = 1.1 dx, Cs = 10,
+viscosity (Eq. (6)), the ``background`` equation of state (Eq. (5)), time-step choice and the
+update.  ``--schemes``: ``paper`` is modified Verlet (Monaghan 1994) with the summation filter
+every 10 steps, as a cylinder run takes it; ``modern`` is kick-drift-kick with its continuity pass
+and delta-SPH (sphstudy.schemes; the wall and open boundaries have nothing to act on in the box).
+Particles start on a square lattice (spacing dx = 1 / n, N = n^2) jittered by 5% of dx, with
+small random velocities (rms 0.01); h = 1.1 dx, Cs = 10,
 nu = 0.01, P0 = 7.
 
 Columns:
+  scheme    paper or modern
   rate      particle-steps per second, best of ``--repeat`` timings of ``--steps`` steps
             (the median is in the JSON rows); after one untimed warm-up step
   neigh     share of the step time spent in the neighbour search: build_cells (counting sort
@@ -38,9 +42,12 @@ import time
 DEFAULT_KERNELS = ("quintic", "wendland")
 DEFAULT_SIZES = (60000, 250000)
 DEFAULT_THREADS = (1, 2)
+DEFAULT_SCHEMES = ("paper", "modern")
+#: the SolverSettings of each scheme's step in the box
+SCHEME_SETTINGS = {"paper": {}, "modern": {"density": "delta", "integrator": "kdk", "c_visc": 0.125}}
 
 
-def make_solver(kernel: str, n_target: int, seed: int = 0):
+def make_solver(kernel: str, n_target: int, seed: int = 0, scheme: str = "paper"):
     """Jittered periodic lattice of about ``n_target`` particles (n = round(sqrt(n_target)))."""
     import numpy as np
 
@@ -57,7 +64,7 @@ def make_solver(kernel: str, n_target: int, seed: int = 0):
     vel = rng.normal(0.0, 0.01, pos.shape)
     particles = Particles(pos=pos, vel=vel, rho=np.ones(n), mass=np.full(n, dx * dx), kind=np.zeros(n))
     settings = SolverSettings(kernel=kernel, viscosity="morris", eos="background", h=1.1 * dx, cs=10.0,
-                              nu=0.01, p0=7.0)
+                              nu=0.01, p0=7.0, **SCHEME_SETTINGS[scheme])
     return Solver(settings, Box((0.0, 0.0), (1.0, 1.0), (True, True)), particles)
 
 
@@ -95,13 +102,14 @@ class _Timed:
         return out
 
 
-def time_kernel_size(kernel: str, n_target: int, threads: list[int], steps: int, repeat: int) -> list[dict]:
-    """Rate and neighbour-search share for one (kernel, N) at each thread count."""
+def time_kernel_size(kernel: str, n_target: int, threads: list[int], steps: int, repeat: int,
+                     scheme: str = "paper") -> list[dict]:
+    """Rate and neighbour-search share for one (kernel, N, scheme) at each thread count."""
     import numba
 
     from .solver import core
 
-    sol = make_solver(kernel, n_target)
+    sol = make_solver(kernel, n_target, scheme=scheme)
     n = sol.p.n
     sol.step()  # warm-up: compile or load from cache, first-touch the arrays
     rows = []
@@ -124,7 +132,7 @@ def time_kernel_size(kernel: str, n_target: int, threads: list[int], steps: int,
                 rates.append(n * steps / wall)
                 share.append(sum(w.seconds for w in timed.values()) / wall)
             best = max(range(repeat), key=lambda i: rates[i])
-            rows.append(dict(kernel=kernel, N=n, threads=nthreads, steps=steps, repeat=repeat,
+            rows.append(dict(kernel=kernel, scheme=scheme, N=n, threads=nthreads, steps=steps, repeat=repeat,
                              rate=rates[best], rate_median=statistics.median(rates),
                              neigh_share=share[best], threading_layer=numba.threading_layer()))
     finally:
@@ -149,12 +157,12 @@ def _child_start(kernel: str) -> dict:
     return dict(import_s=t1 - t0, setup_s=t2 - t1, first_step_s=t3 - t2, total_s=t3 - t0)
 
 
-def _child_mem(kernel: str, n_target: int) -> dict:
+def _child_mem(kernel: str, n_target: int, scheme: str = "paper") -> dict:
     """Persistent bytes plus resident-set growth during one step, per particle."""
     import gc
 
-    make_solver(kernel, 1600).step()  # load the compiled code before measuring
-    sol = make_solver(kernel, n_target)
+    make_solver(kernel, 1600, scheme=scheme).step()  # load the compiled code before measuring
+    sol = make_solver(kernel, n_target, scheme=scheme)
     n = sol.p.n
     gc.collect()
     rss0 = _status_kb("VmRSS")
@@ -196,7 +204,7 @@ def startup_times(kernel: str) -> dict:
 # ----------------------------------------------------------------------------- main
 
 def _format(rows: list[dict]) -> str:
-    head = f"{'kernel':<10} {'N':>8} {'thr':>3} {'rate [M/s]':>10} {'median':>7} {'neigh':>6} " \
+    head = f"{'kernel':<10} {'scheme':<7} {'N':>8} {'thr':>3} {'rate [M/s]':>10} {'median':>7} {'neigh':>6} " \
            f"{'mem [B/p]':>9} {'compile [s]':>11} {'cached [s]':>10}"
     lines = [head, "-" * len(head)]
     for r in rows:
@@ -204,7 +212,7 @@ def _format(rows: list[dict]) -> str:
         comp = r.get("compile_s")
         cached = r.get("cached_start_s")
         lines.append(
-            f"{r['kernel']:<10} {r['N']:>8d} {r['threads']:>3d} "
+            f"{r['kernel']:<10} {r.get('scheme', 'paper'):<7} {r['N']:>8d} {r['threads']:>3d} "
             f"{r['rate'] / 1e6:>10.2f} {r['rate_median'] / 1e6:>7.2f} "
             f"{100 * r['neigh_share']:>5.1f}% "
             f"{(f'{mem:.0f}' if mem is not None else '-'):>9} "
@@ -220,6 +228,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--kernels", nargs="+", default=list(DEFAULT_KERNELS))
     ap.add_argument("--sizes", nargs="+", type=int, default=list(DEFAULT_SIZES), help="target particle counts")
     ap.add_argument("--threads", nargs="+", type=int, default=list(DEFAULT_THREADS))
+    ap.add_argument("--schemes", nargs="+", choices=list(SCHEME_SETTINGS), default=list(DEFAULT_SCHEMES))
     ap.add_argument("--steps", type=int, default=10, help="steps per timing")
     ap.add_argument("--repeat", type=int, default=3, help="timings per row (best is reported)")
     ap.add_argument("--json", action="store_true", help="print one JSON object per row instead of a table")
@@ -232,7 +241,7 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(_child_start(args.kernels[0])))
         return 0
     if args._child == "mem":
-        print(json.dumps(_child_mem(args.kernels[0], args.sizes[0])))
+        print(json.dumps(_child_mem(args.kernels[0], args.sizes[0], args.schemes[0])))
         return 0
 
     import numba
@@ -250,16 +259,19 @@ def main(argv: list[str] | None = None) -> int:
     for kernel in args.kernels:
         startup = {} if args.no_startup else startup_times(kernel)
         for size in args.sizes:
-            mem = {} if args.no_memory else _run_child(["--_child", "mem", "--kernels", kernel, "--sizes", str(size)],
-                                                         dict(os.environ))
-            for row in time_kernel_size(kernel, size, threads, args.steps, args.repeat):
-                row.update(startup)
-                if mem:
-                    row.update(bytes_per_particle=mem["bytes_per_particle"], persistent_bytes=mem["persistent_bytes"],
-                               step_growth_bytes=mem["step_growth_bytes"], memory_method=mem["method"])
-                rows.append(row)
-                if args.json:
-                    print(json.dumps(row), flush=True)
+            for scheme in args.schemes:
+                mem = {} if args.no_memory else _run_child(
+                    ["--_child", "mem", "--kernels", kernel, "--sizes", str(size), "--schemes", scheme],
+                    dict(os.environ))
+                for row in time_kernel_size(kernel, size, threads, args.steps, args.repeat, scheme):
+                    row.update(startup)
+                    if mem:
+                        row.update(bytes_per_particle=mem["bytes_per_particle"],
+                                   persistent_bytes=mem["persistent_bytes"],
+                                   step_growth_bytes=mem["step_growth_bytes"], memory_method=mem["method"])
+                    rows.append(row)
+                    if args.json:
+                        print(json.dumps(row), flush=True)
     if not args.json:
         print(_format(rows))
     return 0

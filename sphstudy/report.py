@@ -23,14 +23,15 @@ from .run import running_mean
 from .studies import FIDELITIES, load_studies
 
 ARTEFACTS = ("table1", "table2", "table3", "fig1", "fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "fig10",
-             "fig11", "fig12", "pareto", "stability", "boundary", "table1_convergence")
+             "fig11", "fig12", "pareto", "stability", "boundary", "table1_convergence", "ablation")
 FIGURE_STUDY = {"fig4": "kernel", "fig5": "alpha", "fig6": "viscosity", "fig7": "beta", "fig8": "lam",
-                "fig9": "domain", "fig10": "resolution", "boundary": "boundary"}
+                "fig9": "domain", "fig10": "resolution", "boundary": "boundary", "ablation": "ablation"}
 ARTEFACT_STUDIES = {"table1": ["viscosity"], "table1_convergence": ["viscosity_resolution"], "table2": ["domain"],
                     "table3": ["reynolds"], "fig1": [],
                     "fig11": ["reynolds"], "fig12": ["reynolds"], "stability": ["stability"],
                     "pareto": ["kernel", "alpha", "viscosity", "beta", "lam", "domain", "resolution", "reynolds",
-                               "boundary"],
+                               "boundary", "ablation"],
+                    "ablation": ["ablation"],
                     **{k: [v] for k, v in FIGURE_STUDY.items()}}
 
 
@@ -69,12 +70,20 @@ OVERRIDES: dict = {}
 
 def parse_override(text: str) -> dict:
     """'numerics.force_sampling=instant' -> {'numerics': {'force_sampling': 'instant'}} (the value read
-    as YAML, so numbers and booleans keep their type)."""
+    as YAML, so numbers and booleans keep their type); 'scheme=modern' -> the bundle's slot values and
+    settings (sphstudy.schemes.BUNDLES), which a later --set can override piece by piece."""
     import yaml
+
+    from .schemes import BUNDLES
 
     key, sep, value = text.partition("=")
     if not sep or not key.strip():
         raise ValueError(f"--set {text!r} is not KEY=VALUE")
+    if key.strip() == "scheme":
+        if value.strip() not in BUNDLES:
+            raise ValueError(f"--set scheme={value.strip()!r} is not known; allowed: {', '.join(BUNDLES)}")
+        bundle = BUNDLES[value.strip()]
+        return {k: (dict(v) if isinstance(v, dict) else v) for k, v in bundle.items() if v != {}}
     out = parsed = {}
     *parents, leaf = key.strip().split(".")
     for name in parents:
@@ -300,6 +309,8 @@ def cd_history_figure(name, fidelity, root, out):
     groups = [("", df)]
     if study.name == "resolution":
         groups = [(f"Re = {re:g}", g) for re, g in df.groupby("re")]
+    if study.name == "ablation":
+        groups = [(f"D/dx {int(res)}", g) for res, g in df.groupby("resolution")] or [("", df)]
     if study.name == "domain":
         groups = [("square, Re 60", df[(df.domain == "square") & (df.re == 60)]),
                   ("shape and shift", df[(df.domain == "rectangle") | (df.re != 60)])]
@@ -330,6 +341,8 @@ def _label_for(study, r):
         return s + (f" shift {r['shift']:g}D" if r["shift"] else "")
     if study.name == "resolution":
         return f"D/dx = {int(r.resolution)}"
+    if study.name == "ablation":
+        return f"{method_variant(r)}, D/dx {int(r.resolution)}"
     return f"{study.parameter} = {r[study.parameter]}"
 
 
@@ -398,45 +411,70 @@ def fig12(fidelity, root, out):
 
 
 # -- beyond the paper: speed against accuracy, stability map -----------------------------------------------
-def reference_cd(row, paper, bands):
-    """(reference Cd, source) for a run: the paper's value at that setup where it reports one, else the
-    literature band at that Re (the distance to the band's nearer edge counts as the error)."""
-    match = paper[(paper.re == row.re) & (paper.kernel.str.replace("_spline", "") == row.kernel)
-                  & (paper.alpha == row.alpha) & (paper.viscosity == row.viscosity)
-                  & (paper.beta == row.beta) & (paper["lambda"] == row.lam) & (paper.domain_shape == row.domain)
-                  & (paper.side_over_d == row.side) & (paper.resolution == row.resolution) & paper.cd_total.notna()]
-    if row["shift"]:
-        match = match[match.item == "shift"]
-    else:
-        match = match[match.item != "shift"]
-    if len(match):
-        return float(match.cd_total.iloc[0]), "paper"
-    band = bands[bands.re == row.re]
-    if len(band):
-        return (float(band.cd_low.iloc[0]), float(band.cd_high.iloc[0])), "literature band"
-    return None, "none"
+#: the columns that make two runs the same geometry and flow (their converged Cd is the same number)
+GEOMETRY = ("re", "domain", "side", "shift")
+#: the columns that make two runs of one geometry the same method (a resolution ladder)
+METHOD = ("kernel", "viscosity", "eos", "alpha", "beta", "lam", "wall", "open_boundary", "density", "integrator",
+          "start")
+
+#: a user's reference table for the Pareto chart (``--reference FILE``: CSV with columns re, domain, side,
+#: shift, cd and optionally source); None: the Richardson limit of the finest ladder of each geometry
+REFERENCE_FILE: str | None = None
 
 
-def pareto_frame(df):
-    """Cost (core-seconds, particle-steps) against |Cd - reference| and the Pareto front."""
-    paper = reference_table("paper_values")
-    bands = reference_table("cd_reference")
+def geometry_references(df, user=None) -> dict:
+    """{(re, domain, side, shift): (reference Cd, source)}: the user's table where it has the geometry, else
+    the observed-order Richardson limit (``richardson``) of that geometry's ladder (one method, three or
+    more resolutions of finished runs) that reaches the finest resolution.  A geometry with neither has no
+    reference: a periodic 8D box's converged Cd differs from the unbounded flow's by more than the errors
+    being ranked, so literature values of the unbounded flow are no reference for it."""
+    refs = {}
+    if user is not None:
+        for _, u in user.iterrows():
+            key = (float(u.re), str(u.domain), float(u.side), float(u["shift"]))
+            refs[key] = (float(u.cd), str(u.get("source", "reference table")))
+    ok = df[(df.status == "ok") & df.cd.notna()] if len(df) else df
+    for key, geometry in ok.groupby(list(GEOMETRY)) if len(ok) else []:
+        key = (float(key[0]), str(key[1]), float(key[2]), float(key[3]))
+        if key in refs:
+            continue
+        best = None
+        method_cols = [c for c in METHOD if c in geometry]
+        for method, ladder in geometry.groupby(method_cols, dropna=False):
+            ladder = ladder.groupby("resolution").cd.mean()
+            if len(ladder) < 3:
+                continue
+            _, limit = richardson(list(ladder.index), list(ladder.values))
+            if math.isfinite(limit) and (best is None or ladder.index.max() > best[0]):
+                labels = dict(zip(method_cols, method if isinstance(method, tuple) else (method,), strict=True))
+                name = f"{labels.get('kernel')}/{labels.get('viscosity')}/{scheme_label_of(labels)}"
+                rungs = ",".join(str(int(r)) for r in ladder.index)
+                best = (ladder.index.max(), limit, f"Richardson limit of {name} at D/dx {rungs}")
+        if best is not None:
+            refs[key] = (best[1], best[2])
+    return refs
+
+
+def scheme_label_of(row) -> str:
+    from .schemes import scheme_label
+
+    return scheme_label(row)
+
+
+def pareto_frame(df, user=None):
+    """Cost (core-seconds, particle-steps) against |Cd - reference| and the Pareto front; the reference
+    of a run is that of its geometry (``geometry_references``)."""
+    refs = geometry_references(df, user)
     rows = []
     for _, r in df[df.status == "ok"].iterrows():
-        ref, source = reference_cd(r, paper, bands)
-        if ref is None:
+        key = (float(r.re), str(r.domain), float(r.side), float(r["shift"]))
+        if key not in refs or not math.isfinite(r.cd):
             continue
-        if isinstance(ref, tuple):
-            err = 0.0 if ref[0] <= r.cd <= ref[1] else min(abs(r.cd - ref[0]), abs(r.cd - ref[1]))
-            ref_txt = f"{ref[0]:g}-{ref[1]:g}"
-        else:
-            err = abs(r.cd - ref)
-            ref_txt = f"{ref:g}"
+        ref, source = refs[key]
         rows.append({"study": r.study, "kernel": r.kernel, "viscosity": r.viscosity, "alpha": r.alpha, "beta": r.beta,
                      "lam": r.lam, "domain": r.domain, "side": r.side, "resolution": r.resolution, "re": r.re,
-                     "body_density": r.get("body_density", "continuity"),
-                     "outflow_density": r.get("outflow_density", "frozen"),
-                     "cd": r.cd, "reference": ref_txt, "source": source, "error": err,
+                     "scheme": method_variant(r),
+                     "cd": r.cd, "reference": ref, "source": source, "error": abs(r.cd - ref),
                      "core_s": r.wall_s * float(r.threads), "particle_steps": r.particle_steps})
     import pandas as pd
 
@@ -454,18 +492,24 @@ def pareto_frame(df):
 
 
 def pareto(fidelity, root, out, studies=None):
+    import pandas as pd
+
     plt = _plt()
     _, df = study_frame(studies or ARTEFACT_STUDIES["pareto"], fidelity, root)
-    frame = pareto_frame(df)
+    frame = pareto_frame(df, pd.read_csv(REFERENCE_FILE) if REFERENCE_FILE else None)
+    if frame.empty:
+        md = _write_table(frame, out / "pareto", f"Speed against accuracy ({fidelity})",
+                          "No run has a reference of its geometry (a --reference table, or a ladder of three or "
+                          "more resolutions of one method).")
+        return [md]
     fig, ax = plt.subplots(figsize=(7, 5))
     for study, g in frame.groupby("study"):
         ax.scatter(g.core_s, g.error, s=18, label=study)
     f = frame[frame.pareto]
     ax.plot(f.core_s, f.error, "k-", lw=1, label="Pareto front")
     for _, r in f.iterrows():
-        fix = "" if (r.body_density, r.outflow_density) == ("continuity", "frozen") else ",wall/outlet fix"
         ax.annotate(f"{r.kernel},{r.viscosity},a={r.alpha:g},{r.domain[0]}{r.side:g},D/dx={int(r.resolution)},"
-                    f"Re={r.re:g}{fix}", (r.core_s, r.error), fontsize=6)
+                    f"Re={r.re:g},{r.scheme}", (r.core_s, r.error), fontsize=6)
     ax.set_xscale("log")
     ax.set_xlabel("cost (core-seconds)")
     ax.set_ylabel("|Cd - reference|")
@@ -473,8 +517,10 @@ def pareto(fidelity, root, out, studies=None):
     ax.set_title(f"Speed against accuracy ({fidelity})")
     path = _save_figure(plt, fig, out / "pareto.png", dpi=110)
     md = _write_table(frame, out / "pareto", f"Speed against accuracy ({fidelity})",
-                      "Reference: the paper's Cd at that setup where it reports one, else the literature band at "
-                      "that Re (error 0 inside the band). Pareto: no other run is both cheaper and more accurate.")
+                      "Reference: the Cd of the run's own geometry (Re, domain, side, shift): a --reference table, "
+                      "else the Richardson limit of that geometry's finest ladder of three or more resolutions; runs "
+                      "of a geometry with neither are left out. Pareto: no other run is both cheaper and more "
+                      "accurate.")
     return [path, md]
 
 
@@ -764,10 +810,44 @@ def table1_convergence(fidelity, root, out, window=COMMON_WINDOW):
     return paths
 
 
+def ablation_frame(ds, df):
+    """One row per ablation run: its scheme label, Cd and parts, the largest density error after t* 2, the
+    change of the fluid count, the rest-pressure share of the pressure drag over the last 4 t*, how it
+    ended and its cost."""
+    import pandas as pd
+
+    rows = []
+    for _, r in df.iterrows():
+        t, err = _series(ds, r.run, "max_density_error")
+        _, count = _series(ds, r.run, "n_fluid")
+        _, uniform = _series(ds, r.run, "cd_pressure_uniform")
+        after = t > 2.0
+        late = t > t[-1] - 4.0
+        rows.append({"scheme": method_variant(r), "resolution": int(r.resolution), "status": r.status,
+                     "ended": _how_it_ended(r), "cd": r.cd, "cd_pressure": r.cd_pressure, "cd_viscous": r.cd_viscous,
+                     "cd_before_fail": r.cd_before_fail,
+                     "max_density_error_after_t2": float(np.nanmax(err[after])) if after.any() else math.nan,
+                     "fluid_count_change_%": 100.0 * (np.nanmax(np.abs(count[after] - count[0])) / count[0])
+                     if after.any() else math.nan,
+                     "cd_pressure_uniform": float(np.nanmean(uniform[late])) if late.any() else math.nan,
+                     "particle_steps": int(r.particle_steps), "core_s": float(r.wall_s) * float(r.threads)})
+    return pd.DataFrame(rows).sort_values(["resolution", "scheme"]).reset_index(drop=True) if rows else \
+        pd.DataFrame(rows)
+
+
+def ablation(fidelity, root, out):
+    """Beyond the paper: the modern scheme piece by piece (studies/ablation.py), beside Cd(t)."""
+    figure = cd_history_figure("ablation", fidelity, root, out)
+    ds, df = study_frame(["ablation"], fidelity, root, run=False)  # cd_history_figure above ran them
+    table = _write_table(ablation_frame(ds, df), out / "ablation", f"The modern scheme piece by piece ({fidelity})",
+                         _fidelity_note("ablation", fidelity) + " fluid_count_change_%: largest |change| after t* 2.")
+    return figure + [table]
+
+
 BUILDERS = {"table1": table1, "table1_convergence": table1_convergence, "table2": table2, "table3": table3,
             "fig1": fig1, "fig11": fig11, "fig12": fig12, "pareto": pareto, "stability": stability,
             **{k: (lambda name: (lambda f, r, o: cd_history_figure(name, f, r, o)))(k) for k in FIGURE_STUDY},
-            "boundary": boundary}
+            "boundary": boundary, "ablation": ablation}
 
 
 def build(artefact: str, fidelity: str, root: Path, out: Path | None = None, studies=None) -> list[Path]:
@@ -800,11 +880,18 @@ def main(argv=None):
                     help="pareto only: comma-separated studies to include (default: all eight stages)")
     ap.add_argument("--no-run", action="store_true",
                     help="build from the finished runs only (list the missing ones) instead of running them")
+    ap.add_argument("--reference", default=None, metavar="CSV",
+                    help="pareto: the reference Cd of each geometry (columns re, domain, side, shift, cd[, source]); "
+                         "default: the Richardson limit of each geometry's finest ladder")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="override a parameter in every case, e.g. --set numerics.force_sampling=instant")
     args = ap.parse_args(argv)
-    global RUN_MISSING, OVERRIDES
+    global RUN_MISSING, OVERRIDES, REFERENCE_FILE
     RUN_MISSING = not args.no_run
+    if args.reference is not None and not Path(args.reference).is_file():
+        print(f"sphstudy.report: --reference {args.reference!r} is not a file", file=sys.stderr)
+        return 2
+    REFERENCE_FILE = args.reference
     try:
         overrides = {}
         for text in args.set:

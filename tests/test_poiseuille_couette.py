@@ -11,7 +11,7 @@ linear EOS, Eq. (4).  The SPH velocity of every fluid particle is compared with 
 solutions (Morris et al. 1997, Eqs. (21)-(22)) at t = 0.0225, 0.045, 0.1125, 0.225 s (within 2% of
 the peak velocity) and at t = 1 s, steady state (within 1%).
 
-Two settings differ from the solver's defaults, for reasons found while writing this test:
+The paper's wall runs with modified Verlet (an Euler step every 40 steps), no density filter and:
 * ``beta_max = 10``: with the wall surface half a spacing from the first layer, every pair of a
   first-layer fluid particle (d_a = dx/2) with a wall particle has 1 + d_b/d_a >= 2, so the default
   cap beta_max = 1.5 always binds there and the wall slips: about 4.5% steady-state error at 20
@@ -20,6 +20,11 @@ Two settings differ from the solver's defaults, for reasons found while writing 
   leapfrog part of modified Verlet is unstable for diffusion (its parasitic root grows like
   1 + lambda dt per step), and between Euler re-couplings (every 40 steps) that growth must stay
   small; at dt = 0.125 h^2/nu the run blows up within 30 steps, at 0.0375 h^2/nu within ~2000.
+
+The Adami et al. (2012) wall (sphstudy.solver.walls) with kick-drift-kick and delta-SPH runs with the
+numerics of a modern cylinder run, c_visc = 0.125 and no cap: measured at 20 across, Poiseuille 0.38-0.52 %
+and Couette 0.03-0.59 % of the peak velocity over the check times (the paper's wall at the cylinder's
+beta_max 1.5: 4.5 % and 0.96 % at steady state).
 """
 from __future__ import annotations
 
@@ -64,7 +69,7 @@ def test_series_solutions_start_from_rest():
     assert poiseuille_series(np.array([0.5 * L]), 1e3)[0] == pytest.approx(U_MAX)
 
 
-def channel(case: str, n_across: int, nx: int = 10) -> Solver:
+def channel(case: str, n_across: int, nx: int = 10, **settings) -> Solver:
     dx = L / n_across
     xs = (np.arange(nx) + 0.5) * dx
     gx, gy = np.meshgrid(xs, (np.arange(n_across) + 0.5) * dx)
@@ -84,8 +89,8 @@ def channel(case: str, n_across: int, nx: int = 10) -> Solver:
     n = len(pos)
     settings = SolverSettings(
         kernel="quintic", viscosity="morris", eos="linear", h=1.1 * dx, cs=800 * U_MAX, nu=NU, rho0=RHO0,
-        beta_max=10.0, c_visc=0.025, euler_period=40,
         body_accel=(F, 0.0) if case == "poiseuille" else (0.0, 0.0),
+        **({"beta_max": 10.0, "c_visc": 0.025, "euler_period": 40, "density_filter": "none"} | settings),
     )
     box = Box(lo=(0.0, -LAYERS * dx), length=(nx * dx, L + 2 * LAYERS * dx), periodic=(True, False))
     particles = Particles(pos=pos, vel=vel, rho=np.full(n, RHO0), mass=np.full(n, RHO0 * dx * dx), kind=kind,
@@ -93,9 +98,9 @@ def channel(case: str, n_across: int, nx: int = 10) -> Solver:
     return Solver(settings, box, particles)
 
 
-def profile_errors(case: str, n_across: int):
+def profile_errors(case: str, n_across: int, **settings):
     """Max |u_SPH - u_series| / peak over the fluid particles at each check time."""
-    solver = channel(case, n_across)
+    solver = channel(case, n_across, **settings)
     series, peak = (poiseuille_series, U_MAX) if case == "poiseuille" else (couette_series, V0)
     fluid = solver.p.kind[: solver.p.n] == FLUID
     errors = {}
@@ -127,3 +132,15 @@ def test_start_up_profiles_20_across(case):
 @pytest.mark.parametrize("case", ["poiseuille", "couette"])
 def test_start_up_profiles_40_across(case):
     check(profile_errors(case, 40))
+
+
+#: the modern scheme's pieces that act between two plates, with the numerics a cylinder run uses
+#: (beta_max has no part in the Adami wall; Eq. (15)'s 0.125, which kick-drift-kick allows)
+ADAMI = {"wall": "adami", "density": "delta", "integrator": "kdk", "c_visc": 0.125, "euler_period": 10}
+
+
+@pytest.mark.parametrize("case", ["poiseuille", "couette"])
+def test_start_up_profiles_20_across_adami_wall(case):
+    """The Adami et al. (2012) wall (wall velocity 2 u_wall - the fluid's average, pressure from the
+    fluid) with kick-drift-kick and delta-SPH: no cap to tune, within 1 % at steady state."""
+    check(profile_errors(case, 20, **ADAMI))

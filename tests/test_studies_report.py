@@ -42,10 +42,19 @@ def ci_root(tmp_path_factory):
 
 @pytest.mark.parametrize("artefact", ["table1", "table2", "table3", "fig1", "fig4", "fig5", "fig6", "fig7", "fig8",
                                       "fig9", "fig10", "fig11", "fig12", "pareto", "stability", "boundary",
-                                      "table1_convergence"])
-def test_artefact_builds_at_ci_fidelity(artefact, ci_root):
+                                      "table1_convergence", "ablation"])
+def test_artefact_builds_at_ci_fidelity(artefact, ci_root, tmp_path, monkeypatch):
     """Each table has a row per CSV row in its Markdown, some finished run, and a finite Cd on every
-    finished row; each figure is a readable image with something drawn on it."""
+    finished row; each figure is a readable image with something drawn on it.  The ci runs have no
+    ladder of three resolutions, so the Pareto chart gets a reference table for their geometries."""
+    if artefact == "pareto":
+        from sphstudy.studies import load_studies
+
+        geometries = {(float(c.get("re", 60.0)), c.get("domain", "square"), float(c.get("side", 8.0)),
+                       float(c.get("shift", 0.0))) for st in load_studies().values() for c in st.cases("ci")}
+        table = tmp_path / "reference.csv"
+        pd.DataFrame(sorted(geometries), columns=["re", "domain", "side", "shift"]).assign(cd=2.0).to_csv(table)
+        monkeypatch.setattr(report, "REFERENCE_FILE", str(table))
     paths = report.build(artefact, "ci", ci_root)
     assert paths
     for path in paths:
@@ -103,9 +112,18 @@ def test_pareto_front_is_non_dominated():
     frame = report.pareto_frame(df)
     front = frame[frame.pareto]
     assert set(front.resolution) == {10, 20, 30}  # D/dx 12 is dearer and worse than D/dx 10
-    # D/dx 30 at the paper's setup is compared with the paper's value
+    # the reference is the geometry's own converged Cd: the Richardson limit of its finest ladder
+    _, limit = report.richardson([10, 20, 30, 12], [2.2, 1.9, 1.8, 2.5])
     row = frame.set_index("resolution").loc[30]
-    assert row.source == "paper" and row.error == pytest.approx(abs(1.8 - 1.79))
+    assert row.source.startswith("Richardson limit") and row.error == pytest.approx(abs(1.8 - limit))
+    assert 1.6 < limit < 1.8
+    # a user's table takes precedence; another geometry without a ladder or a table has no reference
+    user = pd.DataFrame({"re": [60.0], "domain": ["square"], "side": [8.0], "shift": [0.0], "cd": [1.5],
+                         "source": ["converged elsewhere"]})
+    other = df.iloc[:1].assign(side=16.0)
+    frame = report.pareto_frame(pd.concat([df, other]), user)
+    assert set(frame.side) == {8.0} and (frame.reference == 1.5).all()
+    assert frame.set_index("resolution").loc[30].error == pytest.approx(0.3)
 
 
 def test_failure_classes():

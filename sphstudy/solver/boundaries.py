@@ -87,8 +87,8 @@ def characteristic_state(pos, vel, rho, kind, n, x_in, x_out, strip, y_lo, width
     outlet of Poinsot & Lele 1992, J. Comput. Phys. 101, Eq. (40); with SPH buffers, Negi, Ramachandran &
     Haftu 2020).  The velocity is taken relative to the imposed inflow u_in so that a change of the whole
     stream (the ramped start) is not read as a wave.  The buffer holds one value per bin: continuing the
-    strip's streamwise gradient into it reflected a pulse far more (84 % against 5 %), and so did the zero-gradient pressure
-    (24 %).  ``relax_dt`` is K dt.
+    strip's streamwise gradient into it reflected a pulse far more (84 % against 5 %), and so did the
+    zero-gradient pressure (24 %).  ``relax_dt`` is K dt.
     Densities follow from the inverse EOS.  ``state`` columns: outlet u, v, p, inlet p, the u_in of the last
     call, initialised (0/1); the first call initialises the outlet state from the fluid.
     """
