@@ -79,7 +79,7 @@ class Numerics:
     # at t* 3.0 and 3.5, the worst particles being those points pushed 0.35 dx into the body
     surface_clearance: float = 0.0
     # how a sample of the force history is taken: "interval_mean" averages the force over the steps since
-    # the last sample (weighted by dt); "instant" takes the force of the last step (sessions 1-3).  The
+    # the last sample (weighted by dt); "instant" takes the force of the last step.  The
     # force oscillates with the inflow's column period dx/U, and at D/dx 20 that period equals
     # sample_every (0.05 t*), so instant samples saw one phase only: Cd 2.167 against 1.908 for the
     # time average over t* 4-8 (Morris, Re 60).  D/dx 10, 40, 60 and 80 alias the same way.

@@ -1,7 +1,7 @@
 """Beyond the paper: how the body's wall density and the outlet's density are set, and what each costs.
 
 The paper's wall (Section 2.4.1) integrates Eq. (1) on the fixed particles; its outlet (Section 2.4.2)
-freezes each outflow particle's density.  Measured at D/dx 12, Re 60 (session 2): the fixed particles'
+freezes each outflow particle's density.  Measured at D/dx 12, Re 60: the fixed particles'
 one-sided continuity sum let the outer ring's density drift to -0.04 at the shoulders (eight times the
 physical -0.005), fluid crowded onto the surface and the largest density error reached 0.19 by t* 30;
 the frozen outlet let the fluid count grow 2 %.  The alternatives: ``fluid_average`` (wall density =

@@ -6,7 +6,7 @@ cylinder shifted 5.5 D upstream.
 quick: D/dx 12 everywhere (Re 200 included, which is far from resolved there: the trend with
 side length is what quick keeps), squares 5-16 D, t_end 30, and the Morris viscosity instead of
 Takeda's: with Takeda at D/dx 10, 5 of the 8 quick runs went unstable (clumping or density by
-t* 2-25, measured in session 1) and at D/dx 12 the Takeda base run failed at t* 16.7, while Morris
+t* 2-25, measured) and at D/dx 12 the Takeda base run failed at t* 16.7, while Morris
 at D/dx 12 ran to t* 30 (Table 1 quick).
 """
 from sphstudy.studies import PAPER_BASE, Study

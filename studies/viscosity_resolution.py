@@ -1,7 +1,7 @@
 """Stage 3 continued (Table 1): where each viscosity formula's Cd converges with resolution.
 
 The paper reports Table 1 at D/dx 30 only.  At D/dx 30 the Takeda and incompressible formulas end on
-the density bound near t* 21-25 before any steady rule holds (session 2), so one number at one
+the density bound near t* 21-25 before any steady rule holds, so one number at one
 resolution cannot say whether they differ from the paper through resolution or through the method.
 This study repeats the base case of Section 4.2.3 at three resolutions for every formula; the
 reduction (`report table1_convergence`) compares them over one common window of t* that every run
@@ -15,7 +15,7 @@ also run at D/dx 30 and 45 with those points removed (numerics.surface_clearance
 with the wall density that follows the fluid (numerics.body_density=fluid_average) at D/dx 12, 20, 30,
 to t* 16 only (the window's end): does the window Cd converge once the wall layer keeps its symmetry?
 quick: every formula at D/dx 8, 12, 16 and t_end 30.
-Measured (session 3, README "Table 1 against resolution"): Takeda's window Cd 1.782 / 1.852 / 1.882 at D/dx
+Measured (README "Table 1 against resolution"): Takeda's window Cd 1.782 / 1.852 / 1.882 at D/dx
 20 / 30 / 45 (the last with the clearance; D/dx 20 with the interval-mean force sampling), 9-10 % above the paper's
 1.73; all four formulas within 1 % of each other at D/dx 30.
 """
