@@ -142,11 +142,13 @@ def steady_state(t, cd, cl, rule: dict) -> dict | None:
 
 
 def lift_growing(t, cl, rule: dict) -> bool:
-    """Whether the amplitude (half range) of the smoothed lift over the last ``window`` t* exceeds
-    ``lift_growth`` times that of the window before, above a floor of a tenth of ``cl_threshold``: a wake
-    on its way to shedding has a Cd that barely moves while its lift grows, and is not steady yet."""
+    """Whether the amplitude (half range) of the smoothed lift over the last 2 ``window`` t* exceeds
+    ``lift_growth`` times that of the 2 ``window`` before, above a floor of a tenth of ``cl_threshold``: a
+    wake on its way to shedding has a Cd that barely moves while its lift grows, and is not steady yet."""
     growth = rule.get("lift_growth")
-    w = rule["window"]
+    # two steady windows each, so that each spans a whole shedding period (St 0.14 is 7 t*): over a shorter
+    # window the half range of a steady sine depends on its phase
+    w = 2 * rule["window"]
     if growth is None or t[-1] - t[0] < 2 * w:
         return False
     last = cl[t > t[-1] - w]
@@ -332,6 +334,10 @@ class CylinderRun:
             sc.x_in, sc.x_out, sc.x_end, sc.buffer_width, u_in, c.rho0,
             c.rho0 if c.numerics["outflow_density"] == "rho0" else -1.0)
         p.n = n_new
+        if m_in > 0.0:
+            # particles that just entered the fluid have no right-hand side yet (buffer rows get none):
+            # kick-drift-kick must not start their first step from a zero acceleration
+            s.rhs_current = False
         if self.characteristic:
             characteristic_state(p.pos, p.vel, p.rho, p.kind, p.n, sc.x_in, sc.x_out, c.dx,
                                  sc.box.lo[1], sc.box.length[1], u_in, s.codes[2], c.rho0, c.cs, c.p0,

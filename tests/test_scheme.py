@@ -16,7 +16,7 @@ import pytest
 
 from sphstudy.config import Numerics, derive
 from sphstudy.registry import BOUNDARY, DEAD, FLUID, OUTFLOW
-from sphstudy.run import CylinderRun, lift_growing, steady_state
+from sphstudy.run import CylinderRun, lift_growing, run_case, steady_state
 from sphstudy.schemes import BUNDLES, scheme_group_text
 from sphstudy.solver.core import SolverSettings
 from sphstudy.solver.forces import body_force_sums
@@ -164,6 +164,8 @@ def test_steady_rule_waits_while_the_lift_grows():
     assert steady_state(t, cd, growing, rule) is None
     constant = 0.008 * np.sin(2 * np.pi * 0.15 * t)
     assert not lift_growing(t, constant, rule)
+    for phase in np.linspace(0, 2 * np.pi, 12):  # a steady lift of period 7 t* (St 0.14) at any phase
+        assert not lift_growing(t, 0.05 * np.sin(2 * np.pi * 0.14 * t + phase), rule)
     assert steady_state(t, cd, constant, rule) is not None
     # noise far below the threshold does not hold a run back
     noise = 1e-4 * np.random.default_rng(1).standard_normal(t.size)
@@ -270,3 +272,27 @@ def test_outflow_particles_follow_the_fluid_under_the_characteristic_outlet():
     p = run.scene.particles
     out = p.kind[: p.n] == OUTFLOW
     assert out.any() and np.isfinite(p.vel[: p.n][out]).all() and (p.rho[: p.n][out] > 0).all()
+
+
+def test_modern_run_resumes_bit_for_bit_from_a_checkpoint(tmp_path):
+    """Kick-drift-kick carries the last right-hand side into the next step and the characteristic buffers
+    carry their state: a run stopped at a checkpoint, during the ramp, and resumed ends where the
+    uninterrupted run ends, bit for bit."""
+    cfg = dict(MODERN, re=60.0, resolution=8, side=6.0, t_end=0.6, steady={"enabled": False},
+               numerics=dict(BUNDLES["modern"]["numerics"], final_snapshot=True))
+    case = derive(cfg)
+    whole = run_case(case)
+    first = CylinderRun(case)
+    first.sample()
+    while first.solver.time < 0.3:
+        first.advance()
+        if first.solver.time >= first.next_sample + case.numerics["sample_every"] - 1e-12:
+            first.next_sample += case.numerics["sample_every"]
+            first.sample()
+    ckpt = tmp_path / "checkpoint.npz"
+    first.save_checkpoint(ckpt)
+    resumed = run_case(case, checkpoint=ckpt)
+    assert resumed.steps == whole.steps
+    for key in ("cd", "cl", "max_density_error", "n_fluid"):
+        np.testing.assert_array_equal(resumed.series[key], whole.series[key], err_msg=key)
+    np.testing.assert_array_equal(resumed.snapshots[-1]["pos"], whole.snapshots[-1]["pos"])

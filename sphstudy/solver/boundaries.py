@@ -89,8 +89,8 @@ def characteristic_state(pos, vel, rho, kind, n, x_in, x_out, strip, y_lo, width
     stream (the ramped start) is not read as a wave.  The buffer holds one value per bin: continuing the
     strip's streamwise gradient into it reflected a pulse far more (84 % against 5 %), and so did the
     zero-gradient pressure (24 %).  ``relax_dt`` is K dt.
-    Densities follow from the inverse EOS.  ``state`` columns: outlet u, v, p, inlet p, the u_in of the last
-    call, initialised (0/1); the first call initialises the outlet state from the fluid.
+    Densities follow from the inverse EOS.  ``state`` columns: outlet u, v, p, inlet p, the u_in when the bin
+    last had fluid, initialised (0/1); the first call initialises the outlet state from the fluid.
     """
     nbins = state.shape[0]
     sums = np.zeros((nbins, 6))
@@ -120,8 +120,8 @@ def characteristic_state(pos, vel, rho, kind, n, x_in, x_out, strip, y_lo, width
             sums[bin_, 5] += p
     p_ref = p0 if eos_code == 2 else (0.0 if eos_code == 1 else cs * cs * rho0)
     first = state[0, 5] == 0.0
-    du_ref = u_in - state[0, 4]
     for k in range(nbins):
+        du_ref = u_in - state[k, 4]  # per bin: an empty bin has missed the changes since its last fluid
         if sums[k, 0] > 0.0:
             state[k, 3] = sums[k, 1] / sums[k, 0]
         elif first:
@@ -135,11 +135,12 @@ def characteristic_state(pos, vel, rho, kind, n, x_in, x_out, strip, y_lo, width
                 state[k, 2] += rho0 * cs * (u_new - state[k, 0] - du_ref) - relax_dt * (state[k, 2] - p_ref)
             state[k, 0] = u_new
             state[k, 1] = v_new
+            state[k, 4] = u_in
         elif first:
             state[k, 0] = u_in
             state[k, 1] = 0.0
             state[k, 2] = p_ref
-    state[:, 4] = u_in
+            state[k, 4] = u_in
     state[:, 5] = 1.0
     for i in range(n):
         k_ = kind[i]

@@ -358,7 +358,6 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
                         vy = vya - fields[b, VY]
                         vol_b = fields[b, VOL]
                         sum_div += vol_b * (vx * gx + vy * gy)
-                        sum_diff += vol_b * (fields[b, RHO] - rho_a) * f_grad
                         pcoef = m_b * (pa_term + fields[b, P_RHO2])
                         apx -= pcoef * gx
                         apy -= pcoef * gy
@@ -380,7 +379,6 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
                         vy = vya - fields[b, VY]
                         vol_b = fields[b, VOL]
                         sum_div += vol_b * (vx * gx + vy * gy)
-                        sum_diff += vol_b * (fields[b, RHO] - rho_a) * f_grad
                         pcoef = m_b * (pa_term + fields[b, P_RHO2])
                         apx -= pcoef * gx
                         apy -= pcoef * gy
@@ -388,6 +386,12 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
                                                 mu_over_rho_a, vx, vy, rx, ry, nr2[j], f_grad, d2[j])
                         avx += dvx
                         avy += dvy
+                if delta_hc != 0.0:
+                    # a loop of its own: in the loops above, even a zero-weighted sum let the cached build
+                    # reorder the viscous sums (last-bit differences against a fresh compile)
+                    for j in range(m):
+                        b = cb[nbr[j]]
+                        sum_diff += fields[b, VOL] * (fields[b, RHO] - rho_a) * fg[j]
             else:
                 for j in range(m):
                     k = nbr[j]

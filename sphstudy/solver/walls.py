@@ -19,6 +19,7 @@ import numba as nb
 
 from .cells import neighbour_cell
 from .kernels import SIGMA, shape
+from .physics import pressure
 from .step import MASS, P_RHO2, RHO, VOL, VX, VY, X, Y
 
 FLUID, BOUNDARY, INFLOW, OUTFLOW = 0, 1, 2, 3
@@ -91,7 +92,9 @@ def adami_wall_state(fields, skind, wall, cell_start, cell_sorted, ncell, reach,
             p_w = p_rest
             wall[a, 0] = fields[a, VX]
             wall[a, 1] = fields[a, VY]
-        rho_w = inverse_pressure(eos_code, p_w, rho0, cs, p0)
+        # a suction beyond the EOS's zero (ideal gas, p_w <= 0) has no density: keep the wall's volume finite
+        rho_w = max(inverse_pressure(eos_code, p_w, rho0, cs, p0), 1e-3 * rho0)
+        p_w = pressure(eos_code, rho_w, rho0, cs, p0)
         fields[a, RHO] = rho_w
         fields[a, P_RHO2] = p_w / (rho_w * rho_w)
         fields[a, VOL] = fields[a, MASS] / rho_w
