@@ -13,7 +13,7 @@ from .integrator import kdk_density, kdk_drift, kdk_kick, max_fluid_accel, max_f
 from .kernels import SUPPORT
 from .physics import pressure
 from .shifting import R_CLUMP, SHIFTS, apply_shift, fickian_shift
-from .step import build_cells, continuity_sums, gather_sorted, pair_sums
+from .step import build_cells, gather_sorted, pair_sums
 from .walls import adami_wall_state
 
 #: the numerical defaults of a run (sphstudy.config.Numerics), the one source of them
@@ -260,7 +260,7 @@ class Solver:
                              float(self.body_accel[0]), float(self.body_accel[1]), order, p.rho)
         pair_sums(*sorted_fields, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic,
                   self._len, k_code, v_code, s.h, s.support, s.mu, s.beta_max, self.wall_code, self.delta_hc,
-                  order, self.acc_p, self.acc_v, self.drho, self.min_r2)
+                  False, order, self.acc_p, self.acc_v, self.drho, self.min_r2)
         uniform_pressure_accel(sorted_fields[0], sorted_fields[1], cell_start, cell_sorted, self._ncell, CELL_REACH,
                                self._periodic, self._len, k_code, s.h, s.support, order,
                                pressure(e_code, s.rho0, s.rho0, s.cs, s.p0), self.acc_uniform)
@@ -280,13 +280,15 @@ class Solver:
         self.rhs_current = True
 
     def continuity(self) -> None:
-        """Evaluate d rho / dt alone (Eq. (1), with delta-SPH if set) at the current state into drho."""
+        """Evaluate d rho / dt alone (Eq. (1), with delta-SPH if set) at the current state into drho
+        (sphstudy.solver.step.pair_sums with density_only)."""
         s, p = self.settings, self.p
         order, cell_start, cell_sorted, _ = build_cells(p.pos, p.kind, p.n, self._lo, self._ncell, self._cell_size)
-        fields, skind, _wall = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
-                                             self.codes[2], s.rho0, s.cs, s.p0)
-        continuity_sums(fields, skind, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic, self._len,
-                        self.codes[0], s.h, s.support, self.delta_hc, order, self.drho)
+        sorted_fields = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
+                                      self.codes[2], s.rho0, s.cs, s.p0)
+        pair_sums(*sorted_fields, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic, self._len,
+                  self.codes[0], self.codes[1], s.h, s.support, s.mu, s.beta_max, self.wall_code, self.delta_hc,
+                  True, order, self.acc_p, self.acc_v, self.drho, self.min_r2)
         if self.wall_code == 1 or s.body_density == "fluid_average":
             self.drho[: p.n][p.kind[: p.n] == BOUNDARY] = 0.0
 
@@ -307,7 +309,7 @@ class Solver:
         if self.kdk:
             # kick-drift-kick: v += dt/2 a^n; x += dt/2 v; rho += dt D(x^n+1/2, v^n+1/2); x += dt/2 v; a^n+1
             # from the new x and rho; v += dt/2 a^n+1.  The density advances from the half-step state before
-            # the pressure is evaluated (sphstudy.solver.step.continuity_sums says why), at the midpoint so
+            # the pressure is evaluated (sphstudy.solver.step.pair_sums, density_only, says why), at the midpoint so
             # that it is second order; a^n+1 starts the next step.
             if not self.rhs_current:
                 self.compute_rhs()

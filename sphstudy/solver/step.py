@@ -46,7 +46,6 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .cells import neighbour_cell
 from .kernels import SIGMA, grad_factor, shape
 from .physics import pressure, viscous_pair
 
@@ -144,8 +143,8 @@ def gather_sorted(order, pos, vel, rho, mass, kind, normal, depth, eos_code, rho
 
 @nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, reach, periodic, box_len,
-                kernel_code, visc_code, h, support, mu, beta_max, wall_code, delta_hc, order, acc_p, acc_v, drho,
-                min_r2):
+                kernel_code, visc_code, h, support, mu, beta_max, wall_code, delta_hc, density_only, order, acc_p,
+                acc_v, drho, min_r2):
     """Eqs. (1) and (2) for the sorted particles a0 <= a < a1 (one parallel work item).
 
     Everything that touches arrays is written out in this one function on purpose: a call to
@@ -165,7 +164,7 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
     norm_f = sigma * inv_h * inv_h
     norm_d2 = sigma * inv_h * inv_h
     support2 = support * support
-    need_d2 = visc_code >= 2
+    need_d2 = visc_code >= 2 and not density_only
     nseg_max = 2 * (2 * reach + 1)
     # unsigned, so that the particle indices they bound need no negative-index wraparound
     seg_lo = np.empty(nseg_max, dtype=np.uint64)
@@ -201,11 +200,12 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
             if kind_a == INFLOW or kind_a == OUTFLOW:
                 i = order[a]
                 drho[i] = 0.0
-                acc_p[i, 0] = 0.0
-                acc_p[i, 1] = 0.0
-                acc_v[i, 0] = 0.0
-                acc_v[i, 1] = 0.0
-                min_r2[i] = np.inf
+                if not density_only:
+                    acc_p[i, 0] = 0.0
+                    acc_p[i, 1] = 0.0
+                    acc_v[i, 0] = 0.0
+                    acc_v[i, 1] = 0.0
+                    min_r2[i] = np.inf
                 continue
             c = cell_sorted[a]
             if c != cur:
@@ -336,7 +336,18 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
             avx = 0.0
             avy = 0.0
             r2min = np.inf
-            if is_fluid_a and all_fluid:
+            if density_only:
+                # Eq. (1) and the delta-SPH term alone (the density pass of kick-drift-kick)
+                for j in range(m):
+                    k = nbr[j]
+                    b = cb[k]
+                    f_grad = fg[j]
+                    vol_b = fields[b, VOL]
+                    sum_div += vol_b * f_grad * ((vxa - fields[b, VX]) * (xa - cx[k])
+                                                 + (vya - fields[b, VY]) * (ya - cy[k]))
+                    if is_fluid_a and skind[b] != BOUNDARY:
+                        sum_diff += vol_b * (fields[b, RHO] - rho_a) * f_grad
+            elif is_fluid_a and all_fluid:
                 # All neighbours FLUID: no per-pair tests of kind.  The Morris viscosity, the
                 # paper's choice, gets a loop of its own; in it LLVM knows visc_code == 0 and
                 # drops the other cases of viscous_pair, which also frees the registers the
@@ -446,11 +457,12 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
             # Eq. (1) plus the delta-SPH term delta h Cs sum_b 2 (rho_b - rho_a) (x_ba . grad_a W) / r^2 V_b
             # = -2 delta h Cs sum_b (rho_b - rho_a) F_ab V_b (Molteni & Colagrossi 2009); delta_hc = 0 is Eq. (1)
             drho[i] = rho_a * sum_div - 2.0 * delta_hc * sum_diff
-            acc_p[i, 0] = apx
-            acc_p[i, 1] = apy
-            acc_v[i, 0] = avx
-            acc_v[i, 1] = avy
-            min_r2[i] = r2min
+            if not density_only:
+                acc_p[i, 0] = apx
+                acc_p[i, 1] = apy
+                acc_v[i, 0] = avx
+                acc_v[i, 1] = avy
+                min_r2[i] = r2min
         if resume < 0:
             break
         start = resume
@@ -459,7 +471,8 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
 
 @nb.njit(cache=True, parallel=True)
 def pair_sums(fields, skind, wall, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code,
-              visc_code, h, support, mu, beta_max, wall_code, delta_hc, order, acc_p, acc_v, drho, min_r2):
+              visc_code, h, support, mu, beta_max, wall_code, delta_hc, density_only, order, acc_p, acc_v, drho,
+              min_r2):
     """Continuity, paper Eq. (1), and momentum, paper Eq. (2), for every live particle.
 
     The leading arguments are the cell-ordered fields from ``gather_sorted``; ``order`` is the
@@ -484,6 +497,11 @@ def pair_sums(fields, skind, wall, cell_start, cell_sorted, ncell, reach, period
     (FLUID, INFLOW, OUTFLOW neighbours of a FLUID particle; Molteni & Colagrossi 2009, Fourtakas et al.
     2019 without gravity); 0 leaves Eq. (1) as printed.
 
+    ``density_only`` evaluates d rho / dt alone and leaves the other outputs untouched: the density pass
+    of kick-drift-kick, which needs the density at the new positions from the half-step velocity before
+    it evaluates the pressure there (one pass for both would update density and velocity from each
+    other's old values, an explicit Euler step for the acoustic waves, which grows them).
+
     The parallel loop runs over blocks of particles and only calls ``_pair_block``: the loop
     body the parallel compiler must analyse stays tiny, which keeps the first compile short.
     Writing the results straight to particle order saves a scatter pass (and its compile).
@@ -493,54 +511,6 @@ def pair_sums(fields, skind, wall, cell_start, cell_sorted, ncell, reach, period
     for blk in nb.prange(nblock):
         _pair_block(blk * BLOCK, min(n, (blk + 1) * BLOCK), fields, skind, wall, cell_start, cell_sorted, ncell,
                     reach, periodic, box_len, kernel_code, visc_code, h, support, mu, beta_max, wall_code,
-                    delta_hc, order, acc_p, acc_v, drho, min_r2)
+                    delta_hc, density_only, order, acc_p, acc_v, drho, min_r2)
 
-
-
-@nb.njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
-def continuity_sums(fields, skind, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h, support,
-                    delta_hc, order, drho):
-    """d rho / dt alone: paper Eq. (1) plus the delta-SPH term of ``pair_sums`` (``delta_hc`` = delta h Cs),
-    for the FLUID particles (over every live neighbour, delta-SPH over the fluid-phase ones) and the
-    BOUNDARY particles (over their FLUID neighbours), written to ``drho`` in particle order.
-
-    The kick-drift-kick step needs the density at the new positions from the half-step velocity before
-    it evaluates the pressure there: evaluating both in one pass would update density and velocity from
-    each other's old values, an explicit Euler step for the acoustic waves, which grows them."""
-    n = fields.shape[0]
-    inv_h = 1.0 / h
-    norm_f = SIGMA[kernel_code, 1] * inv_h**4
-    support2 = support * support
-    for a in nb.prange(n):
-        kind_a = skind[a]
-        if kind_a != FLUID and kind_a != BOUNDARY:
-            continue
-        xa = fields[a, X]
-        ya = fields[a, Y]
-        vxa = fields[a, VX]
-        vya = fields[a, VY]
-        rho_a = fields[a, RHO]
-        c = cell_sorted[a]
-        sum_div = 0.0
-        sum_diff = 0.0
-        for oy in range(-reach, reach + 1):
-            for ox in range(-reach, reach + 1):
-                cell, sx, sy, usable = neighbour_cell(c, ox, oy, ncell, box_len, periodic)
-                if not usable:
-                    continue
-                for b in range(cell_start[cell], cell_start[cell + 1]):
-                    kind_b = skind[b]
-                    if kind_a == BOUNDARY and kind_b != FLUID:
-                        continue
-                    rx = xa - (fields[b, X] + sx)
-                    ry = ya - (fields[b, Y] + sy)
-                    r2 = rx * rx + ry * ry
-                    if r2 >= support2 or r2 == 0.0:
-                        continue
-                    f_grad = norm_f * grad_factor(kernel_code, np.sqrt(r2) * inv_h)
-                    vol_b = fields[b, VOL]
-                    sum_div += vol_b * f_grad * ((vxa - fields[b, VX]) * rx + (vya - fields[b, VY]) * ry)
-                    if kind_a == FLUID and kind_b != BOUNDARY:
-                        sum_diff += vol_b * (fields[b, RHO] - rho_a) * f_grad
-        drho[order[a]] = rho_a * sum_div - 2.0 * delta_hc * sum_diff
 
