@@ -296,3 +296,13 @@ def test_modern_run_resumes_bit_for_bit_from_a_checkpoint(tmp_path):
     for key in ("cd", "cl", "max_density_error", "n_fluid"):
         np.testing.assert_array_equal(resumed.series[key], whole.series[key], err_msg=key)
     np.testing.assert_array_equal(resumed.snapshots[-1]["pos"], whole.snapshots[-1]["pos"])
+
+
+def test_paper_scheme_reproduces_its_stored_history():
+    """The paper's scheme is the code it was before the modern pieces joined: Re 60, D/dx 12, to t* 1.5
+    (655 steps), against the history that code wrote (tests/data/paper_history.npz; equal to the last bits on
+    the machine it was made on, 1e-10 allowed for another CPU's vector code)."""
+    stored = np.load(ROOT / "tests" / "data" / "paper_history.npz")
+    result = run_case(derive({"re": 60.0, "resolution": 12, "t_end": 1.5}))
+    for key in stored.files:
+        np.testing.assert_allclose(result.series[key], stored[key], rtol=1e-10, atol=1e-12, err_msg=key)

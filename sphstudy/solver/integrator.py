@@ -50,11 +50,18 @@ def verlet_update(pos, vel, rho, vel_prev, rho_prev, acc, drho, kind, n, dt, eul
         else:
             rho_prev[i] = rho[i]
         for d in range(2):
-            if periodic[d]:
-                if pos[i, d] < lo[d]:
-                    pos[i, d] += box_len[d]
-                elif pos[i, d] >= lo[d] + box_len[d]:
-                    pos[i, d] -= box_len[d]
+            pos[i, d] = wrapped(pos[i, d], lo[d], box_len[d], periodic[d])
+
+
+@nb.njit(cache=True)
+def wrapped(x, lo, length, periodic):
+    """x folded into [lo, lo + length) along a periodic axis (one period at most); unchanged otherwise."""
+    if periodic:
+        if x < lo:
+            return x + length
+        if x >= lo + length:
+            return x - length
+    return x
 
 
 @nb.njit(cache=True, parallel=True)
@@ -90,12 +97,7 @@ def kdk_drift(pos, vel, kind, n, dt, lo, box_len, periodic):
         if kind[i] == DEAD:
             continue
         for d in range(2):
-            pos[i, d] += dt * vel[i, d]
-            if periodic[d]:
-                if pos[i, d] < lo[d]:
-                    pos[i, d] += box_len[d]
-                elif pos[i, d] >= lo[d] + box_len[d]:
-                    pos[i, d] -= box_len[d]
+            pos[i, d] = wrapped(pos[i, d] + dt * vel[i, d], lo[d], box_len[d], periodic[d])
 
 
 @nb.njit(cache=True, parallel=True)
