@@ -28,6 +28,9 @@ class ConfigError(ValueError):
         super().__init__(f"{parameter}={value!r} is not allowed: {allowed}")
 
 
+#: forms of the delta-SPH term (Numerics.delta_form)
+DELTA_FORMS = ("molteni", "antuono")
+
 #: how the force history is sampled (Numerics.force_sampling)
 FORCE_SAMPLING = ("interval_mean", "instant")
 
@@ -88,6 +91,9 @@ class Numerics:
     # delta-SPH diffusion coefficient (density=delta): D_a += delta h Cs sum_b psi_ab . grad W_ab V_b
     # (Molteni & Colagrossi 2009; 0.1 is the value of Antuono et al. 2010 and Fourtakas et al. 2019)
     delta_coef: float = 0.1
+    # delta-SPH form: "molteni" (Molteni & Colagrossi 2009), or "antuono", its renormalised form (Antuono et al.
+    # 2010), which vanishes for a linear density field (integrator=kdk only)
+    delta_form: str = "molteni"
     # t* over which start=ramp brings the inflow from 0 to U
     ramp_time: float = 1.0
     # open_boundary=characteristic: the outlet's incoming characteristic relaxes toward P0 at the rate
@@ -295,6 +301,12 @@ def validate(cfg) -> dict:
         raise ConfigError("numerics.body_density", merged["numerics"]["body_density"],
                           "applies to wall=paper only (wall=adami sets the wall density from the fluid); "
                           "use continuity")
+    delta_form = merged["numerics"].get("delta_form", "molteni")
+    if delta_form not in DELTA_FORMS:
+        raise ConfigError("numerics.delta_form", delta_form, f"one of {', '.join(DELTA_FORMS)}")
+    if delta_form == "antuono" and merged["integrator"] != "kdk":
+        raise ConfigError("numerics.delta_form", delta_form, "antuono takes its gradients from the density pass of "
+                          "integrator=kdk; use molteni with integrator=paper")
     if merged["domain"] not in DOMAINS:
         raise ConfigError("domain", merged["domain"], f"one of {', '.join(DOMAINS)}")
     if merged["backend"] not in BACKENDS:

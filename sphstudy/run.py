@@ -200,6 +200,7 @@ class CylinderRun:
             density_filter=num["density_filter"], density_filter_period=int(num["density_filter_period"]),
             body_density=num["body_density"], shifting=num["shifting"], shift_coef=float(num["shift_coef"]),
             wall=case.config["wall"], density=case.config["density"], delta_coef=float(num["delta_coef"]),
+            delta_form=num["delta_form"],
             integrator=case.config["integrator"],
         )
         self.solver = Solver(settings, self.scene.box, self.scene.particles)

@@ -13,12 +13,14 @@ from .registry import SCHEME_SLOTS
 
 #: slot values and nested settings of each bundle.  The modern bundle returns c_visc to the paper's
 #: Eq. (15) coefficient 0.125: the kick-drift-kick step is stable for the viscous damping there
-#: (lambda dt ~ 0.7 against its limit 4), where modified Verlet with Euler resets needed 0.025.
+#: (lambda dt ~ 0.7 against its limit 4), where modified Verlet with Euler resets needed 0.025.  Its
+#: delta-SPH term is Antuono et al.'s renormalised form: the Molteni-Colagrossi form put +0.27 on the
+#: rest-pressure share of Cd at D/dx 12 (docs/schemes.md), the renormalised one -0.09 to +0.02.
 BUNDLES = {
     "paper": {"wall": "paper", "open_boundary": "paper", "density": "paper", "integrator": "paper",
               "start": "impulsive", "numerics": {}},
     "modern": {"wall": "adami", "open_boundary": "characteristic", "density": "delta", "integrator": "kdk",
-               "start": "ramp", "numerics": {"c_visc": 0.125}},
+               "start": "ramp", "numerics": {"c_visc": 0.125, "delta_form": "antuono"}},
 }
 
 

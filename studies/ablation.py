@@ -4,7 +4,8 @@ The base case (Section 4.2.1: Re 60, square 8D, quintic, alpha 1.1, Morris, beta
 paper's scheme with each modern piece switched on alone, and under the modern scheme with each piece
 switched off alone (sphstudy.schemes; the pieces: wall, open_boundary, density, integrator, start).  A
 piece carries the time-step coefficient it needs: kick-drift-kick runs at Eq. (15)'s c_visc 0.125, modified
-Verlet at 0.025 (its leapfrog is unstable for the viscous term at 0.125).  The reduction (`report
+Verlet at 0.025 (its leapfrog is unstable for the viscous term at 0.125); delta-SPH takes the renormalised
+form with kick-drift-kick and the Molteni-Colagrossi one with modified Verlet.  The reduction (`report
 ablation`) gives Cd, the largest density error after t* 2, the drift of the fluid count, the
 rest-pressure share of the pressure drag and the cost (particle-steps, core-seconds).
 paper: D/dx 20 and 30, t_end 60.  quick: D/dx 12, t_end 20.
@@ -25,8 +26,10 @@ def variant(scheme: str, flip: str | None = None) -> dict:
         chosen[flip] = BUNDLES[other][flip]
         if flip == "integrator":
             integrator_from = other
-    c_visc = 0.125 if BUNDLES[integrator_from]["integrator"] == "kdk" else 0.025
-    return dict(chosen, numerics=dict(c_visc=c_visc))
+    kdk = BUNDLES[integrator_from]["integrator"] == "kdk"
+    # the renormalised delta-SPH takes its gradients from kick-drift-kick's density pass
+    form = "antuono" if kdk and chosen["density"] == "delta" else "molteni"
+    return dict(chosen, numerics=dict(c_visc=0.125 if kdk else 0.025, delta_form=form))
 
 
 VARIANTS = [variant("paper"), variant("modern")]

@@ -136,7 +136,8 @@ def test_start_up_profiles_40_across(case):
 
 #: the modern scheme's pieces that act between two plates, with the numerics a cylinder run uses
 #: (beta_max has no part in the Adami wall; Eq. (15)'s 0.125, which kick-drift-kick allows)
-ADAMI = {"wall": "adami", "density": "delta", "integrator": "kdk", "c_visc": 0.125, "euler_period": 10}
+ADAMI = {"wall": "adami", "density": "delta", "delta_form": "antuono", "integrator": "kdk", "c_visc": 0.125,
+         "euler_period": 10}
 
 
 @pytest.mark.parametrize("case", ["poiseuille", "couette"])

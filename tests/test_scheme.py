@@ -306,3 +306,32 @@ def test_paper_scheme_reproduces_its_stored_history():
     result = run_case(derive({"re": 60.0, "resolution": 12, "t_end": 1.5}))
     for key in stored.files:
         np.testing.assert_allclose(result.series[key], stored[key], rtol=1e-10, atol=1e-12, err_msg=key)
+
+
+def test_renormalised_delta_sph_leaves_a_smooth_density_field_alone():
+    """At rest, the density rate is the delta-SPH term alone.  For rho = rho0 (1 + eps (x^2 + y^2 / 2)) the
+    Molteni-Colagrossi term is delta h Cs lap(rho) = 3 eps delta h Cs rho0 in the interior (within 15 %: the
+    volumes m / rho vary with the field);
+    the renormalised form (Antuono et al. 2010), once a density pass has given it the gradients, is
+    more than 30 times smaller there."""
+    from sphstudy.solver.core import Box, Particles, Solver
+
+    n, eps = 24, 0.05
+    dx = 1.0 / n
+    gx, gy = np.meshgrid((np.arange(n) + 0.5) * dx, (np.arange(n) + 0.5) * dx)
+    pos = np.c_[gx.ravel(), gy.ravel()]
+    rho = 1.0 + eps * (pos[:, 0] ** 2 + 0.5 * pos[:, 1] ** 2)
+    interior = np.all((pos > 0.3) & (pos < 0.7), axis=1)
+    rates = {}
+    for form in ("molteni", "antuono"):
+        settings = SolverSettings(kernel="quintic", viscosity="morris", eos="linear", h=1.1 * dx, cs=10.0, nu=0.01,
+                                  density="delta", integrator="kdk", delta_form=form)
+        solver = Solver(settings, Box((0.0, 0.0), (1.0, 1.0), (False, False)),
+                        Particles(pos=pos.copy(), vel=np.zeros_like(pos), rho=rho.copy(), mass=np.full(len(pos), dx * dx),
+                                  kind=np.full(len(pos), FLUID)))
+        solver.continuity()
+        solver.continuity()  # the second pass uses the gradients of the first
+        rates[form] = solver.drho[: len(pos)][interior]
+    expected = 3 * eps * 0.1 * 1.1 * dx * 10.0
+    np.testing.assert_allclose(rates["molteni"], expected, rtol=0.15)
+    assert np.abs(rates["antuono"]).max() < expected / 30

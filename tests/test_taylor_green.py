@@ -141,11 +141,11 @@ def test_plain_decay_rate_until_amplitude_halves_100x100():
 
 #: the modern scheme's pieces that act in a periodic box (kick-drift-kick, delta-SPH; the wall, open
 #: boundaries and ramp have nothing to act on), with Eq. (15)'s coefficient that kick-drift-kick allows
-MODERN = {"integrator": "kdk", "density": "delta", "c_visc": 0.125, "euler_period": 1}
+MODERN = {"integrator": "kdk", "density": "delta", "delta_form": "antuono", "c_visc": 0.125, "euler_period": 1}
 
 
 def test_modern_scheme_with_shifting_decay_rate_until_amplitude_halves_50x50():
-    """Measured 1.001-1.004 of the analytic rate at 50 x 50."""
+    """Measured 0.998-1.000 of the analytic rate at 50 x 50."""
     check(decay_rates(50, T_HALF, shifting="fickian", **MODERN), tol=0.01)
 
 

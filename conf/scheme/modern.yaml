@@ -7,3 +7,4 @@ integrator: kdk
 start: ramp
 numerics:
   c_visc: 0.125
+  delta_form: antuono

@@ -55,6 +55,7 @@ class SolverSettings:
     wall: str = "paper"  # sphstudy.registry.WALLS
     density: str = "paper"  # sphstudy.registry.DENSITIES: "delta" adds delta-SPH diffusion, no filter
     delta_coef: float = _NUM.delta_coef
+    delta_form: str = _NUM.delta_form  # "molteni" or "antuono" (kick-drift-kick only; sphstudy.solver.step)
     integrator: str = "paper"  # sphstudy.registry.INTEGRATORS
 
     def __post_init__(self):
@@ -182,10 +183,10 @@ class Solver:
 
     #: per-particle arrays of the solver, with the value of an unused row
     PER_PARTICLE = {"vel_prev": 0.0, "rho_prev": 0.0, "acc_p": 0.0, "acc_v": 0.0, "acc": 0.0, "drho": 0.0,
-                    "min_r2": np.inf, "acc_uniform": 0.0}
+                    "min_r2": np.inf, "acc_uniform": 0.0, "grad_rho": 0.0}
     #: the arrays that carry state from one step to the next (checkpointed): the Verlet history, and
     #: for kick-drift-kick the right-hand side of the last step, which the next step's first kick uses
-    STATE = ("vel_prev", "rho_prev", "acc_p", "acc_v", "acc", "drho", "min_r2", "acc_uniform")
+    STATE = ("vel_prev", "rho_prev", "acc_p", "acc_v", "acc", "drho", "min_r2", "acc_uniform", "grad_rho")
 
     def __init__(self, settings: SolverSettings, box: Box, particles: Particles):
         self.settings = settings
@@ -195,6 +196,7 @@ class Solver:
         self.wall_code = WALLS.code(settings.wall)
         self.kdk = settings.integrator == "kdk"
         self.delta_hc = settings.delta_coef * settings.h * settings.cs if settings.density == "delta" else 0.0
+        self.antuono = settings.density == "delta" and settings.delta_form == "antuono" and self.kdk
         self.filtering = settings.density == "paper" and settings.density_filter != "none"
         self.body_accel = np.asarray(settings.body_accel, dtype=float).copy()  # the run may change it (ramp)
         self._lo = np.asarray(box.lo, dtype=float)
@@ -219,6 +221,8 @@ class Solver:
         self.drho = np.zeros(cap)
         self.min_r2 = np.full(cap, np.inf)
         self.acc_uniform = np.zeros((cap, 2))  # the rest pressure's part of acc_p on BOUNDARY particles
+        self.grad_rho = np.zeros((cap, 2))  # renormalised density gradient of delta_form="antuono", particle order
+        self._no_grad = np.zeros((0, 2))  # the full pass reads no gradients
         self._shift = None  # shift_particles allocates it: the default run needs no such array
         self.rhs_current = False  # acc / drho hold the right-hand side of the present state
         self.time = 0.0
@@ -260,7 +264,7 @@ class Solver:
                              float(self.body_accel[0]), float(self.body_accel[1]), order, p.rho)
         pair_sums(*sorted_fields, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic,
                   self._len, k_code, v_code, s.h, s.support, s.mu, s.beta_max, self.wall_code, self.delta_hc,
-                  False, order, self.acc_p, self.acc_v, self.drho, self.min_r2)
+                  False, self._no_grad, self.grad_rho, False, order, self.acc_p, self.acc_v, self.drho, self.min_r2)
         uniform_pressure_accel(sorted_fields[0], sorted_fields[1], cell_start, cell_sorted, self._ncell, CELL_REACH,
                                self._periodic, self._len, k_code, s.h, s.support, order,
                                pressure(e_code, s.rho0, s.rho0, s.cs, s.p0), self.acc_uniform)
@@ -286,9 +290,10 @@ class Solver:
         order, cell_start, cell_sorted, _ = build_cells(p.pos, p.kind, p.n, self._lo, self._ncell, self._cell_size)
         sorted_fields = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
                                       self.codes[2], s.rho0, s.cs, s.p0)
+        grad = self.grad_rho[order] if self.antuono else np.zeros((order.shape[0], 2))
         pair_sums(*sorted_fields, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic, self._len,
                   self.codes[0], self.codes[1], s.h, s.support, s.mu, s.beta_max, self.wall_code, self.delta_hc,
-                  True, order, self.acc_p, self.acc_v, self.drho, self.min_r2)
+                  True, grad, self.grad_rho, self.antuono, order, self.acc_p, self.acc_v, self.drho, self.min_r2)
         if self.wall_code == 1 or s.body_density == "fluid_average":
             self.drho[: p.n][p.kind[: p.n] == BOUNDARY] = 0.0
 

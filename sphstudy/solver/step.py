@@ -143,8 +143,8 @@ def gather_sorted(order, pos, vel, rho, mass, kind, normal, depth, eos_code, rho
 
 @nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, reach, periodic, box_len,
-                kernel_code, visc_code, h, support, mu, beta_max, wall_code, delta_hc, density_only, order, acc_p,
-                acc_v, drho, min_r2):
+                kernel_code, visc_code, h, support, mu, beta_max, wall_code, delta_hc, density_only, grad_sorted,
+                grad_out, renormalise, order, acc_p, acc_v, drho, min_r2):
     """Eqs. (1) and (2) for the sorted particles a0 <= a < a1 (one parallel work item).
 
     Everything that touches arrays is written out in this one function on purpose: a call to
@@ -337,16 +337,45 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
             avy = 0.0
             r2min = np.inf
             if density_only:
-                # Eq. (1) and the delta-SPH term alone (the density pass of kick-drift-kick)
+                # Eq. (1) and the delta-SPH term alone (the density pass of kick-drift-kick); with
+                # ``renormalise`` the term takes the renormalised density gradients of the last pass
+                # (Antuono et al. 2010) and this pass sums the new ones
+                gax = grad_sorted[a, 0]
+                gay = grad_sorted[a, 1]
+                m00 = 0.0
+                m01 = 0.0
+                m11 = 0.0
+                g0 = 0.0
+                g1 = 0.0
                 for j in range(m):
                     k = nbr[j]
                     b = cb[k]
                     f_grad = fg[j]
                     vol_b = fields[b, VOL]
-                    sum_div += vol_b * f_grad * ((vxa - fields[b, VX]) * (xa - cx[k])
-                                                 + (vya - fields[b, VY]) * (ya - cy[k]))
+                    rx = xa - cx[k]
+                    ry = ya - cy[k]
+                    sum_div += vol_b * f_grad * ((vxa - fields[b, VX]) * rx + (vya - fields[b, VY]) * ry)
                     if is_fluid_a and skind[b] != BOUNDARY:
-                        sum_diff += vol_b * (fields[b, RHO] - rho_a) * f_grad
+                        d_rho = fields[b, RHO] - rho_a
+                        sum_diff += vol_b * (d_rho + 0.5 * ((gax + grad_sorted[b, 0]) * rx
+                                                            + (gay + grad_sorted[b, 1]) * ry)) * f_grad
+                        if renormalise:
+                            c = vol_b * f_grad
+                            m00 -= c * rx * rx
+                            m01 -= c * rx * ry
+                            m11 -= c * ry * ry
+                            g0 += c * d_rho * rx
+                            g1 += c * d_rho * ry
+                if renormalise and is_fluid_a:
+                    # <grad rho>_a = M^-1 sum_b V_b (rho_b - rho_a) grad_a W_ab, M = sum_b V_b grad_a W (x_b - x_a)
+                    # (Randles & Libersky 1996); M is the identity for a full support
+                    det = m00 * m11 - m01 * m01
+                    if det > 1e-2:
+                        grad_out[order[a], 0] = (m11 * g0 - m01 * g1) / det
+                        grad_out[order[a], 1] = (m00 * g1 - m01 * g0) / det
+                    else:
+                        grad_out[order[a], 0] = g0
+                        grad_out[order[a], 1] = g1
             elif is_fluid_a and all_fluid:
                 # All neighbours FLUID: no per-pair tests of kind.  The Morris viscosity, the
                 # paper's choice, gets a loop of its own; in it LLVM knows visc_code == 0 and
@@ -471,8 +500,8 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
 
 @nb.njit(cache=True, parallel=True)
 def pair_sums(fields, skind, wall, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code,
-              visc_code, h, support, mu, beta_max, wall_code, delta_hc, density_only, order, acc_p, acc_v, drho,
-              min_r2):
+              visc_code, h, support, mu, beta_max, wall_code, delta_hc, density_only, grad_sorted, grad_out,
+              renormalise, order, acc_p, acc_v, drho, min_r2):
     """Continuity, paper Eq. (1), and momentum, paper Eq. (2), for every live particle.
 
     The leading arguments are the cell-ordered fields from ``gather_sorted``; ``order`` is the
@@ -500,7 +529,11 @@ def pair_sums(fields, skind, wall, cell_start, cell_sorted, ncell, reach, period
     ``density_only`` evaluates d rho / dt alone and leaves the other outputs untouched: the density pass
     of kick-drift-kick, which needs the density at the new positions from the half-step velocity before
     it evaluates the pressure there (one pass for both would update density and velocity from each
-    other's old values, an explicit Euler step for the acoustic waves, which grows them).
+    other's old values, an explicit Euler step for the acoustic waves, which grows them).  In that pass
+    the delta-SPH term can take the renormalised form of Antuono et al. (2010), psi_ab = 2 [(rho_b - rho_a)
+    - (<grad rho>_a + <grad rho>_b) . (x_b - x_a) / 2] (x_b - x_a) / r^2, which vanishes for a linear density
+    field: ``grad_sorted`` holds the gradients (cell order; zeros give the Molteni-Colagrossi form) and,
+    with ``renormalise``, the pass writes the new ones to ``grad_out`` (particle order).
 
     The parallel loop runs over blocks of particles and only calls ``_pair_block``: the loop
     body the parallel compiler must analyse stays tiny, which keeps the first compile short.
@@ -511,6 +544,7 @@ def pair_sums(fields, skind, wall, cell_start, cell_sorted, ncell, reach, period
     for blk in nb.prange(nblock):
         _pair_block(blk * BLOCK, min(n, (blk + 1) * BLOCK), fields, skind, wall, cell_start, cell_sorted, ncell,
                     reach, periodic, box_len, kernel_code, visc_code, h, support, mu, beta_max, wall_code,
-                    delta_hc, density_only, order, acc_p, acc_v, drho, min_r2)
+                    delta_hc, density_only, grad_sorted, grad_out, renormalise, order, acc_p, acc_v, drho,
+                    min_r2)
 
 
