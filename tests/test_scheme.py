@@ -327,8 +327,8 @@ def test_renormalised_delta_sph_leaves_a_smooth_density_field_alone():
         settings = SolverSettings(kernel="quintic", viscosity="morris", eos="linear", h=1.1 * dx, cs=10.0, nu=0.01,
                                   density="delta", integrator="kdk", delta_form=form)
         solver = Solver(settings, Box((0.0, 0.0), (1.0, 1.0), (False, False)),
-                        Particles(pos=pos.copy(), vel=np.zeros_like(pos), rho=rho.copy(), mass=np.full(len(pos), dx * dx),
-                                  kind=np.full(len(pos), FLUID)))
+                        Particles(pos=pos.copy(), vel=np.zeros_like(pos), rho=rho.copy(),
+                                  mass=np.full(len(pos), dx * dx), kind=np.full(len(pos), FLUID)))
         solver.continuity()
         solver.continuity()  # the second pass uses the gradients of the first
         rates[form] = solver.drho[: len(pos)][interior]
