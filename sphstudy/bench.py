@@ -44,7 +44,8 @@ DEFAULT_SIZES = (60000, 250000)
 DEFAULT_THREADS = (1, 2)
 DEFAULT_SCHEMES = ("paper", "modern")
 #: the SolverSettings of each scheme's step in the box
-SCHEME_SETTINGS = {"paper": {}, "modern": {"density": "delta", "integrator": "kdk", "c_visc": 0.125}}
+SCHEME_SETTINGS = {"paper": {}, "modern": {"density": "delta", "integrator": "kdk", "c_visc": 0.125,
+                                            "delta_form": "antuono"}}
 
 
 def make_solver(kernel: str, n_target: int, seed: int = 0, scheme: str = "paper"):
