@@ -5,8 +5,8 @@ integer codes, and caches on disk (``cache=True``), which a closure-per-combinat
 cannot do.  The codes are tested once per particle, outside the loops over its neighbours; each
 branch runs a loop in which LLVM knows the code's value and folds the other cases out of the
 inlined kernel / viscosity functions, so the loops are branch-free and vectorise.  Testing the
-codes (and the particle kinds, and r < support) inside one pair loop, as the first version did,
-kept that loop scalar and full of branches: measured, that cost ~13 ns per pair.
+codes (and the particle kinds, and r < support) inside one pair loop instead
+keeps that loop scalar and full of branches: measured, that cost ~13 ns per pair.
 
 Work is a gather: each particle sums over its neighbours into locals and writes its own
 entries once, so results do not depend on the number of threads.
@@ -211,8 +211,8 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
             if c != cur:
                 # Candidate ranges of the (2 reach + 1)^2 cells around c.  The cells of one row are
                 # contiguous in cell order, so a row is one range, or two where it wraps around a
-                # periodic x axis; ranges come row by row, the unwrapped one first (the order of
-                # the first version's loops, so the sums add up in the same order).
+                # periodic x axis; ranges come row by row, the unwrapped one first (the order of a
+                # plain loop over the cells, so the sums add up in that order).
                 ccy = c // nx
                 ccx = c - ccy * nx
                 ns = 0
