@@ -7,6 +7,7 @@ import math
 import numba as nb
 import numpy as np
 
+from .physics import pressure
 from .walls import inverse_pressure
 
 FLUID, BOUNDARY, INFLOW, OUTFLOW, DEAD = 0, 1, 2, 3, 4
@@ -109,7 +110,7 @@ def characteristic_state(pos, vel, rho, kind, n, x_in, x_out, strip, y_lo, width
         r = rho[i]
         if r <= 0.0:
             continue
-        p = (cs * cs * r if eos_code == 0 else (cs * cs * (r - rho0) if eos_code == 1 else p0 + cs * cs * (r - rho0)))
+        p = pressure(eos_code, r, rho0, cs, p0)
         if side == 0:
             sums[bin_, 0] += 1.0
             sums[bin_, 1] += p
@@ -118,7 +119,7 @@ def characteristic_state(pos, vel, rho, kind, n, x_in, x_out, strip, y_lo, width
             sums[bin_, 3] += vel[i, 0]
             sums[bin_, 4] += vel[i, 1]
             sums[bin_, 5] += p
-    p_ref = p0 if eos_code == 2 else (0.0 if eos_code == 1 else cs * cs * rho0)
+    p_ref = pressure(eos_code, rho0, rho0, cs, p0)
     first = state[0, 5] == 0.0
     for k in range(nbins):
         du_ref = u_in - state[k, 4]  # per bin: an empty bin has missed the changes since its last fluid

@@ -9,7 +9,7 @@ from ..config import Numerics
 from ..registry import BOUNDARY, DEAD, DENSITIES, EOS, FLUID, INTEGRATORS, KERNELS, VISCOSITIES, WALLS
 from .filters import BODY_DENSITY, FILTERS, boundary_fluid_average, kernel_sum_density
 from .forces import body_force_sums, uniform_pressure_accel
-from .integrator import kdk_density, kdk_drift, kdk_kick, max_fluid_accel, max_fluid_speed, time_step, verlet_update
+from .integrator import kdk_density, kdk_drift, kdk_kick, max_fluid_norm, time_step, verlet_update
 from .kernels import SUPPORT
 from .physics import pressure
 from .shifting import R_CLUMP, SHIFTS, apply_shift, fickian_shift
@@ -303,8 +303,8 @@ class Solver:
         if s.dt_fixed > 0:
             self.dt, self.dt_criterion = s.dt_fixed, "fixed"
             return
-        amax = max_fluid_accel(self.acc, self.p.kind, self.p.n)
-        signal = s.cs + (max_fluid_speed(self.p.vel, self.p.kind, self.p.n) if self.kdk else 0.0)
+        amax = max_fluid_norm(self.acc, self.p.kind, self.p.n)
+        signal = s.cs + (max_fluid_norm(self.p.vel, self.p.kind, self.p.n) if self.kdk else 0.0)
         self.dt, self.dt_criterion = time_step(s.h, signal, s.nu, amax, s.c_cfl, s.c_visc, s.c_force)
 
     def step(self) -> None:

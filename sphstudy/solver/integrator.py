@@ -101,22 +101,13 @@ def kdk_drift(pos, vel, kind, n, dt, lo, box_len, periodic):
 
 
 @nb.njit(cache=True, parallel=True)
-def max_fluid_speed(vel, kind, n):
-    """Largest |u| over the fluid particles, for the CFL criterion on Cs + |u|max."""
+def max_fluid_norm(vectors, kind, n):
+    """Largest |v| of a per-particle vector over the fluid particles: |a|max for the force criterion,
+    paper Eq. (16), and |u|max for the CFL criterion on Cs + |u|max."""
     best = np.zeros(n)
     for i in nb.prange(n):
         if kind[i] == FLUID:
-            best[i] = np.sqrt(vel[i, 0] ** 2 + vel[i, 1] ** 2)
-    return best.max() if n > 0 else 0.0
-
-
-@nb.njit(cache=True, parallel=True)
-def max_fluid_accel(acc, kind, n):
-    """Largest |a| over the fluid particles, for the force criterion, paper Eq. (16)."""
-    best = np.zeros(n)
-    for i in nb.prange(n):
-        if kind[i] == FLUID:
-            best[i] = np.sqrt(acc[i, 0] ** 2 + acc[i, 1] ** 2)
+            best[i] = np.sqrt(vectors[i, 0] ** 2 + vectors[i, 1] ** 2)
     return best.max() if n > 0 else 0.0
 
 

@@ -50,7 +50,7 @@ def adami_wall_state(fields, skind, wall, cell_start, cell_sorted, ncell, reach,
     inv_h = 1.0 / h
     sigma = SIGMA[kernel_code, 1] * inv_h * inv_h
     support2 = support * support
-    p_rest = p0 if eos_code == 2 else (0.0 if eos_code == 1 else cs * cs * rho0)
+    p_rest = pressure(eos_code, rho0, rho0, cs, p0)
     for a in nb.prange(n):
         if skind[a] != BOUNDARY:
             continue
