@@ -38,6 +38,9 @@ output: results     # run folders: <output>/runs/<hash>/ (use an absolute path o
 progress: true      # tqdm bar per run (only when stderr is a terminal)
 
 hydra:
+  callbacks:
+    preflight:                     # validates every job before anything is written (sphstudy/preflight.py)
+      _target_: sphstudy.preflight.Preflight
   job:
     name: sphstudy
     chdir: false

@@ -1,16 +1,16 @@
 """``python -m sphstudy``: compose a run (or a sweep) with Hydra, check it, run it or skip it.
 
 One job = one run folder ``<output>/runs/<hash>/`` named by the hash of the resolved physics
-config (:func:`sphstudy.io.config_hash`).  A job whose complete run file of this code's
-``io.PHYSICS_VERSION`` exists computes nothing and says so in one line; a stale one (another
+config (:func:`sphstudy.store.config_hash`).  A job whose complete run file of this code's
+``store.PHYSICS_VERSION`` exists computes nothing and says so in one line; a stale one (another
 version) is moved aside and computed again; a job with a checkpoint resumes from it.  A job takes
 the folder's lock (:class:`sphstudy.lock.RunLock`, valid across hosts) before it writes anything
 and skips the run while another live process holds it.  Every launcher (basic, joblib,
 ``hydra/launcher=dask``) calls the same task function, :func:`execute`.
 
-Bad input never reaches a launcher: :func:`preflight` composes and validates every job of the
-command line first (``-m`` sweeps expanded), prints ``sphstudy: error: <parameter>=<value> is
-not allowed: <rule>`` to stderr and exits 2, before Hydra creates a directory.
+Bad input never reaches a launcher: the Hydra callback :class:`sphstudy.preflight.Preflight`
+validates every job of the command line first (``-m`` sweeps expanded), prints ``sphstudy: error:
+<parameter>=<value> is not allowed: <rule>`` to stderr and exits 2, before Hydra creates a directory.
 
 Where the configs are: the top-level ``conf/`` of a source checkout (editable install) is the
 source of truth; a built wheel carries the same files as package data ``sphstudy/conf/``
@@ -25,7 +25,8 @@ from pathlib import Path
 
 from hydra.core.config_store import ConfigStore
 
-from . import io
+from . import runfile, store
+from .checkpoint import checkpoint_time
 from .config import RunConfig
 from .lock import RunLock
 from .registry import REGISTRIES
@@ -168,10 +169,24 @@ def _kill_after_checkpoint(checkpoint: Path):
 
 
 def _skip_complete(tag: str, run_file: Path, folder: Path, digest: str) -> dict:
-    info = io.read_summary(run_file)
+    info = runfile.read_summary(run_file)
     print(f"sphstudy: skip {tag}: complete result exists, {run_file} "
           f"[{info['status']}, Cd = {_fmt(info['steady_cd'])}]", flush=True)
     return dict(info, run_dir=str(folder), hash=digest, skipped=True)
+
+
+def cd_figure(folder: Path, case, result) -> None:
+    """The run's Cd(t*) figure, cd.png, beside its run file (a figure is not worth losing a run over)."""
+    from .config import SWEPT
+    from .report.figures import plot_cd
+
+    start, end, kind = runfile.steady_window(result, case.config)
+    title = " ".join(f"{k}={case.config[k]}" for k in SWEPT) + f"\n{result.status}: {result.reason}"
+    cd = float((result.steady or {}).get("cd", float("nan")))
+    try:
+        plot_cd(Path(folder) / store.FIGURE_FILE, result.series, title, (start, end), cd)
+    except Exception as exc:  # noqa: BLE001
+        print(f"sphstudy: warning: no figure for {folder}: {exc}")
 
 
 def execute(cfg, label: str | None = None) -> dict:
@@ -187,14 +202,14 @@ def execute(cfg, label: str | None = None) -> dict:
     physics, app = split(cfg)
     case = derive(physics)  # raises ConfigError before anything is written
     output = Path(app.get("output", "results"))
-    digest = io.config_hash(case.config)
-    folder = io.run_dir(output, digest)
-    run_file = folder / io.RUN_FILE
+    digest = store.config_hash(case.config)
+    folder = store.run_dir(output, digest)
+    run_file = folder / store.RUN_FILE
     label = _label() if label is None else label
     tag = f"{digest}" + (f" ({label})" if label else "")
-    if io.is_current(run_file):
+    if store.is_current(run_file):
         return _skip_complete(tag, run_file, folder, digest)
-    lock = RunLock(folder / io.LOCK_FILE)
+    lock = RunLock(folder / store.LOCK_FILE)
     if not lock.acquire():
         owner = lock.owner or {}
         print(f"sphstudy: skip {tag}: running in process {owner.get('pid', '?')} on {owner.get('host', '?')} "
@@ -205,25 +220,26 @@ def execute(cfg, label: str | None = None) -> dict:
             print(f"sphstudy: take over {tag}: the lock of process {lock.took_over.get('pid', '?')} on "
                   f"{lock.took_over.get('host', '?')} was stale (dead, or no heartbeat for {lock.timeout:g} s)",
                   flush=True)
-        if io.is_current(run_file):  # finished while this job waited for the lock
+        if store.is_current(run_file):  # finished while this job waited for the lock
             return _skip_complete(tag, run_file, folder, digest)
-        if io.is_complete(run_file):
-            version = io.physics_version(run_file)
-            moved = io.set_aside(folder, version)
+        if store.is_complete(run_file):
+            version = store.physics_version(run_file)
+            moved = store.set_aside(folder, version)
             print(f"sphstudy: stale {tag}: {run_file} was computed with physics version {version}, this code has "
-                  f"{io.PHYSICS_VERSION}; moved to {', '.join(p.name for p in moved)}, computing it again", flush=True)
+                  f"{store.PHYSICS_VERSION}; moved to {', '.join(p.name for p in moved)}, computing it again",
+                  flush=True)
         elif run_file.exists():
             print(f"sphstudy: redo {tag}: {run_file} is incomplete or unreadable", flush=True)
             run_file.unlink()
-        checkpoint = folder / io.CHECKPOINT_FILE
+        checkpoint = folder / store.CHECKPOINT_FILE
         if checkpoint.exists():
-            version = io.read_config(folder)[1] if (folder / io.CONFIG_FILE).exists() else 0
-            if version != io.PHYSICS_VERSION:
-                moved = io.set_aside(folder, version, names=(io.CHECKPOINT_FILE,))
+            version = store.read_config(folder)[1] if (folder / store.CONFIG_FILE).exists() else 0
+            if version != store.PHYSICS_VERSION:
+                moved = store.set_aside(folder, version, names=(store.CHECKPOINT_FILE,))
                 print(f"sphstudy: stale {tag}: its checkpoint is of physics version {version}, this code has "
-                      f"{io.PHYSICS_VERSION}; moved to {moved[0].name}, starting again", flush=True)
-        io.write_config(folder, case.config)
-        resumed_from = io.checkpoint_time(checkpoint)
+                      f"{store.PHYSICS_VERSION}; moved to {moved[0].name}, starting again", flush=True)
+        store.write_config(folder, case.config)
+        resumed_from = checkpoint_time(checkpoint)
         if resumed_from is not None:
             print(f"sphstudy: resume {tag} from its checkpoint at t* = {resumed_from:.3f}", flush=True)
         threads = os.environ.get("SPHSTUDY_NUMBA_THREADS")
@@ -250,7 +266,8 @@ def execute(cfg, label: str | None = None) -> dict:
         finally:
             if bar is not None:
                 bar.close()
-        io.write_run(folder, case, result, resumed_from=resumed_from)
+        runfile.write_run(folder, case, result, resumed_from=resumed_from)
+        cd_figure(folder, case, result)
         checkpoint.unlink(missing_ok=True)
     finally:
         lock.release()
@@ -259,8 +276,8 @@ def execute(cfg, label: str | None = None) -> dict:
         answer = (f"Cd = {_fmt(st.get('cd'))} +- {_fmt(st.get('cd_uncertainty'), '.2g')}, "
                   f"St = {_fmt(st.get('strouhal'), '.3f')}")
     elif result.status == "ok":
-        start, end, kind = io.steady_window(result, case.config)
-        sel = io.in_window(result.series["t"], start, end, kind)
+        start, end, kind = runfile.steady_window(result, case.config)
+        sel = runfile.in_window(result.series["t"], start, end, kind)
         mean = _fmt(result.series["cd"][sel].mean())
         answer = f"not steady, mean Cd over t* in ({max(start, 0.0):.2f}, {end:.2f}] = {mean}"
     else:
@@ -269,116 +286,6 @@ def execute(cfg, label: str | None = None) -> dict:
           f"rule: {result.stop_rule}), {result.wall_s:.1f} s -> {run_file}", flush=True)
     return dict(run_dir=str(folder), hash=digest, skipped=False, status=result.status, reason=result.reason,
                 steady_cd=st.get("cd", float("nan")), t_stop=result.t_stop)
-
-
-# -- bad input, before Hydra creates anything --------------------------------------------------------
-_VALUE_FLAGS = {"-c", "--cfg", "-p", "--package", "-cp", "--config-path", "-cn", "--config-name",
-                "-cd", "--config-dir", "-i", "--info", "-sc", "--shell-completion"}
-_NO_PREFLIGHT = {"-h", "--help", "--hydra-help", "--version", "-c", "--cfg", "-i", "--info", "-sc",
-                 "--shell-completion", "--experimental-rerun", "-cp", "--config-path", "-cn", "--config-name",
-                 "-cd", "--config-dir"}
-
-
-def _job_overrides(args: list[str]) -> tuple[list[str], bool] | None:
-    """The config overrides of a command line and whether it is a multirun; None: leave it to Hydra."""
-    overrides, multirun, skip_next = [], False, False
-    for arg in args:
-        if skip_next:
-            skip_next = False
-            continue
-        flag = arg.split("=", 1)[0]
-        if flag in _NO_PREFLIGHT:
-            return None
-        if arg in ("-m", "--multirun"):
-            multirun = True
-        elif arg.startswith("-"):
-            skip_next = flag in _VALUE_FLAGS and "=" not in arg
-        elif not arg.lstrip("+~").startswith("hydra"):
-            overrides.append(arg)
-    return overrides, multirun
-
-
-def _schema_keys(section: str) -> list[str]:
-    """The keys the schema allows at ``section`` ('' for the top level, 'numerics', ...)."""
-    from dataclasses import fields, is_dataclass
-
-    node = StudyConfig
-    for part in filter(None, section.split(".")):
-        sub = {f.name: f for f in fields(node)}.get(part)
-        factory = getattr(sub, "default_factory", None) if sub is not None else None
-        node = factory() if callable(factory) else None
-        if not is_dataclass(node):
-            return []
-    return [f.name for f in fields(node)]
-
-
-def _composition_error(exc: Exception, combo: list[str]):
-    """Turn a Hydra/OmegaConf composition error into a ConfigError naming parameter, value and rule."""
-    from hydra.errors import MissingConfigException
-    from omegaconf.errors import ConfigAttributeError, ConfigKeyError, ValidationError
-
-    from .config import ConfigError
-
-    values = {}
-    for o in combo:
-        key, _, value = o.lstrip("+~").partition("=")
-        values[key] = value
-    if isinstance(exc, MissingConfigException) and exc.missing_cfg_file and "/" in str(exc.missing_cfg_file):
-        slot, _, name = str(exc.missing_cfg_file).rpartition("/")
-        if slot in REGISTRIES:
-            return ConfigError(slot, name, f"one of {', '.join(REGISTRIES[slot].names)}")
-        return ConfigError(slot, name, f"one of {', '.join(exc.options or [])}")
-    chain, e = [], exc
-    while e is not None and len(chain) < 10:
-        chain.append(e)
-        e = e.__cause__ or e.__context__
-    for e in chain:
-        key = getattr(e, "full_key", None)
-        if isinstance(e, ValidationError) and key:
-            msg = str(e).splitlines()[0]
-            kind = msg.rsplit("converted to ", 1)[-1].lower() if "converted to " in msg else None
-            return ConfigError(str(key), values.get(str(key), getattr(e, "value", None)),
-                               f"must be of type {kind}" if kind else f"wrong type ({msg})")
-        if isinstance(e, ConfigKeyError | ConfigAttributeError) and key:
-            section, _, _ = str(key).rpartition(".")
-            known = _schema_keys(section)
-            return ConfigError(str(key), values.get(str(key)), f"unknown parameter; allowed: {', '.join(known)}")
-    first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-    return ConfigError(" ".join(combo) or "config", "?", first)
-
-
-def preflight(args: list[str]) -> int:
-    """Compose and validate every job of a command line; raise ConfigError on the first bad one.
-
-    Returns the number of jobs checked (0 when the command line is left to Hydra, e.g. ``--help``).
-    """
-    from hydra import compose, initialize_config_dir
-    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-    from hydra.errors import HydraException
-    from omegaconf.errors import OmegaConfBaseException
-
-    from .config import validate
-
-    parsed = _job_overrides(args)
-    if parsed is None:
-        return 0
-    overrides, multirun = parsed
-    try:
-        items = OverridesParser.create().parse_overrides(overrides)
-    except HydraException:
-        return 0  # a syntax error: Hydra's own message says where
-    if not multirun and any(o.is_sweep_override() for o in items):
-        return 0  # Hydra explains that a sweep needs -m
-    combos = BasicSweeper.split_arguments(items, None)[0] if multirun else [overrides]
-    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3", job_name="sphstudy"):
-        for combo in combos:
-            try:
-                cfg = compose(config_name="config", overrides=list(combo))
-            except (HydraException, OmegaConfBaseException) as exc:
-                raise _composition_error(exc, list(combo)) from None
-            validate(split(cfg)[0])
-    return len(combos)
 
 
 # -- entry point -----------------------------------------------------------------------------------
@@ -394,17 +301,27 @@ def _hydra_task():
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Console entry point (``sphstudy ...`` and ``python -m sphstudy ...``)."""
-    from .config import ConfigError
+    """Console entry point (``sphstudy ...`` and ``python -m sphstudy ...``).  Every job is validated before
+    anything is written (:class:`sphstudy.preflight.Preflight`); an error of composition (a value a config
+    group lacks, a wrong type, an unknown key) is reported in the same one line, exit status 2."""
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    from .preflight import composition_error, fail
 
     args = list(sys.argv[1:] if argv is None else argv)
-    try:
-        preflight(args)
-    except ConfigError as exc:
-        print(f"sphstudy: error: {exc}", file=sys.stderr)
-        raise SystemExit(2) from None
     sys.argv = [sys.argv[0], *args]
-    _hydra_task()()
+    before = os.environ.get("HYDRA_FULL_ERROR")
+    os.environ["HYDRA_FULL_ERROR"] = "1"  # composition errors reach this function instead of Hydra's printer
+    try:
+        _hydra_task()()
+    except (HydraException, OmegaConfBaseException) as exc:
+        fail(composition_error(exc, [a for a in args if "=" in a and not a.startswith("-")]))
+    finally:
+        if before is None:
+            os.environ.pop("HYDRA_FULL_ERROR", None)
+        else:
+            os.environ["HYDRA_FULL_ERROR"] = before
 
 
 if __name__ == "__main__":

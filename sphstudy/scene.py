@@ -20,7 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import Case
-from .registry import BOUNDARY, FLUID, INFLOW, OUTFLOW
+from .registry import BOUNDARY, EOS, FLUID, INFLOW, OUTFLOW
+from .solver.boundaries import characteristic_state, impose_velocity, ramp_velocity, update_buffers
 from .solver.core import Box, Particles
 
 
@@ -81,7 +82,7 @@ def cylinder_scene(case: Case, spare: float = 0.25, body: bool = True) -> Cylind
     kind[lattice[:, 0] < b] = INFLOW
     kind[lattice[:, 0] >= case.length - b] = OUTFLOW
     nf = len(lattice)
-    # start=ramp: the fluid starts at rest and the run brings it to U (sphstudy.run.CylinderRun.set_inflow)
+    # start=ramp: the fluid starts at rest and the run brings it to U (StreamScene.set_inflow)
     u0 = 0.0 if case.config.get("start", "impulsive") == "ramp" else u
     flow = Particles(pos=lattice, vel=np.tile([u0, 0.0], (nf, 1)), rho=np.full(nf, rho0),
                      mass=np.full(nf, case.particle_mass), kind=kind)
@@ -105,3 +106,100 @@ def cylinder_scene(case: Case, spare: float = 0.25, body: bool = True) -> Cylind
         hole_area_error=float(hole_area / (math.pi * case.radius**2) - 1.0),
         body_surface_radius=outer_ring + 0.5 * dx, n_body=nb_,
     )
+
+
+class StreamScene:
+    """The paper's scene as a run sees it: the particles of :func:`cylinder_scene` and, after every step,
+    its boundary updates (paper Section 4.1): the inflow velocity (rising over ``numerics.ramp_time`` with
+    ``start=ramp``), the buffer particles' role changes at the thresholds, and with
+    ``open_boundary=characteristic`` the buffers' state from the fluid beside them.  It counts the mass
+    that crosses the thresholds.  Geometry attributes (``x_in``, ``center``, ...) are the layout's."""
+
+    def __init__(self, case: Case, body: bool = True):
+        self.case = case
+        self.layout = cylinder_scene(case, body=body)
+        num = case.numerics
+        self.characteristic = case.config["open_boundary"] == "characteristic"
+        self.ramp_time = float(num["ramp_time"]) * case.diameter / case.velocity if (
+            case.config["start"] == "ramp") else 0.0
+        # per lateral bin, the characteristic buffers' state (sphstudy.solver.boundaries.characteristic_state)
+        # bins four kernel supports wide: the strip beside a threshold is one lattice column (a wider strip lags
+        # the wave it averages: a pulse's reflection was 7.4 % with the buffer width, 4.7 % with one column)
+        bins = max(int(case.width / (4 * case.support)), 1)
+        self.boundary_state = np.zeros((bins, 6))
+        self.outlet_rate = float(num["outlet_sigma"]) * case.cs * (1.0 - case.mach**2) / case.length
+        self.eos_code = EOS.code(case.eos)
+        self.outflow_rho = case.rho0 if num["outflow_density"] == "rho0" else -1.0
+        self.mass_in = 0.0
+        self.mass_out = 0.0
+
+    def __getattr__(self, name):
+        if name == "layout":
+            raise AttributeError(name)
+        return getattr(self.layout, name)
+
+    def body(self) -> tuple[tuple, float]:
+        """Centre and radius of the body whose force is reported."""
+        return self.layout.center, self.layout.radius
+
+    def summary(self) -> dict:
+        sc = self.layout
+        return {"n_body": sc.n_body, "body_area_error": sc.body_area_error, "hole_area_error": sc.hole_area_error,
+                "n_initial": int(sc.particles.n)}
+
+    def start(self, backend) -> None:
+        if self.ramp_time > 0:
+            self.set_inflow(backend, 0.0)
+
+    def set_inflow(self, backend, t: float) -> float:
+        """The inflow velocity at time t (start=ramp: rising to U over ramp_time, the fluid pushed along by
+        the same acceleration as a body force); returns it.  During the ramp the paper's outlet moves
+        at it too, since its particles would otherwise stay frozen at the rest they started from."""
+        c = self.case
+        if self.ramp_time <= 0:
+            return c.velocity
+        u_in, du = ramp_velocity(t, self.ramp_time, c.velocity)
+        backend.set_body_accel(du, 0.0)
+        if t <= self.ramp_time:
+            arrays = backend.arrays()
+            vel, kind = arrays[1], arrays[6]
+            impose_velocity(vel, kind, backend.n, INFLOW, u_in)
+            if not self.characteristic:
+                impose_velocity(vel, kind, backend.n, OUTFLOW, u_in)
+        return u_in
+
+    def update(self, backend) -> None:
+        """The boundary updates after a step; compacts the backend's rows when over 5 % are DEAD."""
+        c, sc = self.case, self.layout
+        backend.ensure_room(c.ny + 1)  # at most one new inflow column per step
+        u_in = self.set_inflow(backend, backend.time)
+        arrays = backend.arrays()
+        n_new, m_in, m_out, removed = update_buffers(
+            *arrays, backend.n, sc.x_in, sc.x_out, sc.x_end, sc.buffer_width, u_in, c.rho0, self.outflow_rho)
+        backend.set_n(n_new)
+        if m_in > 0.0:
+            # particles that just entered the fluid have no right-hand side yet (buffer rows get none):
+            # kick-drift-kick must not start their first step from a zero acceleration
+            backend.invalidate_rhs()
+        if self.characteristic:
+            pos, vel, rho, kind = arrays[0], arrays[1], arrays[2], arrays[6]
+            characteristic_state(pos, vel, rho, kind, backend.n, sc.x_in, sc.x_out, c.dx,
+                                 sc.box.lo[1], sc.box.length[1], u_in, self.eos_code, c.rho0, c.cs, c.p0,
+                                 self.outlet_rate * backend.dt, self.boundary_state)
+        self.mass_in += m_in
+        self.mass_out += m_out
+        if removed and backend.dead_count() > 0.05 * backend.n:
+            backend.compact()
+
+    def take_mass_flux(self) -> tuple[float, float]:
+        """The mass that entered and left the fluid since the last call."""
+        out = (self.mass_in, self.mass_out)
+        self.mass_in = self.mass_out = 0.0
+        return out
+
+    def state(self) -> dict:
+        return {"boundary_state": self.boundary_state.copy(), "mass_crossed": np.array([self.mass_in, self.mass_out])}
+
+    def restore(self, d) -> None:
+        self.boundary_state[:] = d["boundary_state"]
+        self.mass_in, self.mass_out = (float(x) for x in d["mass_crossed"])

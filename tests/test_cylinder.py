@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sphstudy import io
+from sphstudy import store
 from sphstudy.config import derive
 from sphstudy.registry import BOUNDARY, FLUID, INFLOW, OUTFLOW
 from sphstudy.run import run_case, steady_state
@@ -85,7 +85,7 @@ def test_tiny_run_drag_stays_in_its_regression_band(tiny_run):
     tests/data/regression.json (measured by tests/data/measure_regression.py, tolerance stated there)."""
     _, result = tiny_run
     reg = REGRESSION["cylinder"]
-    assert REGRESSION["physics_version"] == io.PHYSICS_VERSION, "re-measure tests/data/regression.json"
+    assert REGRESSION["physics_version"] == store.PHYSICS_VERSION, "re-measure tests/data/regression.json"
     assert reg["config"] == TINY and result.status == reg["status"]
     s = result.series
     sel = (s["t"] > reg["window"][0]) & (s["t"] <= reg["window"][1])
@@ -177,15 +177,15 @@ def test_steady_windows_start_after_t_min():
 def test_force_sample_is_the_dt_weighted_mean_since_the_last_sample():
     """numerics.force_sampling: interval_mean records the dt-weighted mean of the steps' forces since
     the previous sample, instant the last step's (same motion in both)."""
-    from sphstudy.run import CylinderRun
+    from sphstudy.run import cylinder_run
 
-    runs = {mode: CylinderRun(derive(dict(TINY, resolution=8, side=5.0, numerics=dict(force_sampling=mode))))
+    runs = {mode: cylinder_run(derive(dict(TINY, resolution=8, side=5.0, numerics=dict(force_sampling=mode))))
             for mode in ("interval_mean", "instant")}
     forces, dts = [], []
     for _ in range(7):
         for run in runs.values():
             run.advance()
-        s = runs["instant"].solver
+        s = runs["instant"].backend.solver
         forces.append(s.body_force()[0])
         dts.append(s.dt)
     for run in runs.values():

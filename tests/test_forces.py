@@ -4,7 +4,7 @@ import pytest
 
 from sphstudy.config import derive
 from sphstudy.registry import BOUNDARY, FLUID
-from sphstudy.run import CylinderRun
+from sphstudy.run import cylinder_run
 from sphstudy.solver.kernels import evaluate
 
 CASE = dict(resolution=10, side=5.0, re=60.0, t_end=1.0)
@@ -14,27 +14,27 @@ def _disordered_run(seed=3, **overrides):
     """The tiny cylinder case with its fluid jittered by 0.15 dx and densities spread by 1 %: no
     symmetry is left, so a uniform pressure gives the discrete sum a net force."""
     case = derive(dict(CASE, **overrides))
-    run = CylinderRun(case)
+    run = cylinder_run(case)
     p = run.scene.particles
     rng = np.random.default_rng(seed)
     fluid = p.kind[: p.n] == FLUID
     p.pos[: p.n][fluid] += rng.uniform(-0.15, 0.15, (int(fluid.sum()), 2)) * case.dx
     p.rho[: p.n] *= 1.0 + rng.uniform(-0.01, 0.01, p.n)
-    run.solver.compute_rhs()
+    run.backend.solver.compute_rhs()
     return case, run
 
 
 def test_symmetric_lattice_has_no_uniform_pressure_drag():
     case = derive(CASE)
-    run = CylinderRun(case)
-    run.solver.compute_rhs()
-    fx, fy = run.solver.body_force_uniform()
+    run = cylinder_run(case)
+    run.backend.solver.compute_rhs()
+    fx, fy = run.backend.solver.body_force_uniform()
     assert abs(fx) < 1e-9 * case.p0 and abs(fy) < 1e-9 * case.p0  # the start is symmetric in x and y
 
 
 def test_uniform_part_matches_a_numpy_sum():
     case, run = _disordered_run()
-    p, s = run.scene.particles, run.solver
+    p, s = run.scene.particles, run.backend.solver
     body = np.nonzero(p.kind[: p.n] == BOUNDARY)[0]
     fluid = np.nonzero(p.kind[: p.n] == FLUID)[0]
     rx = p.pos[body, 0][:, None] - p.pos[fluid, 0][None, :]
@@ -58,8 +58,8 @@ def test_force_less_uniform_part_does_not_depend_on_the_background_pressure(kern
     forces = []
     for beta in (0.07, 0.5):
         _, run = _disordered_run(beta=beta, kernel=kernel)
-        fpx, fpy, _, _ = run.solver.body_force()
-        f0x, f0y = run.solver.body_force_uniform()
+        fpx, fpy, _, _ = run.backend.solver.body_force()
+        f0x, f0y = run.backend.solver.body_force_uniform()
         forces.append((fpx, fpy, f0x, f0y))
     (a_px, a_py, a_0x, a_0y), (b_px, b_py, b_0x, b_0y) = forces
     assert abs(b_px - a_px) > 1e-3  # the background pressure does move the absolute pressure force

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 import sphstudy
-from sphstudy import cli, io
+from sphstudy import cli, runfile, store
+from sphstudy import study as study_file
 from sphstudy.config import SWEPT, derive, validate
 from sphstudy.run import SERIES, RunResult
 
@@ -28,13 +29,13 @@ def tiny_run(tmp_path_factory):
 def test_run_file_is_self_describing(tiny_run):
     out, info = tiny_run
     folder = out / "runs" / info["hash"]
-    assert info["hash"] == io.config_hash(validate(TINY)) and len(info["hash"]) == 12
+    assert info["hash"] == store.config_hash(validate(TINY)) and len(info["hash"]) == 12
     names = {p.name for p in folder.iterdir()}
     assert {"cd.png", "config.yaml", "run.nc"} <= names <= {"cd.png", "config.yaml", "run.nc", "snapshots.nc"}
     if "snapshots.nc" in names:  # numerics.final_snapshot / snapshot_times
-        snap = io.open_run(folder / "snapshots.nc")
+        snap = runfile.open_run(folder / "snapshots.nc")
         assert snap.attrs["complete"] == 1 and snap["rho"].dims == ("snapshot", "particle")
-    ds = io.open_run(folder / "run.nc")
+    ds = runfile.open_run(folder / "run.nc")
     assert ds.attrs["complete"] == 1 and ds.attrs["status"] == "ok", ds.attrs["reason"]
     assert set(ds.data_vars) == set(SERIES) - {"t"} and "t" in ds.coords and ds["t"].dims == ("sample",)
     for name in SERIES:
@@ -67,30 +68,30 @@ def test_complete_run_is_skipped(tiny_run, capsys):
 def test_truncated_or_incomplete_run_file_is_redone(tmp_path, capsys):
     info = cli.execute(_job(tmp_path), label="tiny")
     run_file = tmp_path / "runs" / info["hash"] / "run.nc"
-    good = io.open_run(run_file)
+    good = runfile.open_run(run_file)
     data = run_file.read_bytes()
     run_file.write_bytes(data[: len(data) // 2])  # truncated (a killed copy, a full disk)
-    assert not io.is_complete(run_file)
-    study, report = io.collect(tmp_path)
+    assert not store.is_complete(run_file)
+    study, report = study_file.collect(tmp_path)
     assert study is None and report["corrupt"] == [run_file]
     again = cli.execute(_job(tmp_path), label="tiny")
-    assert not again["skipped"] and io.is_complete(run_file)
+    assert not again["skipped"] and store.is_complete(run_file)
     assert "redo" in capsys.readouterr().out
-    np.testing.assert_array_equal(io.open_run(run_file)["cd"].values, good["cd"].values)
+    np.testing.assert_array_equal(runfile.open_run(run_file)["cd"].values, good["cd"].values)
     with netCDF4.Dataset(run_file, "a") as nc:  # readable, but not marked complete
         nc.delncattr("complete")
-    assert not io.is_complete(run_file)
+    assert not store.is_complete(run_file)
     assert not cli.execute(_job(tmp_path), label="tiny")["skipped"]
-    assert io.is_complete(run_file)
+    assert store.is_complete(run_file)
 
 
 def test_hash_ignores_non_physics_and_number_spelling():
     a = validate(dict(TINY))
     b = validate(dict(TINY, alpha=1.1, numerics={"checkpoint_every_s": 1.0}))
     c = validate(dict(TINY, resolution=6.0))
-    assert io.config_hash(a) == io.config_hash(b) == io.config_hash(c)
-    assert io.config_hash(a) != io.config_hash(validate(dict(TINY, re=21.0)))
-    assert io.config_hash(a) != io.config_hash(validate(dict(TINY, numerics={"euler_period": 30})))
+    assert store.config_hash(a) == store.config_hash(b) == store.config_hash(c)
+    assert store.config_hash(a) != store.config_hash(validate(dict(TINY, re=21.0)))
+    assert store.config_hash(a) != store.config_hash(validate(dict(TINY, numerics={"euler_period": 30})))
 
 
 def _fake_result(cd_p, cd_v, t, status="ok", steady=None):
@@ -110,10 +111,10 @@ def test_collect_and_summary_use_the_steady_window(tmp_path, capsys):
               "strouhal": math.nan, "cl_amplitude": 0.05, "window": (8.0, 12.0)}
     for kernel, re, status in (("quintic", 60.0, "ok"), ("cubic", 60.0, "ok"), ("quintic", 20.0, "unstable")):
         case = derive(dict(TINY, kernel=kernel, re=re))
-        io.write_run(tmp_path / "runs" / io.config_hash(case.config), case,
+        runfile.write_run(tmp_path / "runs" / store.config_hash(case.config), case,
                      _fake_result(cd_p, cd_v, t, status, steady if status == "ok" else None))
     (tmp_path / "runs" / "0123456789ab").mkdir()
-    io.write_config(tmp_path / "runs" / "0123456789ab", validate(TINY))  # started, never finished
+    store.write_config(tmp_path / "runs" / "0123456789ab", validate(TINY))  # started, never finished
     from sphstudy import collect
 
     assert collect.main([str(tmp_path)]) == 0
@@ -129,7 +130,7 @@ def test_collect_and_summary_use_the_steady_window(tmp_path, capsys):
     assert row["cd_uncertainty"] == 0.01 and math.isnan(row["strouhal"]) and row["status"] == "ok"
     bad = df.query("status == 'unstable'").iloc[0]
     assert math.isnan(bad["cd"]) and bad["re"] == 20
-    before = (t > 12.0 - 1.0 - io.BEFORE_FAIL_WINDOW) & (t <= 12.0 - 1.0)  # the fake failed at t* 12
+    before = (t > 12.0 - 1.0 - study_file.BEFORE_FAIL_WINDOW) & (t <= 12.0 - 1.0)  # the fake failed at t* 12
     assert bad["cd_before_fail"] == pytest.approx((cd_p + cd_v)[before].mean(), rel=1e-12)
     assert bad["cd_viscous_before_fail"] == pytest.approx(cd_v[before].mean(), rel=1e-12)
     assert math.isnan(row["cd_before_fail"])
@@ -143,9 +144,9 @@ def test_no_cd_before_a_failure_inside_the_start_up(tmp_path):
     for t_fail in (3.0, 8.0):
         t = np.arange(0, t_fail + 1e-9, 0.05)
         case = derive(dict(TINY, re=20.0 + t_fail))
-        io.write_run(tmp_path / "runs" / io.config_hash(case.config), case,
+        runfile.write_run(tmp_path / "runs" / store.config_hash(case.config), case,
                      _fake_result(2.0 + np.exp(-t), 0.5 + 0 * t, t, "unstable"))
-    df = sphstudy.summary(io.collect(tmp_path / "runs")[0]).set_index("re")
+    df = sphstudy.summary(study_file.collect(tmp_path / "runs")[0]).set_index("re")
     assert math.isnan(df.loc[23.0, "cd_before_fail"])
     t = np.arange(0, 8.0 + 1e-9, 0.05)
     before = (t > 3.0) & (t <= 7.0)
@@ -157,12 +158,12 @@ def test_an_option_at_its_implicit_default_keeps_the_hash_of_configs_without_it(
     cfg = validate(TINY)
     without = {k: (dict(v) if isinstance(v, dict) else v) for k, v in cfg.items()}
     del without["numerics"]["euler_period"]
-    before = io.config_hash(without)
-    assert io.config_hash(cfg) != before  # not listed: the key is hashed
-    monkeypatch.setattr(io, "IMPLICIT_DEFAULTS", {**io.IMPLICIT_DEFAULTS,
+    before = store.config_hash(without)
+    assert store.config_hash(cfg) != before  # not listed: the key is hashed
+    monkeypatch.setattr(store, "IMPLICIT_DEFAULTS", {**store.IMPLICIT_DEFAULTS,
                                                   ("numerics", "euler_period"): cfg["numerics"]["euler_period"]})
-    assert io.config_hash(cfg) == before
-    assert io.config_hash(validate(dict(TINY, numerics={"euler_period": 30}))) != before
+    assert store.config_hash(cfg) == before
+    assert store.config_hash(validate(dict(TINY, numerics={"euler_period": 30}))) != before
 
 
 def test_runs_from_before_the_boundary_options_keep_their_hash():
@@ -171,19 +172,19 @@ def test_runs_from_before_the_boundary_options_keep_their_hash():
     older = {k: (dict(v) if isinstance(v, dict) else v) for k, v in cfg.items()}
     for key in ("body_density", "outflow_density"):
         del older["numerics"][key]
-    assert io.config_hash(cfg) == io.config_hash(older)
+    assert store.config_hash(cfg) == store.config_hash(older)
     fixed = validate(dict(TINY, numerics={"body_density": "fluid_average", "outflow_density": "rho0"}))
-    assert io.config_hash(fixed) != io.config_hash(cfg)
+    assert store.config_hash(fixed) != store.config_hash(cfg)
 
 
 def test_run_file_and_config_record_the_physics_version(tiny_run):
     out, info = tiny_run
     folder = out / "runs" / info["hash"]
-    assert io.physics_version(folder / "run.nc") == io.PHYSICS_VERSION >= 1
-    assert io.read_summary(folder / "run.nc")["physics_version"] == io.PHYSICS_VERSION
-    config, version = io.read_config(folder)
-    assert version == io.PHYSICS_VERSION and config == validate(TINY)
-    assert io.is_current(folder / "run.nc")
+    assert store.physics_version(folder / "run.nc") == store.PHYSICS_VERSION >= 1
+    assert runfile.read_summary(folder / "run.nc")["physics_version"] == store.PHYSICS_VERSION
+    config, version = store.read_config(folder)
+    assert version == store.PHYSICS_VERSION and config == validate(TINY)
+    assert store.is_current(folder / "run.nc")
 
 
 def _stale_copy(tiny_run, tmp_path, version: int | None):
@@ -201,22 +202,22 @@ def _stale_copy(tiny_run, tmp_path, version: int | None):
     return folder
 
 
-@pytest.mark.parametrize("version", [None, io.PHYSICS_VERSION + 1])
+@pytest.mark.parametrize("version", [None, store.PHYSICS_VERSION + 1])
 def test_stale_run_is_moved_aside_and_computed_again_in_its_folder(tiny_run, tmp_path, capsys, version):
     """A complete run of another physics version (a file without the attribute is version 0) is not
     reused: it is moved to run.stale-v<N>.nc, with its figure, and run.nc is computed again."""
     folder = _stale_copy(tiny_run, tmp_path, version)
     old = version or 0
-    assert io.is_complete(folder / "run.nc") and not io.is_current(folder / "run.nc")
-    assert io.physics_version(folder / "run.nc") == old
-    old_cd = io.open_run(folder / "run.nc")["cd"].values
+    assert store.is_complete(folder / "run.nc") and not store.is_current(folder / "run.nc")
+    assert store.physics_version(folder / "run.nc") == old
+    old_cd = runfile.open_run(folder / "run.nc")["cd"].values
     again = cli.execute(_job(tmp_path), label="tiny")
     assert not again["skipped"] and again["hash"] == folder.name
     assert f"stale {folder.name}" in capsys.readouterr().out
     aside = folder / f"run.stale-v{old}.nc"
-    assert io.physics_version(aside) == old and (folder / f"cd.stale-v{old}.png").is_file()
-    np.testing.assert_array_equal(io.open_run(aside)["cd"].values, old_cd)
-    assert io.is_current(folder / "run.nc")
+    assert store.physics_version(aside) == old and (folder / f"cd.stale-v{old}.png").is_file()
+    np.testing.assert_array_equal(runfile.open_run(aside)["cd"].values, old_cd)
+    assert store.is_current(folder / "run.nc")
     assert cli.execute(_job(tmp_path), label="tiny")["skipped"]
 
 
@@ -225,21 +226,21 @@ def test_a_second_stale_copy_does_not_overwrite_the_first(tmp_path):
     folder.mkdir()
     for text in ("one", "two"):
         (folder / "run.nc").write_text(text)
-        io.set_aside(folder, 0)
+        store.set_aside(folder, 0)
     assert (folder / "run.stale-v0.nc").read_text() == "one" and (folder / "run.stale-v0.2.nc").read_text() == "two"
 
 
 def test_checkpoint_of_another_physics_version_is_not_resumed(tmp_path, capsys):
     case = derive(TINY)
-    folder = tmp_path / "runs" / io.config_hash(case.config)
+    folder = tmp_path / "runs" / store.config_hash(case.config)
     folder.mkdir(parents=True)
-    io.write_text_atomic(folder / "config.yaml", io.config_yaml(case.config))  # no physics_version: 0
+    store.write_text_atomic(folder / "config.yaml", store.config_yaml(case.config))  # no physics_version: 0
     (folder / "checkpoint.npz").write_bytes(b"state of older code")
     info = cli.execute(_job(tmp_path), label="tiny")
     printed = capsys.readouterr().out
     assert not info["skipped"] and "resume" not in printed and "checkpoint is of physics version 0" in printed
     assert (folder / "checkpoint.stale-v0.npz").read_bytes() == b"state of older code"
-    assert io.is_current(folder / "run.nc") and np.isnan(io.read_summary(folder / "run.nc")["resumed_from_t"])
+    assert store.is_current(folder / "run.nc") and np.isnan(runfile.read_summary(folder / "run.nc")["resumed_from_t"])
 
 
 def test_collect_flags_stale_runs(tiny_run, tmp_path, capsys):
@@ -257,5 +258,5 @@ def test_collect_flags_stale_runs(tiny_run, tmp_path, capsys):
     assert capsys.readouterr().out.split() == [str(folder / "run.nc")]
     out, _ = tiny_run
     assert collect.main([str(out), "--stale"]) == 0 and capsys.readouterr().out == ""
-    df = sphstudy.summary(io.collect(out)[0])
-    assert df["stale"].tolist() == [False] and df["physics_version"].tolist() == [io.PHYSICS_VERSION]
+    df = sphstudy.summary(study_file.collect(out)[0])
+    assert df["stale"].tolist() == [False] and df["physics_version"].tolist() == [store.PHYSICS_VERSION]

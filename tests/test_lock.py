@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from sphstudy import io
+from sphstudy import runfile, store
 from sphstudy.lock import RunLock, read_owner, settings
 
 N = 4
@@ -159,5 +159,5 @@ def test_four_jobs_on_one_hash_compute_it_once(tmp_path):
     assert computed[0].startswith("sphstudy: ok ")
     assert all(log.startswith("sphstudy: skip ") for skipped, _, log in got if skipped), got
     files = list(tmp_path.glob("runs/*/run.nc"))
-    assert len(files) == 1 and io.is_current(files[0]) and io.read_summary(files[0])["status"] == "ok"
+    assert len(files) == 1 and store.is_current(files[0]) and runfile.read_summary(files[0])["status"] == "ok"
     assert {p.name for p in files[0].parent.iterdir()} <= {"run.nc", "config.yaml", "cd.png", "snapshots.nc"}

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sphstudy import io
+from sphstudy import checkpoint, runfile, store
 from sphstudy.cli import KILL_AFTER_CHECKPOINT_ENV
 
 # a checkpoint at every sample (checkpoint_every_s=1e-6), stable to its end
@@ -30,7 +30,7 @@ def kill_after_checkpoint(marker: Path) -> dict:
 
 
 def series(run_file: Path) -> dict:
-    ds = io.open_run(run_file)
+    ds = runfile.open_run(run_file)
     return {k: ds[k].values for k in ("t", "cd", "cd_pressure", "cd_viscous", "cl", "max_density_error")}
 
 
@@ -46,13 +46,13 @@ def test_sigkill_then_rerun_resumes_to_the_same_result(tmp_path):
     folder = folders[0]
     assert not (folder / "run.nc").exists()
     assert (folder / "checkpoint.npz").exists() and (folder / "running.json").exists()
-    t_ckpt = io.checkpoint_time(folder / "checkpoint.npz")
+    t_ckpt = checkpoint.checkpoint_time(folder / "checkpoint.npz")
     rerun = subprocess.run([sys.executable, "-m", "sphstudy", *CASE, f"output={out}"], cwd=tmp_path,
                            capture_output=True, text=True, timeout=300)
     assert rerun.returncode == 0, rerun.stdout + rerun.stderr
-    assert "resume" in rerun.stdout and io.is_complete(folder / "run.nc")
+    assert "resume" in rerun.stdout and store.is_complete(folder / "run.nc")
     assert not (folder / "checkpoint.npz").exists()
-    resumed = io.open_run(folder / "run.nc")
+    resumed = runfile.open_run(folder / "run.nc")
     assert resumed.attrs["resumed_from_t"] == pytest.approx(t_ckpt) and t_ckpt > 0
     ref_out = tmp_path / "straight"
     subprocess.run([sys.executable, "-m", "sphstudy", *CASE, f"output={ref_out}"], cwd=tmp_path, check=True,
@@ -61,7 +61,7 @@ def test_sigkill_then_rerun_resumes_to_the_same_result(tmp_path):
     ref, got = series(ref_file), series(folder / "run.nc")
     for key in ref:
         np.testing.assert_array_equal(got[key], ref[key], err_msg=key)
-    ref_attrs = io.read_summary(ref_file)
+    ref_attrs = runfile.read_summary(ref_file)
     assert resumed.attrs["steps"] == ref_attrs["steps"] and resumed.attrs["status"] == ref_attrs["status"]
 
 
@@ -76,10 +76,10 @@ def test_killed_dask_worker_does_not_lose_the_sweep(tmp_path):
     assert proc.returncode == 0, log
     assert marker.exists(), log  # a worker was killed
     files = sorted(out.glob("runs/*/run.nc"))
-    assert len(files) == 2 and all(io.is_current(f) for f in files), log
+    assert len(files) == 2 and all(store.is_current(f) for f in files), log
     assert "sphstudy: take over" in log and "sphstudy: resume" in log, log
-    resumed = [f for f in files if math.isfinite(io.read_summary(f)["resumed_from_t"])]
-    assert len(resumed) == 1 and io.read_summary(resumed[0])["resumed_from_t"] > 0
+    resumed = [f for f in files if math.isfinite(runfile.read_summary(f)["resumed_from_t"])]
+    assert len(resumed) == 1 and runfile.read_summary(resumed[0])["resumed_from_t"] > 0
     assert not list(out.glob("runs/*/running.json")) and not list(out.glob("runs/*/checkpoint.npz"))
 
 
@@ -87,13 +87,13 @@ def test_checkpoint_keeps_snapshots_and_wall_time(tmp_path):
     """Snapshots taken before a checkpoint survive the resume (none is taken twice), and the run's
     wall time counts every segment."""
     from sphstudy.config import derive
-    from sphstudy.run import CylinderRun, run_case
+    from sphstudy.run import cylinder_run, run_case
 
     cfg = dict(resolution=8, side=6.0, t_end=0.4, steady={"enabled": False},
                numerics={"snapshot_times": [0.1, 0.3], "final_snapshot": False})
     case = derive(cfg)
-    first = CylinderRun(case)
-    while first.solver.time < 0.2:
+    first = cylinder_run(case)
+    while first.backend.solver.time < 0.2:
         first.advance()
     first.sample()
     first.snapshots.append(first.snapshot())  # stands for the t* 0.1 snapshot, taken before the checkpoint
@@ -102,7 +102,7 @@ def test_checkpoint_keeps_snapshots_and_wall_time(tmp_path):
     spent = first.wall_seconds()  # before saving: the checkpoint stores at least this much
     first.save_checkpoint(ckpt)
 
-    resumed = CylinderRun(case)
+    resumed = cylinder_run(case)
     resumed.load_checkpoint(ckpt)
     assert len(resumed.snapshots) == 1
     np.testing.assert_array_equal(resumed.snapshots[0]["pos"], first.snapshots[0]["pos"])

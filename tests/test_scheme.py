@@ -16,7 +16,7 @@ import pytest
 
 from sphstudy.config import Numerics, derive
 from sphstudy.registry import BOUNDARY, DEAD, FLUID, OUTFLOW
-from sphstudy.run import CylinderRun, lift_growing, run_case, steady_state
+from sphstudy.run import cylinder_run, lift_growing, run_case, steady_state
 from sphstudy.schemes import BUNDLES, scheme_group_text
 from sphstudy.solver.core import SolverSettings
 from sphstudy.solver.forces import body_force_sums
@@ -26,9 +26,9 @@ ROOT = Path(__file__).resolve().parents[1]
 MODERN = {k: v for k, v in BUNDLES["modern"].items() if k != "numerics"}
 
 
-def tiny(**cfg) -> CylinderRun:
+def tiny(**cfg):
     base = {"re": 60.0, "resolution": 8, "t_end": 1.0}
-    return CylinderRun(derive({**base, **cfg}))
+    return cylinder_run(derive({**base, **cfg}))
 
 
 # -- row bookkeeping -----------------------------------------------------------------------------------
@@ -36,7 +36,7 @@ def test_compaction_moves_the_solvers_rows_with_the_particles():
     run = tiny()
     for _ in range(20):
         run.advance()
-    p, s = run.scene.particles, run.solver
+    p, s = run.scene.particles, run.backend.solver
     n = p.n
     kill = np.zeros(n, dtype=bool)
     kill[::7] = True
@@ -60,7 +60,7 @@ def test_compaction_moves_the_solvers_rows_with_the_particles():
 def test_growth_keeps_the_solvers_rows():
     run = tiny()
     run.advance()
-    p, s = run.scene.particles, run.solver
+    p, s = run.scene.particles, run.backend.solver
     n = p.n
     acc = s.acc_p[:n].copy()
     min_r2 = s.min_r2[:n].copy()
@@ -68,7 +68,7 @@ def test_growth_keeps_the_solvers_rows():
     s.resize()
     assert s.acc_p.shape[0] == p.pos.shape[0] == s.vel_prev.shape[0]
     assert np.array_equal(s.acc_p[:n], acc) and np.array_equal(s.min_r2[:n], min_r2)
-    assert np.array_equal(run.solver.body_sums(), body_force_sums(p.body, p.kind, p.mass, s.acc_p, s.acc_v,
+    assert np.array_equal(run.backend.solver.body_sums(), body_force_sums(p.body, p.kind, p.mass, s.acc_p, s.acc_v,
                                                                    s.acc_uniform, p.n))
 
 
@@ -76,7 +76,7 @@ def test_a_reused_row_is_not_a_body_particle():
     """An inflow particle written into a row that held a body particle must not count in the force."""
     run = tiny()
     run.advance()
-    p, s = run.scene.particles, run.solver
+    p, s = run.scene.particles, run.backend.solver
     ref = s.body_sums().copy()
     body_rows = np.flatnonzero(p.body[: p.n])
     # a non-boundary particle whose row still carries the body flag (a stale row)
@@ -99,7 +99,7 @@ def test_density_filter_keeps_the_leapfrog_increment():
     """After a filter rho - rho_prev is what it was: the next leapfrog step adds 2 dt D once (with a
     filter period that is not a multiple of the Euler period, rho_prev = rho_filtered doubled it)."""
     run = tiny(numerics={"euler_period": 30})
-    s, p = run.solver, run.scene.particles
+    s, p = run.backend.solver, run.scene.particles
     for _ in range(13):
         run.advance()
     fluid = p.kind[: p.n] == FLUID
@@ -117,7 +117,7 @@ def test_solver_and_run_share_one_set_of_defaults():
     for key in ("euler_period", "beta_max", "c_cfl", "c_visc", "c_force", "density_filter",
                 "density_filter_period", "body_density", "shifting", "shift_coef", "delta_coef"):
         assert getattr(settings, key) == getattr(num, key), key
-    assert tiny().interval_mean  # the schema's force_sampling default is what the run uses
+    assert tiny().recorders[0].interval_mean  # the schema's force_sampling default is what the run uses
 
 
 # -- the scheme bundles ---------------------------------------------------------------------------------
@@ -178,8 +178,8 @@ def empty_box(t_end: float, **cfg):
     column period dx / U (a whole lattice column crosses each threshold once a period, at phases of its
     own, so the instant count steps by a column: 3 % here), and the mean fluid density, both over time."""
     case = derive({"re": 60.0, "resolution": 10, "domain": "rectangle", "side": 4.0, "t_end": t_end, **cfg})
-    run = CylinderRun(case, body=False)
-    p, s = run.scene.particles, run.solver
+    run = cylinder_run(case, body=False)
+    p, s = run.scene.particles, run.backend.solver
     period = case.dx / case.velocity
     counts, means, window, weights = [], [], 0.0, 0.0
     while s.time < t_end:
@@ -218,8 +218,8 @@ def pulse_run(open_boundary: str, side: float):
     cfg = dict(MODERN, start="impulsive", open_boundary=open_boundary, re=60.0, resolution=10,
                domain="rectangle", side=side, t_end=1.0, numerics=dict(BUNDLES["modern"]["numerics"]))
     case = derive(cfg)
-    run = CylinderRun(case, body=False)
-    p, s = run.scene.particles, run.solver
+    run = cylinder_run(case, body=False)
+    p, s = run.scene.particles, run.backend.solver
     amp, x0, width = 0.002 * case.rho0 * case.cs**2, 1.5, 0.4
     fluid = p.kind[: p.n] == FLUID
     dp = np.where(fluid, amp * np.exp(-(((p.pos[: p.n, 0] - x0) / width) ** 2)), 0.0)
@@ -282,11 +282,11 @@ def test_modern_run_resumes_bit_for_bit_from_a_checkpoint(tmp_path):
                numerics=dict(BUNDLES["modern"]["numerics"], final_snapshot=True))
     case = derive(cfg)
     whole = run_case(case)
-    first = CylinderRun(case)
+    first = cylinder_run(case)
     first.sample()
-    while first.solver.time < 0.3:
+    while first.backend.solver.time < 0.3:
         first.advance()
-        if first.solver.time >= first.next_sample + case.numerics["sample_every"] - 1e-12:
+        if first.backend.solver.time >= first.next_sample + case.numerics["sample_every"] - 1e-12:
             first.next_sample += case.numerics["sample_every"]
             first.sample()
     ckpt = tmp_path / "checkpoint.npz"

@@ -183,7 +183,7 @@ def test_method_variant_names_the_options_away_from_the_paper():
     """The paper's method is the config.Numerics defaults: a default run is 'paper' whatever value
     keeps its hash (force_sampling's implicit value is 'instant', its default 'interval_mean')."""
     from sphstudy.config import Numerics
-    from sphstudy.io import IMPLICIT_DEFAULTS
+    from sphstudy.store import IMPLICIT_DEFAULTS
 
     defaults = Numerics()
     paper_row = {key: getattr(defaults, key) for section, key in IMPLICIT_DEFAULTS if section == "numerics"}
@@ -211,7 +211,8 @@ def test_summary_rows_of_default_runs_are_the_paper_method(tmp_path):
 
     import numpy as np
 
-    from sphstudy import io
+    from sphstudy import runfile
+    from sphstudy import study as study_file
     from sphstudy.config import derive
     from sphstudy.run import SERIES, RunResult
 
@@ -221,18 +222,18 @@ def test_summary_rows_of_default_runs_are_the_paper_method(tmp_path):
     result = RunResult(series=series, status="ok", reason="t_end", t_stop=1.0, t_fail=m.nan, stop_rule="t_end",
                        wall_s=1.0, compile_s=0.1, particle_steps=10, steps=1, n_particles=1, threads=1, steady={})
     case = derive(dict(resolution=6, side=5.0, t_end=1.0))
-    io.write_run(tmp_path / "runs" / "a", case, result)
-    df = io.summary(io.collect(tmp_path)[0])
+    runfile.write_run(tmp_path / "runs" / "a", case, result)
+    df = study_file.summary(study_file.collect(tmp_path)[0])
     assert report.method_variant(df.iloc[0]) == "paper"
     import netCDF4
     import yaml
 
     path = tmp_path / "runs" / "a" / "run.nc"
-    config = yaml.safe_load(io.read_summary(path)["config_yaml"])
+    config = yaml.safe_load(runfile.read_summary(path)["config_yaml"])
     del config["numerics"]["force_sampling"]
     with netCDF4.Dataset(path, "a") as nc:
         nc.config_yaml = yaml.safe_dump(config)
-    df = io.summary(io.collect(tmp_path)[0])
+    df = study_file.summary(study_file.collect(tmp_path)[0])
     assert report.method_variant(df.iloc[0]) == "force_sampling=instant"
 
 

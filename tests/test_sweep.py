@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import sphstudy
-from sphstudy import io
+from sphstudy import runfile, store
 
 TINY = ["resolution=6", "side=5", "t_end=0.15", "steady.enabled=false"]
 SWEEP = ["-m", "re=20,40", "alpha=1.1,1.2", *TINY]
@@ -23,7 +23,7 @@ def sphstudy_cli(*args, cwd, timeout=300, module="sphstudy"):
 
 
 def cd_by_hash(out: Path) -> dict:
-    return {f.parent.name: io.open_run(f)["cd"].values for f in sorted((out / "runs").glob("*/run.nc"))}
+    return {f.parent.name: runfile.open_run(f)["cd"].values for f in sorted((out / "runs").glob("*/run.nc"))}
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +36,7 @@ def basic(tmp_path_factory):
 def test_sweep_writes_one_run_file_per_job_and_a_study(basic):
     out, log = basic
     files = sorted((out / "runs").glob("*/run.nc"))
-    assert len(files) == 4 and all(io.is_current(f) for f in files)
+    assert len(files) == 4 and all(store.is_current(f) for f in files)
     assert sum(line.startswith("sphstudy: ok ") for line in log.splitlines()) == 4, log
     assert not (out.parent / "outputs").exists() and not (out.parent / "multirun").exists()
     assert [p.name for p in (out / "sweeps").glob("*/multirun.yaml")]  # Hydra's record stays under output
@@ -58,10 +58,10 @@ def test_sweep_cd_stays_in_its_regression_band(basic):
     """The last Cd and viscous Cd of each run against tests/data/regression.json (tolerance there)."""
     out, _ = basic
     reg = json.loads((Path(__file__).parent / "data" / "regression.json").read_text())
-    assert reg["physics_version"] == io.PHYSICS_VERSION, "re-measure tests/data/regression.json"
+    assert reg["physics_version"] == store.PHYSICS_VERSION, "re-measure tests/data/regression.json"
     seen = set()
     for f in sorted((out / "runs").glob("*/run.nc")):
-        ds = io.open_run(f)
+        ds = runfile.open_run(f)
         name = f"re={float(ds['re'].values):g} alpha={float(ds['alpha'].values):g}"
         want = reg["sweep"]["runs"][name]
         seen.add(name)
@@ -88,7 +88,7 @@ def test_dask_launcher_gives_the_same_cd(basic, tmp_path):
     assert sorted(got) == sorted(ref)
     for key in ref:
         np.testing.assert_array_equal(got[key], ref[key])
-    assert {int(io.read_summary(f)["threads"]) for f in (dask_out / "runs").glob("*/run.nc")} == {1}
+    assert {int(runfile.read_summary(f)["threads"]) for f in (dask_out / "runs").glob("*/run.nc")} == {1}
 
 
 def test_joblib_launcher_gives_the_same_cd(basic, tmp_path):

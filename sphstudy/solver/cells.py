@@ -1,7 +1,13 @@
-"""The walk over a particle's neighbourhood in the cell grid, folded across periodic edges."""
+"""The cell grid: particles counting-sorted into cells, their fields gathered in cell order, and the
+walk over a particle's neighbourhood folded across periodic edges."""
 from __future__ import annotations
 
 import numba as nb
+import numpy as np
+
+from .physics import pressure
+
+FLUID, BOUNDARY, INFLOW, OUTFLOW, DEAD = 0, 1, 2, 3, 4
 
 
 @nb.njit(cache=True)
@@ -28,3 +34,86 @@ def neighbour_cell(c, ox, oy, ncell, box_len, periodic):
     jy, sy, ok_y = periodic_cell(cy + oy, ny, box_len[1], periodic[1])
     jx, sx, ok_x = periodic_cell(cx + ox, nx, box_len[0], periodic[0])
     return jy * nx + jx, sx, sy, ok_x and ok_y
+
+
+#: columns of the cell-ordered field array made by gather_sorted
+X, Y, VX, VY, RHO, P_RHO2, VOL, MASS = range(8)
+NFIELD = 8
+
+
+@nb.njit(cache=True)
+def build_cells(pos, kind, n, lo, ncell, cell_size):
+    """Counting-sort the live particles into a 2D cell grid (Hockney and Eastwood 1988).
+
+    Returns (order, cell_start, cell_of_sorted, n_live): ``order[k]`` is the particle index of
+    the k-th particle in cell order; particles of cell c are order[cell_start[c]:cell_start[c+1]].
+    Particles outside the grid are clamped into the edge cells (their distances are still exact).
+    """
+    nx, ny = ncell[0], ncell[1]
+    ncells = nx * ny
+    cell_of = np.empty(n, dtype=np.int64)
+    counts = np.zeros(ncells + 1, dtype=np.int64)
+    n_live = 0
+    for i in range(n):
+        if kind[i] == DEAD:
+            cell_of[i] = -1
+            continue
+        cx = int((pos[i, 0] - lo[0]) / cell_size[0])
+        cy = int((pos[i, 1] - lo[1]) / cell_size[1])
+        cx = min(max(cx, 0), nx - 1)
+        cy = min(max(cy, 0), ny - 1)
+        c = cy * nx + cx
+        cell_of[i] = c
+        counts[c + 1] += 1
+        n_live += 1
+    for c in range(ncells):
+        counts[c + 1] += counts[c]
+    cell_start = counts.copy()
+    fill = counts[:-1].copy()
+    order = np.empty(n_live, dtype=np.int64)
+    cell_sorted = np.empty(n_live, dtype=np.int64)
+    for i in range(n):
+        c = cell_of[i]
+        if c < 0:
+            continue
+        k = fill[c]
+        order[k] = i
+        cell_sorted[k] = c
+        fill[c] = k + 1
+    return order, cell_start, cell_sorted, n_live
+
+
+@nb.njit(cache=True)
+def gather_sorted(order, pos, vel, rho, mass, kind, normal, depth, eos_code, rho0, cs, p0):
+    """Copy the particle fields into cell order, for contiguous access in the pair loop,
+    with the per-particle factors of the pair sums precomputed: P / rho^2 and the volume m / rho.
+
+    Returns (fields, kind, wall), the leading arguments of ``pair_sums``: ``fields[k]`` holds
+    (x, y, vx, vy, rho, P / rho^2, m / rho, m) of the k-th particle in cell order (columns X ...
+    MASS), one 64-byte row, so a neighbour's data is one cache line and the pair loop needs one
+    base pointer instead of eight (with eight separate arrays the loop ran out of registers);
+    ``wall[k]`` holds (normal x, normal y, depth), read only next to BOUNDARY particles.
+
+    Serial on purpose: the copy is bound by memory traffic (a second thread gained little) and
+    a parallel function costs about a second more of first compile.
+    """
+    n = order.shape[0]
+    fields = np.empty((n, NFIELD))
+    skind = np.empty(n, dtype=np.int8)
+    wall = np.empty((n, 3))
+    for k in range(n):
+        i = order[k]
+        r = rho[i]
+        fields[k, X] = pos[i, 0]
+        fields[k, Y] = pos[i, 1]
+        fields[k, VX] = vel[i, 0]
+        fields[k, VY] = vel[i, 1]
+        fields[k, RHO] = r
+        fields[k, P_RHO2] = pressure(eos_code, r, rho0, cs, p0) / (r * r)
+        fields[k, VOL] = mass[i] / r
+        fields[k, MASS] = mass[i]
+        skind[k] = kind[i]
+        wall[k, 0] = normal[i, 0]
+        wall[k, 1] = normal[i, 1]
+        wall[k, 2] = depth[i]
+    return fields, skind, wall

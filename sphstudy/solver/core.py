@@ -7,13 +7,14 @@ import numpy as np
 
 from ..config import Numerics
 from ..registry import BOUNDARY, DEAD, DENSITIES, EOS, FLUID, INTEGRATORS, KERNELS, VISCOSITIES, WALLS
+from .cells import build_cells, gather_sorted
 from .filters import BODY_DENSITY, FILTERS, boundary_fluid_average, kernel_sum_density
 from .forces import body_force_sums, uniform_pressure_accel
 from .integrator import kdk_density, kdk_drift, kdk_kick, max_fluid_norm, time_step, verlet_update
 from .kernels import SUPPORT
 from .physics import pressure
 from .shifting import R_CLUMP, SHIFTS, apply_shift, fickian_shift
-from .step import build_cells, gather_sorted, pair_sums
+from .step import pair_sums
 from .walls import adami_wall_state
 
 #: the numerical defaults of a run (sphstudy.config.Numerics), the one source of them

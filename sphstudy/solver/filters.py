@@ -19,9 +19,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .cells import neighbour_cell
+from .cells import MASS, RHO, VOL, X, Y, neighbour_cell
 from .kernels import SIGMA, shape
-from .step import MASS, RHO, VOL, X, Y
 
 FLUID, BOUNDARY = 0, 1
 FILTERS = ("none", "shepard", "summation")

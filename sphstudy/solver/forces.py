@@ -22,9 +22,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .cells import neighbour_cell
+from .cells import MASS, RHO, X, Y, neighbour_cell
 from .kernels import SIGMA, grad_factor
-from .step import MASS, RHO, X, Y
 
 FLUID, BOUNDARY = 0, 1
 

@@ -42,9 +42,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .cells import neighbour_cell
+from .cells import MASS, VOL, X, Y, neighbour_cell
 from .kernels import SIGMA, shape
-from .step import MASS, VOL, X, Y
 
 FLUID, INFLOW, OUTFLOW = 0, 2, 3
 SHIFTS = ("none", "fickian")

@@ -1,40 +1,11 @@
-"""The compiled hot step: cell-linked-list neighbour search and the SPH right-hand side.
+"""The compiled hot step: the SPH right-hand side summed over each particle's neighbours.
 
 One set of compiled functions serves all kernel x viscosity x EOS combinations, selected by small
-integer codes, and caches on disk (``cache=True``), which a closure-per-combination factory
-cannot do.  The codes are tested once per particle, outside the loops over its neighbours; each
-branch runs a loop in which LLVM knows the code's value and folds the other cases out of the
-inlined kernel / viscosity functions, so the loops are branch-free and vectorise.  Testing the
-codes (and the particle kinds, and r < support) inside one pair loop instead
-keeps that loop scalar and full of branches: measured, that cost ~13 ns per pair.
-
-Work is a gather: each particle sums over its neighbours into locals and writes its own
-entries once, so results do not depend on the number of threads.
-
-Per particle the pair work runs in three short passes over scratch arrays that stay in L1:
-  1. neighbours: the particles of the 5 x 5 cells around the particle's cell, with periodic
-     shifts applied, are copied once per cell into contiguous arrays (shared by the particles
-     of the cell); each particle computes r^2 to every candidate and appends those inside the
-     support *without a branch* (the store is unconditional and the count grows by the
-     comparison): about half the candidates are outside, and a branch on that mispredicts;
-  2. kernel: F = (1/r) dW/dr (and d2W/dr2 where the viscosity needs it) for all neighbours,
-     one loop per kernel;
-  3. physics: Eqs. (1) and (2).  Particles whose neighbourhood is all FLUID take a loop with
-     no per-pair tests of kind (with the Morris viscosity in a loop of its own), the others
-     the general loop with the no-slip factor.
-
-Why the code is laid out as it is (each measured):
-  * all array work of a particle is in one function (``_pair_block``): calling a compiled
-    function with array arguments increments and decrements their reference counts, atomic
-    operations on counters shared by the threads, and made two threads slower than one;
-  * scratch arrays are allocated outside the particle loop: an array variable reassigned in a
-    loop costs reference-count updates every iteration;
-  * indices are unsigned where they come from arrays: a signed index gets negative-index
-    wraparound code on every access;
-  * the fields are one (n, 8) array: with eight separate arrays the pair loop ran out of
-    registers and kept its accumulators on the stack;
-  * error_model="numpy" in the pair loop and the scalar kernel / viscosity functions: Python's
-    model puts a division-by-zero test (and an exception path) on every division.
+integer codes tested once per particle, outside the loops over its neighbours, and caches on disk.
+Work is a gather: each particle sums over its neighbours into locals and writes its own entries
+once, so results do not depend on the number of threads.  Per particle the pair work runs in three
+short passes (neighbours inside the support, kernel gradients, then Eqs. (1) and (2)); why it is
+laid out so, each point measured, is in docs/numerics.md ("The compiled step").
 
 Particle kinds (sphstudy.registry): FLUID particles carry Eqs. (1) and (2); BOUNDARY particles
 (walls, the cylinder) are fixed in place but carry Eq. (1) and Eq. (2) so that the force on the
@@ -46,8 +17,9 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from .cells import MASS, P_RHO2, RHO, VOL, VX, VY, X, Y
 from .kernels import SIGMA, grad_factor, shape
-from .physics import pressure, viscous_pair
+from .physics import viscous_pair
 
 FLUID, BOUNDARY, INFLOW, OUTFLOW, DEAD = 0, 1, 2, 3, 4
 
@@ -57,89 +29,6 @@ FASTMATH = {"nsz", "arcp", "contract", "reassoc"}
 
 #: particles per parallel work item; each item allocates its own scratch arrays once
 BLOCK = 512
-
-#: columns of the cell-ordered field array made by gather_sorted
-X, Y, VX, VY, RHO, P_RHO2, VOL, MASS = range(8)
-NFIELD = 8
-
-
-@nb.njit(cache=True)
-def build_cells(pos, kind, n, lo, ncell, cell_size):
-    """Counting-sort the live particles into a 2D cell grid (Hockney and Eastwood 1988).
-
-    Returns (order, cell_start, cell_of_sorted, n_live): ``order[k]`` is the particle index of
-    the k-th particle in cell order; particles of cell c are order[cell_start[c]:cell_start[c+1]].
-    Particles outside the grid are clamped into the edge cells (their distances are still exact).
-    """
-    nx, ny = ncell[0], ncell[1]
-    ncells = nx * ny
-    cell_of = np.empty(n, dtype=np.int64)
-    counts = np.zeros(ncells + 1, dtype=np.int64)
-    n_live = 0
-    for i in range(n):
-        if kind[i] == DEAD:
-            cell_of[i] = -1
-            continue
-        cx = int((pos[i, 0] - lo[0]) / cell_size[0])
-        cy = int((pos[i, 1] - lo[1]) / cell_size[1])
-        cx = min(max(cx, 0), nx - 1)
-        cy = min(max(cy, 0), ny - 1)
-        c = cy * nx + cx
-        cell_of[i] = c
-        counts[c + 1] += 1
-        n_live += 1
-    for c in range(ncells):
-        counts[c + 1] += counts[c]
-    cell_start = counts.copy()
-    fill = counts[:-1].copy()
-    order = np.empty(n_live, dtype=np.int64)
-    cell_sorted = np.empty(n_live, dtype=np.int64)
-    for i in range(n):
-        c = cell_of[i]
-        if c < 0:
-            continue
-        k = fill[c]
-        order[k] = i
-        cell_sorted[k] = c
-        fill[c] = k + 1
-    return order, cell_start, cell_sorted, n_live
-
-
-@nb.njit(cache=True)
-def gather_sorted(order, pos, vel, rho, mass, kind, normal, depth, eos_code, rho0, cs, p0):
-    """Copy the particle fields into cell order, for contiguous access in the pair loop,
-    with the per-particle factors of the pair sums precomputed: P / rho^2 and the volume m / rho.
-
-    Returns (fields, kind, wall), the leading arguments of ``pair_sums``: ``fields[k]`` holds
-    (x, y, vx, vy, rho, P / rho^2, m / rho, m) of the k-th particle in cell order (columns X ...
-    MASS), one 64-byte row, so a neighbour's data is one cache line and the pair loop needs one
-    base pointer instead of eight (with eight separate arrays the loop ran out of registers);
-    ``wall[k]`` holds (normal x, normal y, depth), read only next to BOUNDARY particles.
-
-    Serial on purpose: the copy is bound by memory traffic (a second thread gained little) and
-    a parallel function costs about a second more of first compile.
-    """
-    n = order.shape[0]
-    fields = np.empty((n, NFIELD))
-    skind = np.empty(n, dtype=np.int8)
-    wall = np.empty((n, 3))
-    for k in range(n):
-        i = order[k]
-        r = rho[i]
-        fields[k, X] = pos[i, 0]
-        fields[k, Y] = pos[i, 1]
-        fields[k, VX] = vel[i, 0]
-        fields[k, VY] = vel[i, 1]
-        fields[k, RHO] = r
-        fields[k, P_RHO2] = pressure(eos_code, r, rho0, cs, p0) / (r * r)
-        fields[k, VOL] = mass[i] / r
-        fields[k, MASS] = mass[i]
-        skind[k] = kind[i]
-        wall[k, 0] = normal[i, 0]
-        wall[k, 1] = normal[i, 1]
-        wall[k, 2] = depth[i]
-    return fields, skind, wall
-
 
 @nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, reach, periodic, box_len,

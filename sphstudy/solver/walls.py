@@ -17,10 +17,9 @@ from __future__ import annotations
 
 import numba as nb
 
-from .cells import neighbour_cell
+from .cells import MASS, P_RHO2, RHO, VOL, VX, VY, X, Y, neighbour_cell
 from .kernels import SIGMA, shape
 from .physics import pressure
-from .step import MASS, P_RHO2, RHO, VOL, VX, VY, X, Y
 
 FLUID, BOUNDARY, INFLOW, OUTFLOW = 0, 1, 2, 3
 

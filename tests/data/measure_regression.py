@@ -1,14 +1,14 @@
 """Measure the regression values of tests/data/regression.json: ``python tests/data/measure_regression.py``.
 
 Prints the JSON to store (NUMBA_NUM_THREADS=1; the results do not depend on the thread count).
-Re-measure after a change of the solver's physics, together with raising ``io.PHYSICS_VERSION``.
+Re-measure after a change of the solver's physics, together with raising ``store.PHYSICS_VERSION``.
 """
 import json
 import sys
 
 import numpy as np
 
-from sphstudy import io
+from sphstudy import store
 from sphstudy.config import derive
 from sphstudy.run import run_case
 
@@ -30,12 +30,12 @@ def measure() -> dict:
             sweep[f"re={re:g} alpha={alpha:g}"] = {"status": r.status, "cd_last": float(r.series["cd"][-1]),
                                                    "cd_viscous_last": float(r.series["cd_viscous"][-1])}
     return {
-        "physics_version": io.PHYSICS_VERSION,
+        "physics_version": store.PHYSICS_VERSION,
         "rel_tol": 0.02,
         "how": ("python tests/data/measure_regression.py with NUMBA_NUM_THREADS=1 (the runs are deterministic "
                 "and thread-count independent on one machine). rel_tol covers round-off differences between "
                 "machines and compilers; a change larger than that is a change of the physics: re-measure "
-                "and raise io.PHYSICS_VERSION."),
+                "and raise store.PHYSICS_VERSION."),
         "cylinder": cylinder,
         "sweep": {"config": SWEEP, "runs": sweep},
     }

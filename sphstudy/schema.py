@@ -1,0 +1,146 @@
+"""The schema of a run's configuration: the public parameters and the numerical choices, with their
+defaults (the one source of them; the Hydra schema and the solver's settings read these)."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from .registry import SCHEME_SLOTS
+
+#: forms of the delta-SPH term (Numerics.delta_form)
+DELTA_FORMS = ("molteni", "antuono")
+
+#: how the force history is sampled (Numerics.force_sampling)
+FORCE_SAMPLING = ("interval_mean", "instant")
+
+
+@dataclass
+class Numerics:
+    """Numerical choices the paper leaves open (DESIGN.md), each a parameter."""
+
+    # modified Verlet: an Euler step every this many steps (Monaghan 1994).  40 is common, but the
+    # leapfrog parasitic mode grows under the viscous term: at D/dx = 10, Re = 20 fluid pairs merged in
+    # front of the cylinder by t* = 4 with 40 (smallest pair distance 0.03 dx); 10 was stable there.
+    euler_period: int = 10
+    # cap of the mirrored no-slip velocity factor beta = 1 + d_b / d_a (Morris et al. 1997: 1.5).  The wall
+    # lies dx/2 above the first boundary layer, so the first fluid layer has beta >= 2 and 1.5 always
+    # binds: the wall slips a little (Poiseuille 4.5 % low at 20 across, 0.4 % with 10; the cylinder's
+    # viscous Cd 11 % lower than with 10 at Re 20, D/dx 10).  A larger cap makes the near-wall viscous term
+    # stiff: with 10, Re 20, D/dx 20 fluid entered the cylinder by t* = 0.1 (beta lambda dt ~ 1.3).
+    beta_max: float = 1.5
+    c_cfl: float = 0.25  # paper Eq. (14)
+    # paper Eq. (15) prints 0.125; with modified Verlet the leapfrog's parasitic mode grows on the viscous
+    # term by about (1 + lambda dt) per step, lambda ~ 5.6 nu / h^2 (quintic, h = 1.1 dx): Poiseuille blew
+    # up within 30 steps at 0.125 and after 2000 at 0.0375, and was stable at 0.025.
+    c_visc: float = 0.025
+    c_force: float = 0.25  # paper Eq. (16)
+    # density re-initialisation every density_filter_period steps (sphstudy.solver.filters): "none" is the
+    # paper's pure Eq. (1), "shepard" a normalised kernel average, "summation" rho = sum_b m_b W_ab.
+    # Measured at D/dx 12 (20), Re 60: with "none" the fluid particle count upstream of the body grew
+    # (number density +13 % by t* = 8 at D/dx 20) while Eq. (1)'s density fell; with "shepard" the count
+    # fell 15 % by t* = 30 and the viscous Cd with it (0.65 -> 0.14); with "summation" every 10 steps the
+    # count stayed within 1 % and the viscous Cd steady at 0.52-0.55; every step let density errors grow.
+    density_filter: str = "summation"
+    density_filter_period: int = 10
+    # density of the body's fixed particles (sphstudy.solver.filters.BODY_DENSITY): "continuity" is the
+    # paper's Eq. (1) on them; "fluid_average" the Shepard average of the fluid beside them (Adami et al. 2012)
+    body_density: str = "continuity"
+    # density an outflow particle takes at the threshold: "frozen" keeps the fluid's (the paper, Section
+    # 2.4.2), "rho0" imposes rho0, i.e. the pressure P0, at the outlet (with "frozen" the fluid count grew 2 %
+    # by t* 30 at D/dx 12, Re 60; with "rho0" it held within 0.4 % there, but at D/dx 30 a domain-wide mass
+    # oscillation grew from t* 24 on: count +-3 %, Cd 0.4-5.2; the outlet has nothing to damp it)
+    outflow_density: str = "frozen"
+    # Fickian particle shifting of the fluid (sphstudy.solver.shifting, Sun et al. 2017), not in the paper:
+    # it makes Taylor-Green at Re 100 pass (tests/test_taylor_green.py) but on the default cylinder case it
+    # lost 5 % of the fluid and made Cd noisier (Cd 2.75 +- 1.07 against 2.78 +- 0.14, t* 18-30)
+    shifting: str = "none"
+    shift_coef: float = 16.0
+    # fluid lattice points are kept where r >= R + surface_clearance dx (sphstudy.scene).  With 0 (the
+    # removed area equals the body's) some points start almost on the surface, 0.5 dx from the outer ring:
+    # 8 points within 0.01 dx of it at D/dx 45, where Takeda and incompressible ended on the density bound
+    # at t* 3.0 and 3.5, the worst particles being those points pushed 0.35 dx into the body
+    surface_clearance: float = 0.0
+    # how a sample of the force history is taken: "interval_mean" averages the force over the steps since
+    # the last sample (weighted by dt); "instant" takes the force of the last step.  The
+    # force oscillates with the inflow's column period dx/U, and at D/dx 20 that period equals
+    # sample_every (0.05 t*), so instant samples saw one phase only: Cd 2.167 against 1.908 for the
+    # time average over t* 4-8 (Morris, Re 60).  D/dx 10, 40, 60 and 80 alias the same way.
+    force_sampling: str = "interval_mean"
+    sample_every: float = 0.05  # t* between two samples of the force history
+    # delta-SPH diffusion coefficient (density=delta): D_a += delta h Cs sum_b psi_ab . grad W_ab V_b
+    # (Molteni & Colagrossi 2009; 0.1 is the value of Antuono et al. 2010 and Fourtakas et al. 2019)
+    delta_coef: float = 0.1
+    # delta-SPH form: "molteni" (Molteni & Colagrossi 2009), or "antuono", its renormalised form (Antuono et al.
+    # 2010), which vanishes for a linear density field (integrator=kdk only)
+    delta_form: str = "molteni"
+    # t* over which start=ramp brings the inflow from 0 to U
+    ramp_time: float = 1.0
+    # open_boundary=characteristic: the outlet's incoming characteristic relaxes toward P0 at the rate
+    # K = sigma Cs (1 - M^2) / L (Poinsot & Lele 1992; Rudy & Strikwerda 1980 recommend sigma ~ 0.27)
+    outlet_sigma: float = 0.25
+    checkpoint_every_s: float = 60.0  # wall seconds between two checkpoints
+    snapshot_times: list = field(default_factory=list)  # t* at which to keep a field snapshot
+    final_snapshot: bool = True  # keep the fields at the end of the run (paper Fig. 12)
+
+
+@dataclass
+class Steady:
+    """When a run may stop before t_end: the answer is known (paper Section 4.2, Cd(t) plateaus)."""
+
+    enabled: bool = True
+    t_min: float = 10.0  # the windows compared start after this t* (so no stop before t_min + 3 window)
+    window: float = 4.0  # t* window of the running mean of Cd
+    tol: float = 0.005  # relative change of the running mean between two windows
+    periods: int = 4  # where the lift oscillates: average Cd over this many whole shedding periods
+    # no stop while the lift amplitude grows: the amplitude of the smoothed Cl over the last window may be at
+    # most this factor times that of the window before (a wake still on its way to shedding is not steady)
+    lift_growth: float = 1.1
+    cl_threshold: float = 0.02  # Cl amplitude above which the wake counts as shedding
+    smooth: float = 1.0  # t* width of the running mean applied to Cl before looking for shedding
+
+
+@dataclass
+class Limits:
+    """Bounds past which a run is declared unstable (the reason and t* are recorded)."""
+
+    max_density_error: float = 0.2  # max |rho - rho0| / rho0 over fluid particles
+    penetration: float = 0.5  # fluid deeper than this many dx inside the cylinder surface
+    # clumping: more than clump_fraction of the fluid particles have a fluid neighbour closer than
+    # clump_distance dx.  A single close pair is not enough: single pairs at 0.07 dx came and went in
+    # otherwise smooth runs (D/dx 12, Re 60), while tensile instability clumps many particles at once.
+    clump_distance: float = 0.25
+    clump_fraction: float = 0.01
+    dt_collapse: float = 1e-3  # dt below this fraction of the first step's dt
+
+
+@dataclass
+class RunConfig:
+    """The public parameters of one cylinder run (paper Section 4)."""
+
+    kernel: str = "quintic"
+    viscosity: str = "morris"
+    eos: str = "background"
+    alpha: float = 1.1  # h / dx
+    beta: float = 0.07  # P0 / (Cs^2 rho0)
+    lam: float = 10.0  # Cs / U
+    domain: str = "square"
+    side: float = 8.0  # domain length L in D
+    shift: float = 0.0  # upstream shift of the cylinder in D
+    resolution: int = 12  # D / dx
+    re: float = 20.0
+    t_end: float = 30.0  # in t* = t U / D
+    backend: str = "numba"
+    # the scheme's pieces (sphstudy.registry.SCHEME_SLOTS; bundles in sphstudy.schemes): "paper" is the
+    # paper's method; scheme=modern sets all five, and each stays overridable
+    wall: str = "paper"
+    open_boundary: str = "paper"
+    density: str = "paper"
+    integrator: str = "paper"
+    start: str = "impulsive"
+    numerics: Numerics = field(default_factory=Numerics)
+    steady: Steady = field(default_factory=Steady)
+    limits: Limits = field(default_factory=Limits)
+
+
+#: the parameters a study sweeps; they become coordinates of the study dataset
+SWEPT = ("kernel", "viscosity", "eos", "alpha", "beta", "lam", "domain", "side", "shift", "resolution", "re",
+         *SCHEME_SLOTS)

@@ -1,0 +1,212 @@
+"""The interface between the run loop and an SPH engine (:class:`Backend`), and the engines by name.
+
+A backend owns the particle state of one run and advances it: the step, the force sums on the
+body, the fluid diagnostics, field snapshots, its state in and out of a checkpoint, and the arrays a
+scene's boundary updates act on.  The run loop (:mod:`sphstudy.loop`) and the scenes
+(:mod:`sphstudy.scene`) talk to it through this interface alone; ``backend=numba`` is
+:class:`NumbaBackend`.
+"""
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numba
+import numpy as np
+
+from ..registry import DEAD, FLUID, INFLOW, OUTFLOW
+from .core import Box, Particles, Solver, SolverSettings
+
+
+@runtime_checkable
+class Backend(Protocol):
+    """What the run loop and a scene need of an SPH engine."""
+
+    name: str
+
+    @property
+    def time(self) -> float: ...  # simulated time, D / U units times D / U (dimensional)
+
+    @property
+    def dt(self) -> float: ...  # the last step's size
+
+    @property
+    def steps(self) -> int: ...
+
+    @property
+    def n(self) -> int: ...  # rows in use (DEAD rows included until a compaction)
+
+    def step(self) -> None: ...
+
+    def body_sums(self) -> np.ndarray: ...  # (Fx_p, Fy_p, Fx_v, Fy_v, Fx_uniform, Fy_uniform) on the body
+
+    def fluid_diagnostics(self, rho0: float, center, radius: float, clump_r2: float) -> dict: ...
+
+    def snapshot_fields(self) -> dict: ...  # pos, vel, rho of the fluid and buffer particles
+
+    def ensure_room(self, extra: int) -> None: ...
+
+    def compact(self) -> None: ...  # drop the DEAD rows
+
+    def dead_count(self) -> int: ...
+
+    def set_body_accel(self, ax: float, ay: float) -> None: ...
+
+    def invalidate_rhs(self) -> None: ...  # new particles: the stored right-hand side is not theirs
+
+    def arrays(self): ...  # the per-particle arrays a scene's boundary update changes in place
+
+    def set_n(self, n: int) -> None: ...  # rows in use after a boundary update
+
+    def state(self) -> dict: ...
+
+    def restore(self, state: dict) -> None: ...
+
+    def threads(self) -> int: ...
+
+
+def solver_settings(case) -> SolverSettings:
+    """The solver's settings of a derived case (``sphstudy.config.Case``): physics from the case, numerics
+    from its ``numerics`` section, the scheme pieces from their slots."""
+    num = case.numerics
+    return SolverSettings(
+        kernel=case.kernel, viscosity=case.viscosity, eos=case.eos, h=case.h, cs=case.cs, nu=case.nu,
+        rho0=case.rho0, p0=case.p0, beta_max=num["beta_max"], euler_period=int(num["euler_period"]),
+        c_cfl=num["c_cfl"], c_visc=num["c_visc"], c_force=num["c_force"],
+        density_filter=num["density_filter"], density_filter_period=int(num["density_filter_period"]),
+        body_density=num["body_density"], shifting=num["shifting"], shift_coef=float(num["shift_coef"]),
+        wall=case.config["wall"], density=case.config["density"], delta_coef=float(num["delta_coef"]),
+        delta_form=num["delta_form"], integrator=case.config["integrator"],
+    )
+
+
+class NumbaBackend:
+    """The CPU engine: :class:`sphstudy.solver.core.Solver` (Numba, threads over particles) on host arrays."""
+
+    name = "numba"
+
+    def __init__(self, settings: SolverSettings, box: Box, particles: Particles):
+        self.particles = particles
+        self.solver = Solver(settings, box, particles)
+
+    @classmethod
+    def for_case(cls, case, box: Box, particles: Particles) -> NumbaBackend:
+        return cls(solver_settings(case), box, particles)
+
+    @property
+    def time(self) -> float:
+        return self.solver.time
+
+    @property
+    def dt(self) -> float:
+        return self.solver.dt
+
+    @property
+    def steps(self) -> int:
+        return self.solver.steps
+
+    @property
+    def n(self) -> int:
+        return self.particles.n
+
+    def step(self) -> None:
+        self.solver.step()
+
+    def body_sums(self) -> np.ndarray:
+        return self.solver.body_sums()
+
+    def fluid_diagnostics(self, rho0: float, center, radius: float, clump_r2: float) -> dict:
+        """Density error, kinetic energy, count, penetration of the body (in lengths, negative inside) and the
+        particle disorder measures, over the FLUID particles."""
+        p, n = self.particles, self.particles.n
+        fluid = p.kind[:n] == FLUID
+        rho = p.rho[:n][fluid]
+        vel = p.vel[:n][fluid]
+        pos = p.pos[:n][fluid]
+        min_r2 = self.solver.min_r2[:n][fluid]
+        r = np.hypot(pos[:, 0] - center[0], pos[:, 1] - center[1]) if len(pos) else np.array([np.inf])
+        return {
+            "max_density_error": float(np.max(np.abs(rho - rho0)) / rho0) if len(rho) else 0.0,
+            "kinetic_energy": float(0.5 * np.sum(p.mass[:n][fluid] * np.sum(vel * vel, axis=1))),
+            "n_fluid": float(len(rho)),
+            "clearance": float(r.min() - radius),
+            "min_pair": float(np.sqrt(min_r2.min())) if len(min_r2) else np.inf,
+            "clumped_fraction": float(np.mean(min_r2 < clump_r2)) if len(min_r2) else 0.0,
+        }
+
+    def snapshot_fields(self) -> dict:
+        p, n = self.particles, self.particles.n
+        keep = (p.kind[:n] == FLUID) | (p.kind[:n] == INFLOW) | (p.kind[:n] == OUTFLOW)
+        return {"pos": p.pos[:n][keep].copy(), "vel": p.vel[:n][keep].copy(), "rho": p.rho[:n][keep].copy()}
+
+    def ensure_room(self, extra: int) -> None:
+        p = self.particles
+        if p.pos.shape[0] < p.n + extra:
+            p.ensure_capacity(extra)
+            self.solver.resize()
+
+    def compact(self) -> None:
+        keep = self.particles.kind[: self.particles.n] != DEAD
+        self.solver.compact(keep)
+        self.particles.compact(keep)
+
+    def dead_count(self) -> int:
+        return int(np.count_nonzero(self.particles.kind[: self.particles.n] == DEAD))
+
+    def set_body_accel(self, ax: float, ay: float) -> None:
+        self.solver.body_accel[0] = ax
+        self.solver.body_accel[1] = ay
+
+    def invalidate_rhs(self) -> None:
+        self.solver.rhs_current = False
+
+    def arrays(self):
+        """(pos, vel, rho, vel_prev, rho_prev, mass, kind, normal, depth, body): the rows a scene's buffers
+        move between roles."""
+        p, s = self.particles, self.solver
+        return p.pos, p.vel, p.rho, s.vel_prev, s.rho_prev, p.mass, p.kind, p.normal, p.depth, p.body
+
+    def set_n(self, n: int) -> None:
+        self.particles.n = int(n)
+
+    def state(self) -> dict:
+        p, s = self.particles, self.solver
+        d = {name: getattr(p, name)[: p.n] for name in p.FIELDS}
+        d.update({f"solver_{name}": getattr(s, name)[: p.n] for name in s.STATE})
+        d.update(rhs_current=np.array(s.rhs_current), body_accel=s.body_accel.copy(),
+                 clock=np.array([s.time, s.steps, s.dt], dtype=float))
+        return d
+
+    def restore(self, d) -> None:
+        p, s = self.particles, self.solver
+        n = len(d["pos"])
+        p.n = 0
+        p.ensure_capacity(n + 1)
+        s.resize()
+        for name in p.FIELDS:
+            arr = getattr(p, name)
+            arr[:n] = d[name]
+            arr[n:] = DEAD if name == "kind" else 0
+        p.n = n
+        for name, fill in s.PER_PARTICLE.items():
+            arr = getattr(s, name)
+            arr[:n] = d[f"solver_{name}"]
+            arr[n:] = fill
+        s.rhs_current = bool(d["rhs_current"])
+        s.body_accel[:] = d["body_accel"]
+        clock = d["clock"]
+        s.time, s.steps, s.dt = float(clock[0]), int(clock[1]), float(clock[2])
+
+    def threads(self) -> int:
+        return numba.get_num_threads()
+
+
+#: the engines a run can use (``backend=<name>``), each with ``for_case(case, box, particles)``
+BACKENDS = {"numba": NumbaBackend}
+
+
+def create_backend(case, box: Box, particles: Particles) -> Backend:
+    """The backend ``case.config['backend']`` names, holding ``particles`` in ``box``."""
+    name = case.config.get("backend", "numba")
+    if name not in BACKENDS:
+        raise ValueError(f"backend={name!r} is not known; allowed: {', '.join(BACKENDS)}")
+    return BACKENDS[name].for_case(case, box, particles)
