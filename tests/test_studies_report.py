@@ -43,10 +43,11 @@ def ci_root(tmp_path_factory):
 @pytest.mark.parametrize("artefact", ["table1", "table2", "table3", "fig1", "fig4", "fig5", "fig6", "fig7", "fig8",
                                       "fig9", "fig10", "fig11", "fig12", "pareto", "stability", "boundary",
                                       "table1_convergence", "ablation"])
-def test_artefact_builds_at_ci_fidelity(artefact, ci_root, tmp_path, monkeypatch):
+def test_artefact_builds_at_ci_fidelity(artefact, ci_root, tmp_path):
     """Each table has a row per CSV row in its Markdown, some finished run, and a finite Cd on every
     finished row; each figure is a readable image with something drawn on it.  The ci runs have no
     ladder of three resolutions, so the Pareto chart gets a reference table for their geometries."""
+    reference = None
     if artefact == "pareto":
         from sphstudy.studies import load_studies
 
@@ -54,8 +55,8 @@ def test_artefact_builds_at_ci_fidelity(artefact, ci_root, tmp_path, monkeypatch
                        float(c.get("shift", 0.0))) for st in load_studies().values() for c in st.cases("ci")}
         table = tmp_path / "reference.csv"
         pd.DataFrame(sorted(geometries), columns=["re", "domain", "side", "shift"]).assign(cd=2.0).to_csv(table)
-        monkeypatch.setattr(report, "REFERENCE_FILE", str(table))
-    paths = report.build(artefact, "ci", ci_root)
+        reference = str(table)
+    paths = report.build(artefact, "ci", ci_root, reference_file=reference)
     assert paths
     for path in paths:
         if path.suffix == ".md":
@@ -139,9 +140,8 @@ def test_boundary_table_tells_the_wall_and_outlet_options_apart(ci_root):
     assert pairs == {("continuity", "frozen"), ("fluid_average", "rho0")}
 
 
-def test_no_run_builds_from_finished_runs_only(tmp_path, capsys, monkeypatch):
+def test_no_run_builds_from_finished_runs_only(tmp_path, capsys):
     """--no-run computes nothing: on an empty root the table lists every run as missing."""
-    monkeypatch.setattr(report, "RUN_MISSING", True)  # main() sets it; put back after the test
     assert report.main(["table1", "--fidelity", "ci", "--root", str(tmp_path), "--no-run"]) == 0
     assert "not finished" in capsys.readouterr().out
     assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())
@@ -236,11 +236,9 @@ def test_summary_rows_of_default_runs_are_the_paper_method(tmp_path):
     assert report.method_variant(df.iloc[0]) == "force_sampling=instant"
 
 
-def test_set_overrides_every_case_and_bad_values_stop_first(tmp_path, capsys, monkeypatch):
+def test_set_overrides_every_case_and_bad_values_stop_first(tmp_path, capsys):
     """--set builds a study under a variant: other run hashes, the same study; a bad value stops
     before any compute and names the parameter."""
-    monkeypatch.setattr(report, "RUN_MISSING", True)  # main() sets both; put back after the test
-    monkeypatch.setattr(report, "OVERRIDES", {})
     assert report.main(["table1", "--fidelity", "ci", "--root", str(tmp_path), "--no-run"]) == 0
     plain = capsys.readouterr().out
     assert report.main(["table1", "--fidelity", "ci", "--root", str(tmp_path), "--no-run",
@@ -254,3 +252,4 @@ def test_set_overrides_every_case_and_bad_values_stop_first(tmp_path, capsys, mo
     assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())
     assert report.with_overrides({"numerics": {"a": 1, "b": 2}}, report.parse_override("numerics.b=3")) == {
         "numerics": {"a": 1, "b": 3}}
+

@@ -1,0 +1,204 @@
+"""The runs one report invocation reads: which studies each artefact needs, the ``--set`` overrides,
+running the missing cases, and the study collected from the run folders once and shared by every artefact."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..studies import load_studies
+
+ARTEFACTS = ("table1", "table2", "table3", "fig1", "fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "fig10",
+             "fig11", "fig12", "pareto", "stability", "boundary", "table1_convergence", "ablation")
+#: the study of each Cd-history figure (paper Figs. 4-10 and the two studies beyond the paper)
+FIGURE_STUDY = {"fig4": "kernel", "fig5": "alpha", "fig6": "viscosity", "fig7": "beta", "fig8": "lam",
+                "fig9": "domain", "fig10": "resolution", "boundary": "boundary", "ablation": "ablation"}
+#: the studies each artefact is built from
+ARTEFACT_STUDIES = {"table1": ["viscosity"], "table1_convergence": ["viscosity_resolution"], "table2": ["domain"],
+                    "table3": ["reynolds"], "fig1": [],
+                    "fig11": ["reynolds"], "fig12": ["reynolds"], "stability": ["stability"],
+                    "pareto": ["kernel", "alpha", "viscosity", "beta", "lam", "domain", "resolution", "reynolds",
+                               "boundary", "ablation"],
+                    "ablation": ["ablation"],
+                    **{k: [v] for k, v in FIGURE_STUDY.items()}}
+
+
+def parse_override(text: str) -> dict:
+    """'numerics.force_sampling=instant' -> {'numerics': {'force_sampling': 'instant'}} (the value read
+    as YAML, so numbers and booleans keep their type); 'scheme=modern' -> the bundle's slot values and
+    settings (sphstudy.schemes.BUNDLES), which a later --set can override piece by piece."""
+    import yaml
+
+    from ..schemes import BUNDLES
+
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip():
+        raise ValueError(f"--set {text!r} is not KEY=VALUE")
+    if key.strip() == "scheme":
+        if value.strip() not in BUNDLES:
+            raise ValueError(f"--set scheme={value.strip()!r} is not known; allowed: {', '.join(BUNDLES)}")
+        bundle = BUNDLES[value.strip()]
+        return {k: (dict(v) if isinstance(v, dict) else v) for k, v in bundle.items() if v != {}}
+    out = parsed = {}
+    *parents, leaf = key.strip().split(".")
+    for name in parents:
+        out[name] = {}
+        out = out[name]
+    out[leaf] = yaml.safe_load(value)
+    return parsed
+
+
+def with_overrides(cfg: dict, overrides: dict) -> dict:
+    """``cfg`` with ``overrides`` merged in, nested groups merged key by key."""
+    merged = dict(cfg)
+    for key, value in overrides.items():
+        if isinstance(value, dict):
+            merged[key] = with_overrides(dict(merged.get(key) or {}), value)
+        else:
+            merged[key] = value
+    return merged
+
+
+def case_hash(cfg: dict) -> str:
+    """The run hash of one case (the name of its folder under ``ROOT/runs``)."""
+    from .. import io
+    from ..config import derive
+
+    return io.config_hash(derive(cfg).config)
+
+
+def is_finished(root: Path, digest: str) -> bool:
+    """True when the run ``digest`` under ``root`` is complete and of this code's physics version."""
+    from .. import io
+
+    return io.is_current(io.run_dir(root, digest) / io.RUN_FILE)
+
+
+def ensure_runs(cases: list[dict], root: Path, progress: bool = True) -> list[str]:
+    """Run (or skip, when complete) every case; return their run hashes in order."""
+    from ..cli import execute
+
+    hashes = []
+    for i, cfg in enumerate(cases):
+        digest = case_hash(cfg)
+        hashes.append(digest)
+        if is_finished(root, digest):
+            continue
+        execute(dict(cfg, output=str(root), progress=progress), label=f"{i + 1}/{len(cases)}")
+    return hashes
+
+
+@dataclass
+class _Frame:
+    ds: object
+    df: object
+    may_run: bool  # built with the missing cases allowed to run
+    missing: bool  # some of its runs were not finished
+
+
+@dataclass
+class ReportContext:
+    """What one invocation builds from and where it writes: the run folders under ``root``, the fidelity,
+    the output folder, whether missing cases are run (False: ``--no-run``), the ``--set`` overrides applied
+    to every case of every study (dotted keys reach nested groups, e.g. {"numerics": {"force_sampling":
+    "instant"}}), and the Pareto chart's reference table (``--reference``: CSV with columns re, domain, side,
+    shift, cd and optionally source; None: the Richardson limit of each geometry's finest ladder).
+
+    The run folders are collected (``io.collect``) once and again only after missing cases ran; the
+    summary frame of each list of studies is kept for the artefacts that share it."""
+
+    root: Path
+    fidelity: str
+    out: Path
+    run_missing: bool = True
+    overrides: dict = field(default_factory=dict)
+    reference_file: str | None = None
+    _studies: dict | None = field(default=None, init=False, repr=False)
+    _collected: object = field(default=None, init=False, repr=False)
+    _frames: dict = field(default_factory=dict, init=False, repr=False)
+
+    def __post_init__(self):
+        self.root, self.out = Path(self.root), Path(self.out)
+
+    @property
+    def studies(self) -> dict:
+        """Every study of ``studies/*.py`` by name (``sphstudy.studies.load_studies``), loaded once."""
+        if self._studies is None:
+            self._studies = load_studies()
+        return self._studies
+
+    def cases(self, study_name: str) -> list[dict]:
+        """The cases of one study at this fidelity, with the overrides applied."""
+        return [with_overrides(c, self.overrides) for c in self.studies[study_name].cases(self.fidelity)]
+
+    def collected(self):
+        """The dataset of every complete run under ``root`` (None when there is none), collected once."""
+        from .. import io
+
+        if self._collected is None:
+            self._collected = (io.collect(self.root)[0],)
+        return self._collected[0]
+
+    def forget(self):
+        """Drop the collected dataset and every frame (runs were added under ``root``)."""
+        self._collected = None
+        self._frames.clear()
+
+    def reference(self):
+        """The ``--reference`` table as a DataFrame, or None."""
+        if not self.reference_file:
+            return None
+        import pandas as pd
+
+        return pd.read_csv(self.reference_file)
+
+    def study_frame(self, study_names: list[str], run: bool | None = None):
+        """(dataset, summary DataFrame) of the runs of the named studies, each row tagged with its study;
+        the missing cases are run first where ``run`` (default: ``run_missing``) allows, and the ones still
+        not finished are named.  The DataFrame is a copy the caller may change."""
+        run = self.run_missing if run is None else run
+        key = tuple(study_names)
+        kept = self._frames.get(key)
+        if kept is None or (run and kept.missing and not kept.may_run):
+            kept = self._frames[key] = self._build_frame(study_names, run)
+        return kept.ds, kept.df.copy()
+
+    def _build_frame(self, study_names, run) -> _Frame:
+        import pandas as pd
+
+        wanted, any_missing = {}, False
+        for name in study_names:
+            cases = self.cases(name)
+            hashes = [case_hash(c) for c in cases]
+            if run and not all(is_finished(self.root, h) for h in hashes):
+                ensure_runs(cases, self.root)
+                self.forget()
+            missing = [h for h in hashes if not is_finished(self.root, h)]
+            if missing:
+                any_missing = True
+                print(f"sphstudy.report: study {name} ({self.fidelity}): {len(missing)} of {len(hashes)} runs not "
+                      f"finished or stale (left out): {' '.join(missing)}", flush=True)
+            for h in hashes:
+                wanted.setdefault(h, name)
+        ds = self.collected()
+        if ds is None:
+            from ..config import SWEPT
+
+            empty = pd.DataFrame(columns=[*SWEPT, "run", "study", "cd", "cd_viscous", "cd_pressure", "status"])
+            return _Frame(None, empty, run, any_missing)
+        ds, df = select_runs(ds, wanted)
+        return _Frame(ds, df, run, any_missing)
+
+
+def select_runs(ds, wanted: dict):
+    """(the runs of ``ds`` named in ``wanted`` that are not stale, their summary DataFrame with a ``study``
+    column from ``wanted`` {run hash: study name} and the ``threads`` each ran on)."""
+    from .. import io
+
+    stale = set(ds["run"].values[ds["stale"].values == 1].tolist()) if "stale" in ds else set()
+    keep = [r for r in ds["run"].values if str(r) in wanted and str(r) not in stale]
+    ds = ds.sel(run=keep)
+    df = io.summary(ds)
+    df["study"] = [wanted[r] for r in df["run"]]
+    df["threads"] = ds["threads"].values if "threads" in ds else 1
+    return ds, df
+

@@ -1,0 +1,292 @@
+"""Figures: every matplotlib figure of the report (the paper's Figs. 1 and 4-12, the convergence of
+Table 1, the speed-accuracy chart and the stability map) and a run's own Cd(t*) plot, as PNG files."""
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .analysis import (
+    COMMON_WINDOW,
+    convergence_frame,
+    method_variant,
+    pareto_frame,
+    run_series,
+    stability_frame,
+    with_window_means,
+)
+from .context import ARTEFACT_STUDIES, FIGURE_STUDY, ReportContext
+from .paper import VISCOSITIES, reference_table
+
+#: the marker of each failure class on the stability map
+FAILURE_MARKERS = {"ok": "o", "nan": "X", "density": "s", "penetration": "^", "clumping": "D", "dt_collapse": "v"}
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save_figure(plt, fig, path: Path, dpi: int = 110) -> Path:
+    """Lay out, write (creating the folder) and close a figure; returns its path."""
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
+def plot_cd(path: Path, series: dict, title: str = "", window: tuple | None = None, cd: float | None = None) -> None:
+    """Cd(t*) total, pressure and viscous, into a PNG (matplotlib Agg)."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7, 4), dpi=110)
+    ax = fig.add_subplot()
+    t = series["t"]
+    ax.plot(t, series["cd"], label="Cd", color="k")
+    ax.plot(t, series["cd_pressure"], label="Cd pressure", color="tab:blue", lw=1)
+    ax.plot(t, series["cd_viscous"], label="Cd viscous", color="tab:orange", lw=1)
+    if window is not None and all(math.isfinite(x) for x in window):
+        ax.axvspan(*window, color="0.9", zorder=0, label="steady window")
+    if cd is not None and math.isfinite(cd):
+        ax.axhline(cd, color="k", ls="--", lw=0.8)
+    ax.set_xlabel("t* = t U / D")
+    ax.set_ylabel("drag coefficient")
+    ax.set_title(title, fontsize=8)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    tmp = Path(path).with_name(f".{Path(path).name}.{os.getpid()}.tmp.png")
+    fig.savefig(tmp)
+    os.replace(tmp, path)
+
+
+def fig1(ctx: ReportContext) -> list[Path]:
+    """Paper Fig. 1: the kernels, dW/dq, d2W/dq2 and the 2D Laplacian against q (h = 1)."""
+    from ..solver.kernels import evaluate
+
+    plt = _plt()
+    q = np.linspace(1e-3, 3.0, 600)
+    fig, axes = plt.subplots(1, 4, figsize=(16, 3.6))
+    for name in ("quadratic", "cubic", "wendland", "quintic"):
+        w, d1, d2 = evaluate(name, q, 1.0, 2)
+        for ax, y in zip(axes, (w, d1, d2, d2 + d1 / q), strict=True):
+            ax.plot(q, y, label=name)
+    for ax, title in zip(axes, ("W", "dW/dr", "d2W/dr2", "Laplacian (2D)"), strict=True):
+        ax.set_title(title)
+        ax.set_xlabel("q = r/h")
+        ax.axhline(0, color="k", lw=0.5)
+    axes[0].legend()
+    return [save_figure(plt, fig, ctx.out / "fig1.png", dpi=110)]
+
+
+def _label_for(study, r):
+    if study.name == "boundary":
+        return f"wall {r.body_density}, outlet {r.outflow_density}"
+    if study.name == "domain":
+        s = f"{r.domain} L={r.side:g}D Re={r.re:g}"
+        return s + (f" shift {r['shift']:g}D" if r["shift"] else "")
+    if study.name == "resolution":
+        return f"D/dx = {int(r.resolution)}"
+    if study.name == "ablation":
+        return f"{method_variant(r)}, D/dx {int(r.resolution)}"
+    return f"{study.parameter} = {r[study.parameter]}"
+
+
+def cd_history_figure(ctx: ReportContext, name: str) -> list[Path]:
+    """Paper Figs. 4-10: Cd against t* for each value of the stage's parameter."""
+    from ..run import running_mean
+
+    plt = _plt()
+    study = ctx.studies[FIGURE_STUDY[name]]
+    ds, df = ctx.study_frame([study.name])
+    groups = [("", df)]
+    if study.name == "resolution":
+        groups = [(f"Re = {re:g}", g) for re, g in df.groupby("re")]
+    if study.name == "ablation":
+        groups = [(f"D/dx {int(res)}", g) for res, g in df.groupby("resolution")] or [("", df)]
+    if study.name == "domain":
+        groups = [("square, Re 60", df[(df.domain == "square") & (df.re == 60)]),
+                  ("shape and shift", df[(df.domain == "rectangle") | (df.re != 60)])]
+    fig, axes = plt.subplots(1, len(groups), figsize=(6.5 * len(groups), 4.2), squeeze=False)
+    for ax, (title, g) in zip(axes[0], groups, strict=True):
+        for _, r in g.iterrows():
+            t, cd = run_series(ds, r.run)
+            label = _label_for(study, r)
+            if r.status != "ok":
+                label += f" (unstable at t* {r.t_fail:.1f})"
+            # the raw force is noisy at the particle scale; the running mean over 1 t* shows the trend
+            (line,) = ax.plot(t, running_mean(t, cd, 1.0), lw=1.4, label=label)
+            ax.plot(t, cd, lw=0.5, alpha=0.25, color=line.get_color())
+        ax.set_xlabel("t* = t U / D  (bold: running mean over 1 t*; faint: raw)")
+        ax.set_ylabel("Cd")
+        ax.set_ylim(0, 4)
+        ax.set_title(f"{study.title} {title} ({ctx.fidelity})")
+        ax.legend(fontsize=8)
+    return [save_figure(plt, fig, ctx.out / f"{name}.png", dpi=110)]
+
+
+def fig11(ctx: ReportContext) -> list[Path]:
+    """Paper Fig. 11: Cd against Re, at the finest resolution of each ladder, with literature bands."""
+    plt = _plt()
+    _, df = ctx.study_frame(["reynolds"])
+    ref = reference_table("cd_reference")
+    paper = reference_table("paper_values")
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    ax.fill_between(ref.re, ref.cd_low, ref.cd_high, color="0.8", label="literature band (cd_reference.csv)")
+    ok = df[df.status == "ok"]
+    for res, g in ok.groupby("resolution"):
+        g = g.sort_values("re")
+        ax.errorbar(g.re, g.cd, yerr=g.cd_uncertainty, marker="o", ms=4, lw=1, label=f"sphstudy D/dx = {int(res)}")
+    pts = paper[paper.item.isin(["shape", "table2"]) & (paper.side_over_d == 16) & (paper.domain_shape == "square")]
+    ax.plot(pts.re, pts.cd_total, "k*", ms=10, label="paper (square 16D)")
+    ax.set_xscale("log")
+    ax.set_xlabel("Re")
+    ax.set_ylabel("Cd")
+    ax.legend(fontsize=8)
+    ax.set_title(f"Cd against Re ({ctx.fidelity})")
+    return [save_figure(plt, fig, ctx.out / "fig11.png", dpi=110)]
+
+
+def fig12(ctx: ReportContext) -> list[Path]:
+    """Paper Fig. 12: velocity magnitude and vectors around the cylinder at several Re (final snapshots)."""
+    import xarray as xr
+
+    plt = _plt()
+    _, df = ctx.study_frame(["reynolds"])
+    ok = df[df.status == "ok"].sort_values("resolution").groupby("re").tail(1).sort_values("re")
+    panels = []
+    for _, r in ok.iterrows():
+        path = ctx.root / "runs" / r.run / "snapshots.nc"
+        if path.exists():
+            panels.append((r, path))
+    if not panels:
+        raise RuntimeError("fig12: no field snapshots found (runs write snapshots.nc at their end)")
+    fig, axes = plt.subplots(len(panels), 2, figsize=(10, 2.6 * len(panels)), squeeze=False)
+    for (r, path), row in zip(panels, axes, strict=True):
+        with xr.open_dataset(path) as snap:
+            k = snap.sizes.get("snapshot", 1) - 1
+            s = snap.isel(snapshot=k) if "snapshot" in snap.dims else snap
+            x, y = s["x"].values, s["y"].values
+            u, v = s["u"].values, s["v"].values
+        good = np.isfinite(x)
+        x, y, u, v = x[good], y[good], u[good], v[good]
+        cx, cy = np.nanmedian(x), np.nanmedian(y)
+        near = (np.abs(x - cx) < 4) & (np.abs(y - cy) < 2)
+        sc = row[0].scatter(x[near] - cx, y[near] - cy, c=np.hypot(u[near], v[near]), s=2, cmap="viridis",
+                            vmin=0, vmax=1.5)
+        fig.colorbar(sc, ax=row[0], label="|v| / U")
+        step = max(int(near.sum() / 1500), 1)
+        idx = np.nonzero(near)[0][::step]
+        row[1].quiver(x[idx] - cx, y[idx] - cy, u[idx], v[idx], scale=30, width=0.002)
+        for ax in row:
+            ax.add_patch(plt.Circle((0, 0), 0.5, color="k"))
+            ax.set_aspect("equal")
+            ax.set_xlim(-2, 4)
+            ax.set_ylim(-2, 2)
+            ax.set_title(f"Re = {r.re:g}, D/dx = {int(r.resolution)}, t* = {r.t_stop:.1f}")
+    return [save_figure(plt, fig, ctx.out / "fig12.png", dpi=100)]
+
+
+def convergence_figure(ctx: ReportContext, window=COMMON_WINDOW) -> list[Path]:
+    """Beyond Table 1: each viscosity formula's total and viscous window Cd against D/dx, filled where the
+    run was steady, open where it failed later, beside the paper's D/dx 30 values."""
+    ds, df = ctx.study_frame(["viscosity_resolution"])
+    rows, _ = convergence_frame(with_window_means(ds, df, window))
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    for i, visc in enumerate(VISCOSITIES):
+        color = f"C{i}"
+        of_formula = rows[rows.viscosity == visc]
+        for k, (variant, g) in enumerate(of_formula.groupby("variant", sort=False)):
+            label = visc + ("" if variant == "paper" else f", {variant}")
+            style = ("-", ":", "--", "-.")[k % 4]
+            for ax, key in ((axes[0], "cd_window"), (axes[1], "cd_viscous_window")):
+                ax.plot(g.resolution, g[key], style, color=color, lw=1)
+                ok = (g.status == "ok").to_numpy()
+                ax.plot(g.resolution[ok], g[key][ok], "o", color=color, label=label)
+                ax.plot(g.resolution[~ok], g[key][~ok], "o", mfc="none", color=color,
+                        label=None if ok.any() else label)
+        if len(of_formula):
+            axes[0].axhline(float(of_formula.cd_paper.iloc[0]), color=color, ls="--", lw=0.8)
+            axes[1].axhline(float(of_formula.cd_viscous_paper.iloc[0]), color=color, ls="--", lw=0.8)
+    for ax, title in zip(axes, ("total Cd", "viscous Cd"), strict=True):
+        ax.set_xlabel("D/dx")
+        ax.set_ylabel(f"{title}, mean over t* {window[0]:g}-{window[1]:g}")
+        ax.set_title(f"{title} against resolution ({ctx.fidelity}); dashed: paper (D/dx 30)")
+    axes[0].legend(fontsize=8, title="filled: steady; open: failed later")
+    return [save_figure(plt, fig, ctx.out / "table1_convergence.png")]
+
+
+def pareto_chart(ctx: ReportContext, studies=None) -> list[Path]:
+    """Beyond the paper: cost against |Cd - reference| of every finished run with a reference, and the
+    Pareto front annotated with each point's method; no figure when no run has a reference."""
+    _, df = ctx.study_frame(studies or ARTEFACT_STUDIES["pareto"])
+    frame = pareto_frame(df, ctx.reference())
+    if frame.empty:
+        return []
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for study, g in frame.groupby("study"):
+        ax.scatter(g.core_s, g.error, s=18, label=study)
+    f = frame[frame.pareto]
+    ax.plot(f.core_s, f.error, "k-", lw=1, label="Pareto front")
+    for _, r in f.iterrows():
+        ax.annotate(f"{r.kernel},{r.viscosity},a={r.alpha:g},{r.domain[0]}{r.side:g},D/dx={int(r.resolution)},"
+                    f"Re={r.re:g},{r.scheme}", (r.core_s, r.error), fontsize=6)
+    ax.set_xscale("log")
+    ax.set_xlabel("cost (core-seconds)")
+    ax.set_ylabel("|Cd - reference|")
+    ax.legend(fontsize=7)
+    ax.set_title(f"Speed against accuracy ({ctx.fidelity})")
+    return [save_figure(plt, fig, ctx.out / "pareto.png", dpi=110)]
+
+
+def stability_map(ctx: ReportContext) -> list[Path]:
+    """A map per panel of the stability study: outcome colour, failure-class marker."""
+    plt = _plt()
+    study = ctx.studies["stability"]
+    fidelity = ctx.fidelity
+    ds, df = ctx.study_frame(["stability"])
+    frame = stability_frame(ds, df)
+    sweeps = study.quick_sweeps if fidelity != "paper" and study.quick_sweeps else study.sweeps
+    fig, axes = plt.subplots(1, len(sweeps), figsize=(4.3 * len(sweeps), 4), squeeze=False)
+    for ax, sweep in zip(axes[0], sweeps, strict=True):
+        keys = list(sweep)
+        xk, yk = keys[0], keys[1] if len(keys) > 1 else keys[0]
+        sel = np.ones(len(frame), dtype=bool)
+        for k in frame.columns:
+            if k in sweep or k not in study.base:
+                continue
+            base_v = dict(study.base, **(study.quick if fidelity != "paper" else {}))[k]
+            sel &= frame[k].astype(str).to_numpy() == str(base_v)
+        sub = frame[sel & frame[xk].astype(str).isin([str(v) for v in sweep[xk]])]
+        xs = {str(v): i for i, v in enumerate(sweep[xk])}
+        ys = {str(v): i for i, v in enumerate(sweep[yk])}
+        for _, r in sub.iterrows():
+            xi, yi = xs.get(str(r[xk])), ys.get(str(r[yk]))
+            if xi is None or yi is None:
+                continue
+            ax.scatter(xi, yi, s=160, c="tab:green" if r.status == "ok" else "tab:red",
+                       marker=FAILURE_MARKERS.get(r.failure, "P"), edgecolors="k")
+            txt = f"Cd {r.cd:.2f}" if r.status == "ok" else f"{r.failure}\nt*={r.t_fail:.1f}"
+            ax.annotate(txt, (xi, yi), textcoords="offset points", xytext=(0, 12), ha="center", fontsize=7)
+        ax.set_xticks(range(len(xs)), list(xs))
+        ax.set_yticks(range(len(ys)), list(ys))
+        ax.set_xlabel(xk)
+        ax.set_ylabel(yk)
+        ax.set_xlim(-0.6, len(xs) - 0.4)
+        ax.set_ylim(-0.6, len(ys) - 0.4)
+    handles = [plt.Line2D([], [], marker=m, ls="", color="k", label=k) for k, m in FAILURE_MARKERS.items()]
+    axes[0][-1].legend(handles=handles, fontsize=7, loc="upper right")
+    fig.suptitle(f"Stability map ({fidelity}): green stable, red unstable; marker = failure class")
+    return [save_figure(plt, fig, ctx.out / "stability.png", dpi=110)]

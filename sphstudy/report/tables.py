@@ -1,0 +1,124 @@
+"""Tables: each table artefact reduced from its study's runs and written as Markdown (with the table's
+note) and CSV under the report folder."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from .analysis import (
+    COMMON_WINDOW,
+    ablation_frame,
+    boundary_frame,
+    convergence_frame,
+    pareto_frame,
+    stability_frame,
+    table1_frame,
+    table2_frame,
+    table3_frame,
+    with_window_means,
+)
+from .context import ARTEFACT_STUDIES, ReportContext
+from .paper import fidelity_note
+
+
+def write_table(df, out: Path, title: str, note: str = "") -> Path:
+    """``out``.csv (every column, full precision) and ``out``.md (title, note, one row per CSV row, floats
+    to 4 significant digits); returns the Markdown path."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    df.to_csv(out.with_suffix(".csv"), index=False)
+    lines = [f"# {title}", ""]
+    if note:
+        lines += [note, ""]
+    cols = list(df.columns)
+    lines.append("| " + " | ".join(cols) + " |")
+    lines.append("|" + "---|" * len(cols))
+    for _, row in df.iterrows():
+        cells = []
+        for c in cols:
+            v = row[c]
+            cells.append(f"{v:.4g}" if isinstance(v, float) and math.isfinite(v) else ("" if v is None else str(v)))
+        lines.append("| " + " | ".join(cells) + " |")
+    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    return out.with_suffix(".md")
+
+
+def _note(ctx: ReportContext, study_name: str) -> str:
+    return fidelity_note(ctx.studies[study_name], ctx.fidelity)
+
+
+def table1(ctx: ReportContext) -> list[Path]:
+    """Paper Table 1: total and viscous Cd for each viscosity formula (Section 4.2.3)."""
+    _, df = ctx.study_frame(["viscosity"])
+    return [write_table(table1_frame(df), ctx.out / "table1", f"Table 1 ({ctx.fidelity} fidelity)",
+                        _note(ctx, "viscosity"))]
+
+
+def table2(ctx: ReportContext) -> list[Path]:
+    """Paper Table 2: Cd against the side of the square domain (Section 4.2.6), plus shape and shift."""
+    _, df = ctx.study_frame(["domain"])
+    return [write_table(table2_frame(df), ctx.out / "table2", f"Table 2 ({ctx.fidelity} fidelity)",
+                        _note(ctx, "domain") + " 'diff_vs_1.41' is against the paper's target (Anderson 2007).")]
+
+
+def table3(ctx: ReportContext, tol=0.02) -> list[Path]:
+    """Paper Table 3 (Section 4.2.7): the resolution at which Cd stops changing, for each Re."""
+    _, df = ctx.study_frame(["reynolds"])
+    return [write_table(table3_frame(df, tol), ctx.out / "table3", f"Table 3 ({ctx.fidelity} fidelity)",
+                        _note(ctx, "reynolds")
+                        + f" Smallest D/dx whose Cd is within {100 * tol:g}% of the next finer one;"
+                        " NaN: not converged on this ladder.")]
+
+
+def table1_convergence(ctx: ReportContext, window=COMMON_WINDOW) -> list[Path]:
+    """Beyond Table 1: each viscosity formula's Cd against D/dx over one common t* window, the change
+    per refinement, and the Richardson-extrapolated value."""
+    ds, df = ctx.study_frame(["viscosity_resolution"])
+    rows, extrapolated = convergence_frame(with_window_means(ds, df, window))
+    note = (_note(ctx, "viscosity_resolution")
+            + f" Window means over t* {window[0]:g}-{window[1]:g} (NaN: the run ended before t* {window[1]:g});"
+            " cd_steady is the steady Cd where a steady rule held, cd_before_fail the mean over the 4 t* before"
+            " an instability.")
+    return [write_table(rows, ctx.out / "table1_convergence", f"Table 1 against resolution ({ctx.fidelity})", note),
+            write_table(extrapolated, ctx.out / "table1_extrapolated",
+                        f"Table 1, Richardson extrapolation of the window Cd ({ctx.fidelity})",
+                        "Observed order and extrapolated value from the three finest rungs (Roache 1998);"
+                        " NaN where the three are not monotone or the order is outside 0.5-6.")]
+
+
+def pareto(ctx: ReportContext, studies=None) -> list[Path]:
+    """Beyond the paper: every finished run's cost against its Cd error, and whether it is on the front."""
+    _, df = ctx.study_frame(studies or ARTEFACT_STUDIES["pareto"])
+    frame = pareto_frame(df, ctx.reference())
+    title = f"Speed against accuracy ({ctx.fidelity})"
+    if frame.empty:
+        return [write_table(frame, ctx.out / "pareto", title,
+                            "No run has a reference of its geometry (a --reference table, or a ladder of three or "
+                            "more resolutions of one method).")]
+    return [write_table(frame, ctx.out / "pareto", title,
+                        "Reference: the Cd of the run's own geometry (Re, domain, side, shift): a --reference table, "
+                        "else the Richardson limit of that geometry's finest ladder of three or more resolutions; runs "
+                        "of a geometry with neither are left out. Pareto: no other run is both cheaper and more "
+                        "accurate.")]
+
+
+def stability(ctx: ReportContext) -> list[Path]:
+    """The stability study: each configuration's outcome beside the paper's statement about it."""
+    ds, df = ctx.study_frame(["stability"])
+    return [write_table(stability_frame(ds, df), ctx.out / "stability", f"Stability study ({ctx.fidelity})",
+                        _note(ctx, "stability"))]
+
+
+def boundary(ctx: ReportContext) -> list[Path]:
+    """Beyond the paper: the wall-density and outlet-density choices on the base case (studies/boundary.py):
+    Cd, its viscous part, the largest density error and the drift of the fluid count."""
+    ds, df = ctx.study_frame(["boundary"])
+    return [write_table(boundary_frame(ds, df), ctx.out / "boundary", f"Wall and outlet density ({ctx.fidelity})",
+                        _note(ctx, "boundary"))]
+
+
+def ablation(ctx: ReportContext) -> list[Path]:
+    """Beyond the paper: the modern scheme piece by piece (studies/ablation.py)."""
+    ds, df = ctx.study_frame(["ablation"])
+    return [write_table(ablation_frame(ds, df), ctx.out / "ablation",
+                        f"The modern scheme piece by piece ({ctx.fidelity})",
+                        _note(ctx, "ablation") + " fluid_count_change_%: largest |change| after t* 2.")]
