@@ -253,3 +253,33 @@ def test_set_overrides_every_case_and_bad_values_stop_first(tmp_path, capsys):
     assert report.with_overrides({"numerics": {"a": 1, "b": 2}}, report.parse_override("numerics.b=3")) == {
         "numerics": {"a": 1, "b": 3}}
 
+
+def test_one_context_collects_the_runs_once(ci_root, monkeypatch):
+    """Every artefact of one build reads the run folders through one collection; the runs are
+    collected again only after missing cases ran."""
+    from sphstudy import io
+
+    report.build("table1", "ci", ci_root)  # every case of the study finished
+    calls = []
+    collect = io.collect
+    monkeypatch.setattr(io, "collect", lambda root: calls.append(root) or collect(root))
+    ctx = report.ReportContext(ci_root, "ci", ci_root / "report" / "ci")
+    first, _ = ctx.study_frame(["viscosity"])
+    again, df = ctx.study_frame(["viscosity"])
+    ctx.study_frame(["viscosity", "domain"])
+    assert len(calls) == 1 and again is first and set(df.study) == {"viscosity"}
+    df["cd"] = 0.0  # the caller's copy
+    assert (ctx.study_frame(["viscosity"])[1].cd != 0.0).all()
+
+
+def test_plot_cd_writes_a_png(tmp_path):
+    import numpy as np
+    from matplotlib.image import imread
+
+    from sphstudy.report.figures import plot_cd
+
+    t = np.linspace(0.0, 5.0, 50)
+    series = {"t": t, "cd": 2.0 + np.sin(t), "cd_pressure": 1.5 + np.sin(t), "cd_viscous": 0.5 + 0 * t}
+    path = tmp_path / "cd.png"
+    plot_cd(path, series, "a title", window=(2.0, 4.0), cd=2.0)
+    assert imread(path).ndim == 3 and not list(tmp_path.glob(".*tmp*"))
