@@ -5,7 +5,7 @@ the density bound near t* 21-25 before any steady rule holds, so one number at o
 resolution cannot say whether they differ from the paper through resolution or through the method.
 This study repeats the base case of Section 4.2.3 at three resolutions for every formula; the
 reduction (`report table1_convergence`) compares them over one common window of t* that every run
-reaches (COMMON_WINDOW in sphstudy/report.py) as well as by their steady (or before-failure) Cd.
+reaches (COMMON_WINDOW in sphstudy/report/analysis.py) as well as by their steady (or before-failure) Cd.
 paper: every formula at D/dx 20 and 30; Takeda and incompressible also at D/dx 45 (131k particles, about
 1.7 core-hours each to t* 21 on the 2-core dev machine).  Morris and Shao-Lo are within 5 % (total) and
 10 % (viscous) of the paper at D/dx 30, so their D/dx 45 rungs are left out to spend the cores on the two
