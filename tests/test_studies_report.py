@@ -258,12 +258,12 @@ def test_set_overrides_every_case_and_bad_values_stop_first(tmp_path, capsys):
 def test_one_context_collects_the_runs_once(ci_root, monkeypatch):
     """Every artefact of one build reads the run folders through one collection; the runs are
     collected again only after missing cases ran."""
-    from sphstudy import io
+    from sphstudy import study as study_file
 
     report.build("table1", "ci", ci_root)  # every case of the study finished
     calls = []
-    collect = io.collect
-    monkeypatch.setattr(io, "collect", lambda root: calls.append(root) or collect(root))
+    collect = study_file.collect
+    monkeypatch.setattr(study_file, "collect", lambda root: calls.append(root) or collect(root))
     ctx = report.ReportContext(ci_root, "ci", ci_root / "report" / "ci")
     first, _ = ctx.study_frame(["viscosity"])
     again, df = ctx.study_frame(["viscosity"])

@@ -59,10 +59,10 @@ def method_variant(row) -> str:
     """'paper', or the scheme label (sphstudy.schemes.scheme_label) and the options this run sets away
     from the paper's method, e.g. 'surface_clearance=0.25' or 'modern-wall'.
 
-    The paper's method is the default of each option of io.IMPLICIT_DEFAULTS (``config.Numerics``);
+    The paper's method is the default of each option of store.IMPLICIT_DEFAULTS (``config.Numerics``);
     a row without an option (NaN, None, absent) is taken as at the default."""
     from ..config import Numerics
-    from ..io import IMPLICIT_DEFAULTS
+    from ..store import IMPLICIT_DEFAULTS
 
     paper = Numerics()
     label = scheme_label_of(row)

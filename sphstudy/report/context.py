@@ -60,17 +60,17 @@ def with_overrides(cfg: dict, overrides: dict) -> dict:
 
 def case_hash(cfg: dict) -> str:
     """The run hash of one case (the name of its folder under ``ROOT/runs``)."""
-    from .. import io
+    from .. import store
     from ..config import derive
 
-    return io.config_hash(derive(cfg).config)
+    return store.config_hash(derive(cfg).config)
 
 
 def is_finished(root: Path, digest: str) -> bool:
     """True when the run ``digest`` under ``root`` is complete and of this code's physics version."""
-    from .. import io
+    from .. import store
 
-    return io.is_current(io.run_dir(root, digest) / io.RUN_FILE)
+    return store.is_current(store.run_dir(root, digest) / store.RUN_FILE)
 
 
 def ensure_runs(cases: list[dict], root: Path, progress: bool = True) -> list[str]:
@@ -103,7 +103,7 @@ class ReportContext:
     "instant"}}), and the Pareto chart's reference table (``--reference``: CSV with columns re, domain, side,
     shift, cd and optionally source; None: the Richardson limit of each geometry's finest ladder).
 
-    The run folders are collected (``io.collect``) once and again only after missing cases ran; the
+    The run folders are collected (``sphstudy.study.collect``) once and again only after missing cases ran; the
     summary frame of each list of studies is kept for the artefacts that share it."""
 
     root: Path
@@ -132,10 +132,10 @@ class ReportContext:
 
     def collected(self):
         """The dataset of every complete run under ``root`` (None when there is none), collected once."""
-        from .. import io
+        from .. import study as study_file
 
         if self._collected is None:
-            self._collected = (io.collect(self.root)[0],)
+            self._collected = (study_file.collect(self.root)[0],)
         return self._collected[0]
 
     def forget(self):
@@ -192,12 +192,12 @@ class ReportContext:
 def select_runs(ds, wanted: dict):
     """(the runs of ``ds`` named in ``wanted`` that are not stale, their summary DataFrame with a ``study``
     column from ``wanted`` {run hash: study name} and the ``threads`` each ran on)."""
-    from .. import io
+    from .. import study as study_file
 
     stale = set(ds["run"].values[ds["stale"].values == 1].tolist()) if "stale" in ds else set()
     keep = [r for r in ds["run"].values if str(r) in wanted and str(r) not in stale]
     ds = ds.sel(run=keep)
-    df = io.summary(ds)
+    df = study_file.summary(ds)
     df["study"] = [wanted[r] for r in df["run"]]
     df["threads"] = ds["threads"].values if "threads" in ds else 1
     return ds, df
