@@ -9,20 +9,10 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
 
-from .observers import SERIES
+from .observers import SERIES, Stop
 
-
-@dataclass
-class Stop:
-    """Why a run stopped before t_end: status 'ok' (steady) or 'unstable', the reason, and the t* of the
-    failure or the steady answer."""
-
-    status: str
-    reason: str
-    t_fail: float = math.nan
-    steady: dict = field(default_factory=dict)
+__all__ = ["Run", "Stop"]
 
 
 class Run:

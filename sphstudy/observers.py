@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -31,6 +32,17 @@ SERIES = {
     "mass_flux_in": "mass per unit time entering the fluid at the inflow threshold, rho0 U D units",
     "mass_flux_out": "mass per unit time leaving the fluid at the outflow threshold, rho0 U D units",
 }
+
+
+@dataclass
+class Stop:
+    """Why a run stopped before t_end: status 'ok' (steady) or 'unstable', the reason, and the t* of the
+    failure or the steady answer."""
+
+    status: str
+    reason: str
+    t_fail: float = math.nan
+    steady: dict = field(default_factory=dict)
 
 
 # -- recorders: write series at each sample ------------------------------------------------------------
@@ -129,8 +141,6 @@ class StabilityCheck:
         return None
 
     def on_sample(self, run):
-        from .loop import Stop
-
         why = self.reason(run)
         return None if why is None else Stop("unstable", why, t_fail=run.series["t"][-1])
 
@@ -157,8 +167,6 @@ class SteadyStop:
         self.rule = rule
 
     def on_sample(self, run):
-        from .loop import Stop
-
         found = steady_state(run.series["t"], run.series["cd"], run.series["cl"], self.rule)
         return None if found is None else Stop("ok", "steady", steady=found)
 

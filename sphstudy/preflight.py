@@ -21,7 +21,7 @@ def _schema_keys(section: str) -> list[str]:
     """The keys the schema allows at ``section`` ('' for the top level, 'numerics', ...)."""
     from dataclasses import fields, is_dataclass
 
-    from .cli import StudyConfig
+    from .jobconfig import StudyConfig
 
     node = StudyConfig
     for part in filter(None, section.split(".")):
@@ -95,8 +95,8 @@ class Preflight(Callback):
     :func:`sphstudy.config.validate`, before Hydra writes anything."""
 
     def on_run_start(self, config, **kwargs) -> None:
-        from .cli import split
         from .config import ConfigError, validate
+        from .jobconfig import split
 
         try:
             validate(split(config)[0])
@@ -109,8 +109,8 @@ class Preflight(Callback):
         from omegaconf import OmegaConf
         from omegaconf.errors import OmegaConfBaseException
 
-        from .cli import split
         from .config import ConfigError, validate
+        from .jobconfig import split
 
         task = [o for o in OmegaConf.to_container(config.hydra.overrides.task, resolve=False)
                 if not o.lstrip("+~").startswith("hydra")]

@@ -277,7 +277,7 @@ def test_plot_cd_writes_a_png(tmp_path):
     import numpy as np
     from matplotlib.image import imread
 
-    from sphstudy.report.figures import plot_cd
+    from sphstudy.cdplot import plot_cd
 
     t = np.linspace(0.0, 5.0, 50)
     series = {"t": t, "cd": 2.0 + np.sin(t), "cd_pressure": 1.5 + np.sin(t), "cd_viscous": 0.5 + 0 * t}

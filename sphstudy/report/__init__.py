@@ -14,6 +14,7 @@ statements), ``artefacts`` (``build``) and ``__main__`` (the command line).
 """
 from __future__ import annotations
 
+from ..cdplot import plot_cd
 from .analysis import (
     COMMON_WINDOW,
     GEOMETRY,
@@ -47,7 +48,6 @@ from .context import (
     parse_override,
     with_overrides,
 )
-from .figures import plot_cd
 from .paper import fidelity_note, paper_expectation, reference_table
 from .tables import write_table
 

@@ -75,7 +75,7 @@ def is_finished(root: Path, digest: str) -> bool:
 
 def ensure_runs(cases: list[dict], root: Path, progress: bool = True) -> list[str]:
     """Run (or skip, when complete) every case; return their run hashes in order."""
-    from ..cli import execute
+    from ..job import execute
 
     hashes = []
     for i, cfg in enumerate(cases):

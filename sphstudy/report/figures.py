@@ -2,8 +2,6 @@
 Table 1, the speed-accuracy chart and the stability map) and a run's own Cd(t*) plot, as PNG files."""
 from __future__ import annotations
 
-import math
-import os
 from pathlib import Path
 
 import numpy as np
@@ -42,34 +40,6 @@ def save_figure(plt, fig, path: Path, dpi: int = 110) -> Path:
     return path
 
 
-def plot_cd(path: Path, series: dict, title: str = "", window: tuple | None = None, cd: float | None = None) -> None:
-    """Cd(t*) total, pressure and viscous, into a PNG (matplotlib Agg)."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=True)
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(7, 4), dpi=110)
-    ax = fig.add_subplot()
-    t = series["t"]
-    ax.plot(t, series["cd"], label="Cd", color="k")
-    ax.plot(t, series["cd_pressure"], label="Cd pressure", color="tab:blue", lw=1)
-    ax.plot(t, series["cd_viscous"], label="Cd viscous", color="tab:orange", lw=1)
-    if window is not None and all(math.isfinite(x) for x in window):
-        ax.axvspan(*window, color="0.9", zorder=0, label="steady window")
-    if cd is not None and math.isfinite(cd):
-        ax.axhline(cd, color="k", ls="--", lw=0.8)
-    ax.set_xlabel("t* = t U / D")
-    ax.set_ylabel("drag coefficient")
-    ax.set_title(title, fontsize=8)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    tmp = Path(path).with_name(f".{Path(path).name}.{os.getpid()}.tmp.png")
-    fig.savefig(tmp)
-    os.replace(tmp, path)
-
-
 def fig1(ctx: ReportContext) -> list[Path]:
     """Paper Fig. 1: the kernels, dW/dq, d2W/dq2 and the 2D Laplacian against q (h = 1)."""
     from ..solver.kernels import evaluate
@@ -104,7 +74,7 @@ def _label_for(study, r):
 
 def cd_history_figure(ctx: ReportContext, name: str) -> list[Path]:
     """Paper Figs. 4-10: Cd against t* for each value of the stage's parameter."""
-    from ..run import running_mean
+    from ..steady import running_mean
 
     plt = _plt()
     study = ctx.studies[FIGURE_STUDY[name]]
