@@ -12,7 +12,18 @@ import math
 from dataclasses import asdict, dataclass, fields
 
 from .registry import EOS, KERNELS, SCHEME_SLOTS, VISCOSITIES
-from .schema import DELTA_FORMS, FORCE_SAMPLING, SWEPT, Limits, Numerics, RunConfig, Steady
+from .schema import (
+    DELTA_FORMS,
+    FORCE_SAMPLING,
+    INFLOW_PROFILES,
+    SCENES,
+    SWEPT,
+    Channel,
+    Limits,
+    Numerics,
+    RunConfig,
+    Steady,
+)
 from .solver.filters import BODY_DENSITY, FILTERS
 from .solver.kernels import SUPPORT
 from .solver.shifting import SHIFTS
@@ -30,8 +41,11 @@ class ConfigError(ValueError):
         super().__init__(f"{parameter}={value!r} is not allowed: {allowed}")
 
 
-__all__ = ["DELTA_FORMS", "FORCE_SAMPLING", "SWEPT", "Case", "ConfigError", "Limits", "Numerics", "RunConfig",
-           "Steady", "derive", "validate"]
+__all__ = ["DELTA_FORMS", "FORCE_SAMPLING", "INFLOW_PROFILES", "SCENES", "SWEPT", "Case", "Channel", "ConfigError",
+           "Limits", "Numerics", "RunConfig", "Steady", "derive", "validate"]
+
+#: the nested sections of a config
+SECTIONS = ("numerics", "steady", "limits", "channel")
 
 
 @dataclass(frozen=True)
@@ -131,6 +145,10 @@ _RANGES = {
         "clump_distance": (float, 0.0, True, 1.0), "clump_fraction": (float, 0.0, True, 1.0),
         "dt_collapse": (float, 0.0, True, 1.0),
     },
+    "channel": {
+        "length": (float, 0.0, True, None), "height": (float, 0.0, True, None),
+        "x": (float, 0.0, False, None), "y": (float, 0.0, False, None),
+    },
 }
 
 
@@ -146,6 +164,69 @@ def _check_range(section: dict, sub: str, key: str, kind, lo, lo_open: bool, hi)
         raise ConfigError(name, value, f"must be {rule}")
 
 
+def _check_stream(merged: dict, side: float, shift: float, resolution: int, buffer_layers: int, margin: float):
+    """The stream's domain holds the cylinder, one kernel support of fluid around it and both buffers."""
+    if side <= 0:
+        raise ConfigError("side", side, "the domain length in D must be > 0")
+    dx = 1.0 / resolution
+    length = side
+    width = side if merged["domain"] == "square" else side / 2.0
+    buffer_w = buffer_layers * dx
+    need_len = 2 * buffer_w + 2 * margin + 1.0
+    if length + 1e-12 < need_len:
+        raise ConfigError(
+            "side", side,
+            f"domain too small: it must hold the cylinder, one kernel support of fluid on each side and both "
+            f"buffers ({buffer_layers} layers each): length >= {need_len:.3f} D",
+        )
+    if width + 1e-12 < 1.0 + 2 * margin:
+        raise ConfigError("side", side, f"domain too narrow for the cylinder and its lateral images: width >= "
+                          f"{1.0 + 2 * margin:.3f} D")
+    xc = length / 2.0 - shift
+    lo, hi = xc - 0.5 - margin, xc + 0.5 + margin
+    if lo < buffer_w - 1e-12 or hi > length - buffer_w + 1e-12:
+        allowed = (length / 2.0 - buffer_w - 0.5 - margin)
+        raise ConfigError("shift", shift, f"puts the cylinder (with one kernel support of fluid) into a buffer; "
+                          f"|shift| <= {allowed:.3f} D for this domain")
+
+
+def _check_channel(channel: dict, margin: float) -> None:
+    """The channel holds the cylinder with one kernel support of fluid between it and each wall and buffer."""
+    for key in ("length", "height"):
+        _check_range(channel, "channel", key, float, 0.0, True, None)
+    for key in ("x", "y"):
+        _check_range(channel, "channel", key, float, 0.0, False, None)
+    if not isinstance(channel["cylinder"], bool):
+        raise ConfigError("channel.cylinder", channel["cylinder"], "must be true or false")
+    if channel["profile"] not in INFLOW_PROFILES:
+        raise ConfigError("channel.profile", channel["profile"], f"one of {', '.join(INFLOW_PROFILES)}")
+    length, height = float(channel["length"]), float(channel["height"])
+    if height < 4 * margin or length < 4 * margin:
+        raise ConfigError("channel.height" if height < 4 * margin else "channel.length",
+                          height if height < 4 * margin else length,
+                          f"must be at least four kernel supports ({4 * margin:.3f} D)")
+    if not channel["cylinder"]:
+        return
+    reach = 0.5 + margin
+    for key, size, what in (("x", length, "the inflow and outflow thresholds"), ("y", height, "the walls")):
+        value = float(channel[key])
+        if value < reach - 1e-12 or value > size - reach + 1e-12:
+            raise ConfigError(f"channel.{key}", value,
+                              f"puts the cylinder (radius 0.5 D, with one kernel support of fluid, {margin:.3f} D) "
+                              f"into {what}: {reach:.3f} <= {key} <= {size - reach:.3f}")
+
+
+def _check_probes(probes) -> None:
+    """Probes are a list of [x, y] points with finite coordinates."""
+    if not isinstance(probes, list | tuple):
+        raise ConfigError("probes", probes, "a list of [x, y] points in D from the cylinder centre")
+    for point in probes:
+        if (not isinstance(point, list | tuple) or len(point) != 2
+                or any(isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) for v in point)):
+            raise ConfigError("probes", probes, f"a list of [x, y] points in D from the cylinder centre; {point!r} "
+                              "is not one")
+
+
 def validate(cfg) -> dict:
     """Check every public parameter; return the plain config dict or raise ConfigError."""
     params = _as_plain(cfg)
@@ -155,7 +236,7 @@ def validate(cfg) -> dict:
         key = sorted(unknown)[0]
         raise ConfigError(key, params[key], f"unknown parameter; allowed: {', '.join(defaults)}")
     merged = {**defaults, **{k: v for k, v in params.items() if k in defaults}}
-    for sub in ("numerics", "steady", "limits"):
+    for sub in SECTIONS:
         merged[sub] = {**defaults[sub], **(params.get(sub) or {})}
     for key, reg in (("kernel", KERNELS), ("viscosity", VISCOSITIES), ("eos", EOS)):
         if merged[key] not in reg.names:
@@ -198,30 +279,15 @@ def validate(cfg) -> dict:
             f"D/dx must be at least the kernel support in spacings, {math.ceil(support_over_dx)} for "
             f"kernel={merged['kernel']} alpha={alpha} (a body narrower than the support is not resolved)",
         )
-    if side <= 0:
-        raise ConfigError("side", side, "the domain length in D must be > 0")
+    if merged["scene"] not in SCENES:
+        raise ConfigError("scene", merged["scene"], f"one of {', '.join(SCENES)}")
     buffer_layers = math.ceil(support_over_dx - 1e-9)
-    dx = 1.0 / resolution
-    length = side
-    width = side if merged["domain"] == "square" else side / 2.0
-    buffer_w = buffer_layers * dx
-    margin = support_over_dx * dx
-    need_len = 2 * buffer_w + 2 * margin + 1.0
-    if length + 1e-12 < need_len:
-        raise ConfigError(
-            "side", side,
-            f"domain too small: it must hold the cylinder, one kernel support of fluid on each side and both "
-            f"buffers ({buffer_layers} layers each): length >= {need_len:.3f} D",
-        )
-    if width + 1e-12 < 1.0 + 2 * margin:
-        raise ConfigError("side", side, f"domain too narrow for the cylinder and its lateral images: width >= "
-                          f"{1.0 + 2 * margin:.3f} D")
-    xc = length / 2.0 - shift
-    lo, hi = xc - 0.5 - margin, xc + 0.5 + margin
-    if lo < buffer_w - 1e-12 or hi > length - buffer_w + 1e-12:
-        allowed = (length / 2.0 - buffer_w - 0.5 - margin)
-        raise ConfigError("shift", shift, f"puts the cylinder (with one kernel support of fluid) into a buffer; "
-                          f"|shift| <= {allowed:.3f} D for this domain")
+    margin = support_over_dx / resolution
+    if merged["scene"] == "stream":
+        _check_stream(merged, side, shift, resolution, buffer_layers, margin)
+    else:
+        _check_channel(merged["channel"], margin)
+    _check_probes(merged["probes"])
     numerics = merged["numerics"]
     if numerics["density_filter"] not in FILTERS:
         raise ConfigError("numerics.density_filter", numerics["density_filter"], f"one of {', '.join(FILTERS)}")
@@ -234,14 +300,14 @@ def validate(cfg) -> dict:
     if numerics["outflow_density"] not in OUTFLOW_DENSITY:
         raise ConfigError("numerics.outflow_density", numerics["outflow_density"],
                           f"one of {', '.join(OUTFLOW_DENSITY)}")
-    for sub in ("numerics", "steady", "limits"):
+    for sub in SECTIONS:
         extra = sorted(set(merged[sub]) - set(defaults[sub]))
         if extra:
             raise ConfigError(f"{sub}.{extra[0]}", merged[sub][extra[0]],
                               f"unknown parameter; allowed: {', '.join(defaults[sub])}")
         for key, (kind, lo, lo_open, hi) in _RANGES[sub].items():
             _check_range(merged[sub], sub, key, kind, lo, lo_open, hi)
-    for sub, key in (("numerics", "final_snapshot"), ("steady", "enabled")):
+    for sub, key in (("numerics", "final_snapshot"), ("steady", "enabled"), ("channel", "cylinder")):
         if not isinstance(merged[sub][key], bool):
             raise ConfigError(f"{sub}.{key}", merged[sub][key], "must be true or false")
     times = numerics["snapshot_times"]
@@ -251,6 +317,9 @@ def validate(cfg) -> dict:
     merged["resolution"] = resolution
     for key in ("alpha", "beta", "lam", "side", "shift", "re", "t_end"):
         merged[key] = float(merged[key])
+    for key in ("length", "height", "x", "y"):
+        merged["channel"][key] = float(merged["channel"][key])
+    merged["probes"] = [[float(v) for v in point] for point in merged["probes"]]
     return merged
 
 
@@ -268,11 +337,19 @@ def derive(cfg) -> Case:
     nu = velocity * diameter / p["re"]
     cs = p["lam"] * velocity
     p0 = p["beta"] * cs * cs * rho0 if p["eos"] == "background" else 0.0
-    length = p["side"] * diameter
-    width = length if p["domain"] == "square" else length / 2.0
-    nx = max(int(round(length / dx)), 1)
-    ny = max(int(round(width / dx)), 1)
     buffer_layers = math.ceil(support / dx - 1e-9)
+    if p["scene"] == "channel":
+        # the channel's fluid between the thresholds, a buffer of whole layers beyond each
+        ch = p["channel"]
+        nx = max(int(round(ch["length"] * diameter / dx)), 1) + 2 * buffer_layers
+        ny = max(int(round(ch["height"] * diameter / dx)), 1)
+        center = (buffer_layers * dx + ch["x"] * diameter, ch["y"] * diameter)
+    else:
+        length = p["side"] * diameter
+        width = length if p["domain"] == "square" else length / 2.0
+        nx = max(int(round(length / dx)), 1)
+        ny = max(int(round(width / dx)), 1)
+        center = (nx * dx / 2.0 - p["shift"] * diameter, ny * dx / 2.0)
     num = p["numerics"]
     dt_cfl = num["c_cfl"] * h / cs
     dt_visc = num["c_visc"] * h * h / nu
@@ -285,7 +362,7 @@ def derive(cfg) -> Case:
         length=nx * dx, width=ny * dx, nx=nx, ny=ny,
         buffer_layers=buffer_layers, buffer_width=buffer_layers * dx,
         body_layers=min(buffer_layers, int(math.ceil(radius / dx))),
-        center=(nx * dx / 2.0 - p["shift"] * diameter, ny * dx / 2.0), radius=radius,
+        center=center, radius=radius,
         dt_cfl=dt_cfl, dt_viscous=dt_visc, dt_expected=min(dt_cfl, dt_visc),
         dt_criterion="cfl" if dt_cfl <= dt_visc else "viscous",
         neighbours=math.pi * (support / dx) ** 2,

@@ -63,7 +63,7 @@ class Run:
         for rec in self.recorders:
             values.update(rec.measure(self))
         for key, value in values.items():
-            self.series[key].append(float(value))
+            self.series.setdefault(key, []).append(float(value))
 
     def snapshot(self) -> dict:
         """The fields of the fluid and buffer particles now, with their t*."""
@@ -115,6 +115,9 @@ class Run:
             rec.restore(d)
         length = len(d["series_t"])
         self.series = {k: list(d["series_" + k]) if "series_" + k in d else [math.nan] * length for k in SERIES}
+        for key in d.files if hasattr(d, "files") else d:
+            if key.startswith("series_") and key[7:] not in self.series:
+                self.series[key[7:]] = list(d[key])  # the probes' series
         next_sample, dt_first, steps = (float(x) for x in d["loop"])
         self.next_sample, self.dt_first, self.particle_steps = next_sample, dt_first, int(steps)
         self.wall_before = float(d["wall_seconds"])

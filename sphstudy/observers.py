@@ -97,7 +97,8 @@ class DiagnosticsRecorder:
 
     def measure(self, run) -> dict:
         c, b = self.case, run.backend
-        center, radius = run.scene.body()
+        body = run.scene.body()
+        center, radius = body if body is not None else ((0.0, 0.0), -math.inf)  # no body: nothing to enter
         d = b.fluid_diagnostics(c.rho0, center, radius, self.clump_r2)
         elapsed = max(b.time - self.last_sample_time, 1e-300)
         m_in, m_out = run.scene.take_mass_flux()
@@ -112,6 +113,38 @@ class DiagnosticsRecorder:
 
     def restore(self, d) -> None:
         self.last_sample_time = float(d["last_sample_time"])
+
+
+class ProbeRecorder:
+    """Pressure and velocity at the probes (``probes``: points in D from the cylinder centre), Shepard
+    interpolated from the fluid (sphstudy.solver.probes): series ``p_probe<k>`` (gauge pressure P - P(rho0),
+    rho0 U^2 units), ``u_probe<k>``, ``v_probe<k>``, and ``dp_probes`` = p_probe0 - p_probe1 where there are
+    two or more."""
+
+    def __init__(self, case):
+        cx, cy = case.center
+        self.points = np.array([[cx + x * case.diameter, cy + y * case.diameter] for x, y in case.config["probes"]])
+        self.scale = case.rho0 * case.velocity**2
+
+    def after_step(self, run) -> None:
+        pass
+
+    def measure(self, run) -> dict:
+        values = run.backend.probe_values(self.points)
+        out = {}
+        for k, (p, u, v) in enumerate(values):
+            out[f"p_probe{k}"] = p / self.scale
+            out[f"u_probe{k}"] = u / run.case.velocity
+            out[f"v_probe{k}"] = v / run.case.velocity
+        if len(values) >= 2:
+            out["dp_probes"] = out["p_probe0"] - out["p_probe1"]
+        return out
+
+    def state(self) -> dict:
+        return {}
+
+    def restore(self, d) -> None:
+        pass
 
 
 # -- observers: asked at each sample, may stop the run ------------------------------------------------

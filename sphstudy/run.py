@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .channel import ChannelScene
 from .checkpoint import CheckpointWriter, checkpoint_time
 from .config import Case
 from .loop import Run
@@ -18,6 +19,7 @@ from .observers import (
     SERIES,
     DiagnosticsRecorder,
     ForceRecorder,
+    ProbeRecorder,
     ProgressReporter,
     SnapshotTaker,
     StabilityCheck,
@@ -49,12 +51,19 @@ class RunResult:
     snapshots: list = field(default_factory=list)
 
 
+#: the scenes by the name of the ``scene`` parameter
+SCENES = {"stream": StreamScene, "channel": ChannelScene}
+
+
 def cylinder_run(case: Case, body: bool = True) -> Run:
-    """A run of the cylinder case at t = 0: the stream scene, the case's backend, the force and diagnostics
-    recorders.  ``body=False``: the same stream through an empty box."""
-    scene = StreamScene(case, body=body)
+    """A run of the cylinder case at t = 0: the case's scene and backend, the force and diagnostics recorders
+    (and the probes, when there are any).  ``body=False``: the same scene without the cylinder."""
+    scene = SCENES[case.config.get("scene", "stream")](case, body=body)
     backend = create_backend(case, scene.box, scene.particles)
-    return Run(case, scene, backend, [ForceRecorder(case), DiagnosticsRecorder(case)])
+    recorders = [ForceRecorder(case), DiagnosticsRecorder(case)]
+    if case.config.get("probes"):
+        recorders.append(ProbeRecorder(case))
+    return Run(case, scene, backend, recorders)
 
 
 def run_case(case: Case, progress=None, checkpoint: Path | None = None, stop_when_steady: bool | None = None

@@ -1,4 +1,5 @@
-"""Particle scenes: the flow past a circular cylinder (paper Section 4.1, Figs. 2-3).
+"""The stream scene: the flow past a circular cylinder in a laterally periodic stream (paper Section 4.1,
+Figs. 2-3), its particles and its boundary updates.
 
 Layout along x (the flow direction), all inside the domain length L:
 inflow buffer [0, b) | fluid [b, L - b) | outflow buffer [L - b, L], with b the buffer width
@@ -21,7 +22,7 @@ import numpy as np
 
 from .config import Case
 from .registry import BOUNDARY, EOS, FLUID, INFLOW, OUTFLOW
-from .solver.boundaries import characteristic_state, impose_velocity, ramp_velocity, update_buffers
+from .solver.boundaries import characteristic_state, impose_profile, impose_velocity, ramp_velocity, update_buffers
 from .solver.core import Box, Particles
 
 
@@ -39,6 +40,11 @@ class CylinderScene:
     hole_area_error: float  # (area of removed fluid lattice cells - pi R^2) / (pi R^2): the body the fluid sees
     body_surface_radius: float  # mass-weighted outer edge implied by the outer ring
     n_body: int
+    has_body: bool = True  # False: the stream (or channel) without the cylinder
+    profile_code: int = 0  # the inflow profile (sphstudy.solver.boundaries.PROFILES)
+    fluid_y0: float = 0.0  # the fluid's lateral extent, over which the inflow profile and the
+    fluid_height: float = 0.0  # characteristic buffers' bins are laid out
+    bin_supports: float = 4.0  # width of a characteristic buffer bin, in kernel supports
 
 
 def cylinder_rings(center, radius, dx, layers, rho0):
@@ -104,7 +110,7 @@ def cylinder_scene(case: Case, spare: float = 0.25, body: bool = True) -> Cylind
         x_in=b, x_out=case.length - b, x_end=case.length, buffer_width=b,
         center=case.center, radius=case.radius, body_area_error=float(area_error),
         hole_area_error=float(hole_area / (math.pi * case.radius**2) - 1.0),
-        body_surface_radius=outer_ring + 0.5 * dx, n_body=nb_,
+        body_surface_radius=outer_ring + 0.5 * dx, n_body=nb_, has_body=body, fluid_y0=0.0, fluid_height=case.width,
     )
 
 
@@ -117,7 +123,7 @@ class StreamScene:
 
     def __init__(self, case: Case, body: bool = True):
         self.case = case
-        self.layout = cylinder_scene(case, body=body)
+        self.layout = self.build_layout(case, body)
         num = case.numerics
         self.characteristic = case.config["open_boundary"] == "characteristic"
         self.ramp_time = float(num["ramp_time"]) * case.diameter / case.velocity if (
@@ -125,7 +131,7 @@ class StreamScene:
         # per lateral bin, the characteristic buffers' state (sphstudy.solver.boundaries.characteristic_state)
         # bins four kernel supports wide: the strip beside a threshold is one lattice column (a wider strip lags
         # the wave it averages: a pulse's reflection was 7.4 % with the buffer width, 4.7 % with one column)
-        bins = max(int(case.width / (4 * case.support)), 1)
+        bins = max(int(self.layout.fluid_height / (self.layout.bin_supports * case.support)), 1)
         self.boundary_state = np.zeros((bins, 6))
         self.outlet_rate = float(num["outlet_sigma"]) * case.cs * (1.0 - case.mach**2) / case.length
         self.eos_code = EOS.code(case.eos)
@@ -133,14 +139,18 @@ class StreamScene:
         self.mass_in = 0.0
         self.mass_out = 0.0
 
+    @staticmethod
+    def build_layout(case: Case, body: bool) -> CylinderScene:
+        return cylinder_scene(case, body=body)
+
     def __getattr__(self, name):
         if name == "layout":
             raise AttributeError(name)
         return getattr(self.layout, name)
 
-    def body(self) -> tuple[tuple, float]:
-        """Centre and radius of the body whose force is reported."""
-        return self.layout.center, self.layout.radius
+    def body(self) -> tuple[tuple, float] | None:
+        """Centre and radius of the body whose force is reported (None without one)."""
+        return (self.layout.center, self.layout.radius) if self.layout.has_body else None
 
     def summary(self) -> dict:
         sc = self.layout
@@ -162,10 +172,14 @@ class StreamScene:
         backend.set_body_accel(du, 0.0)
         if t <= self.ramp_time:
             arrays = backend.arrays()
-            vel, kind = arrays[1], arrays[6]
-            impose_velocity(vel, kind, backend.n, INFLOW, u_in)
-            if not self.characteristic:
-                impose_velocity(vel, kind, backend.n, OUTFLOW, u_in)
+            pos, vel, kind = arrays[0], arrays[1], arrays[6]
+            sc = self.layout
+            for which in (INFLOW,) if self.characteristic else (INFLOW, OUTFLOW):
+                if sc.profile_code == 0:
+                    impose_velocity(vel, kind, backend.n, which, u_in)
+                else:
+                    impose_profile(vel, pos, kind, backend.n, which, u_in, sc.profile_code, sc.fluid_y0,
+                                   sc.fluid_height)
         return u_in
 
     def update(self, backend) -> None:
@@ -175,7 +189,8 @@ class StreamScene:
         u_in = self.set_inflow(backend, backend.time)
         arrays = backend.arrays()
         n_new, m_in, m_out, removed = update_buffers(
-            *arrays, backend.n, sc.x_in, sc.x_out, sc.x_end, sc.buffer_width, u_in, c.rho0, self.outflow_rho)
+            *arrays, backend.n, sc.x_in, sc.x_out, sc.x_end, sc.buffer_width, u_in, c.rho0, self.outflow_rho,
+            sc.profile_code, sc.fluid_y0, sc.fluid_height)
         backend.set_n(n_new)
         if m_in > 0.0:
             # particles that just entered the fluid have no right-hand side yet (buffer rows get none):
@@ -184,8 +199,8 @@ class StreamScene:
         if self.characteristic:
             pos, vel, rho, kind = arrays[0], arrays[1], arrays[2], arrays[6]
             characteristic_state(pos, vel, rho, kind, backend.n, sc.x_in, sc.x_out, c.dx,
-                                 sc.box.lo[1], sc.box.length[1], u_in, self.eos_code, c.rho0, c.cs, c.p0,
-                                 self.outlet_rate * backend.dt, self.boundary_state)
+                                 sc.fluid_y0, sc.fluid_height, u_in, self.eos_code, c.rho0, c.cs, c.p0,
+                                 self.outlet_rate * backend.dt, self.boundary_state, sc.profile_code)
         self.mass_in += m_in
         self.mass_out += m_out
         if removed and backend.dead_count() > 0.05 * backend.n:

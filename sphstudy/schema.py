@@ -112,6 +112,29 @@ class Limits:
     dt_collapse: float = 1e-3  # dt below this fraction of the first step's dt
 
 
+#: the scenes a run can use (sphstudy.run.SCENES): the paper's laterally periodic stream, or a walled channel
+SCENES = ("stream", "channel")
+
+#: inflow profiles of the channel (sphstudy.solver.boundaries.PROFILES)
+INFLOW_PROFILES = ("parabolic", "uniform")
+
+
+@dataclass
+class Channel:
+    """The walled channel of ``scene=channel``, lengths in D: no-slip walls (the ``wall`` slot) at y = 0 and
+    y = height, inflow and outflow buffers (the ``open_boundary`` slot) beyond x = 0 and x = length.  The
+    defaults are the geometry of the benchmark of Schaefer & Turek (1996): 22 D x 4.1 D, the cylinder 0.05 D
+    below the centre line."""
+
+    length: float = 22.0  # fluid length between the inflow and the outflow threshold
+    height: float = 4.1  # between the walls
+    x: float = 2.0  # cylinder centre, downstream of the inflow threshold
+    y: float = 2.0  # cylinder centre, above the bottom wall
+    # the inflow's profile; its mean is U, on which Re, Cd and Cl are defined (parabolic: maximum 1.5 U)
+    profile: str = "parabolic"
+    cylinder: bool = True  # false: the channel alone (plane Poiseuille flow)
+
+
 @dataclass
 class RunConfig:
     """The public parameters of one cylinder run (paper Section 4)."""
@@ -129,6 +152,9 @@ class RunConfig:
     re: float = 20.0
     t_end: float = 30.0  # in t* = t U / D
     backend: str = "numba"
+    scene: str = "stream"  # SCENES; domain, side and shift belong to the stream, channel.* to the channel
+    # points [x, y] in D from the cylinder centre where pressure and velocity are recorded (sphstudy.observers)
+    probes: list = field(default_factory=list)
     # the scheme's pieces (sphstudy.registry.SCHEME_SLOTS; bundles in sphstudy.schemes): "paper" is the
     # paper's method; scheme=modern sets all five, and each stays overridable
     wall: str = "paper"
@@ -139,8 +165,9 @@ class RunConfig:
     numerics: Numerics = field(default_factory=Numerics)
     steady: Steady = field(default_factory=Steady)
     limits: Limits = field(default_factory=Limits)
+    channel: Channel = field(default_factory=Channel)
 
 
 #: the parameters a study sweeps; they become coordinates of the study dataset
 SWEPT = ("kernel", "viscosity", "eos", "alpha", "beta", "lam", "domain", "side", "shift", "resolution", "re",
-         *SCHEME_SLOTS)
+         *SCHEME_SLOTS, "scene")

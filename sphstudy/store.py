@@ -46,7 +46,10 @@ IMPLICIT_DEFAULTS = {("numerics", "body_density"): "continuity", ("numerics", "o
                      (None, "integrator"): "paper", (None, "start"): "impulsive", ("numerics", "delta_coef"): 0.1,
                      ("numerics", "delta_form"): "molteni",
                      ("numerics", "ramp_time"): 1.0, ("numerics", "outlet_sigma"): 0.25,
-                     ("steady", "lift_growth"): 1.1}
+                     ("steady", "lift_growth"): 1.1, (None, "scene"): "stream", (None, "probes"): []}
+
+#: the parameters of one scene that another scene does not read: left out of the hash of the other's runs
+SCENE_ONLY = {"stream": ("domain", "side", "shift"), "channel": ("channel",)}
 
 #: version of the solver's physics, written into every run file and config.yaml as
 #: ``physics_version``.  Raise it with every change of the solver that changes the numbers a run
@@ -56,9 +59,15 @@ PHYSICS_VERSION = 1
 
 
 def physics_config(config: dict) -> dict:
-    """The validated config without the keys that do not change the physics (``NON_PHYSICS``) and
-    without the options that hold their implicit value (``IMPLICIT_DEFAULTS``)."""
+    """The validated config without the keys that do not change the physics (``NON_PHYSICS``), without the
+    options that hold their implicit value (``IMPLICIT_DEFAULTS``), and without the parameters of the scenes
+    the run does not use (``SCENE_ONLY``)."""
     out = json.loads(json.dumps(config))
+    scene = out.get("scene", "stream")
+    for other, keys in SCENE_ONLY.items():
+        if other != scene:
+            for key in keys:
+                out.pop(key, None)
     for section, key in NON_PHYSICS:
         if isinstance(out.get(section), dict):
             out[section].pop(key, None)

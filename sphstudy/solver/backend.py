@@ -15,6 +15,7 @@ import numpy as np
 
 from ..registry import DEAD, FLUID, INFLOW, OUTFLOW
 from .core import Box, Particles, Solver, SolverSettings
+from .probes import shepard_probe
 
 
 @runtime_checkable
@@ -42,6 +43,8 @@ class Backend(Protocol):
     def fluid_diagnostics(self, rho0: float, center, radius: float, clump_r2: float) -> dict: ...
 
     def snapshot_fields(self) -> dict: ...  # pos, vel, rho of the fluid and buffer particles
+
+    def probe_values(self, points: np.ndarray) -> np.ndarray: ...  # (gauge pressure, u, v) at each point
 
     def ensure_room(self, extra: int) -> None: ...
 
@@ -137,6 +140,13 @@ class NumbaBackend:
         p, n = self.particles, self.particles.n
         keep = (p.kind[:n] == FLUID) | (p.kind[:n] == INFLOW) | (p.kind[:n] == OUTFLOW)
         return {"pos": p.pos[:n][keep].copy(), "vel": p.vel[:n][keep].copy(), "rho": p.rho[:n][keep].copy()}
+
+    def probe_values(self, points: np.ndarray) -> np.ndarray:
+        """Gauge pressure and velocity at the points (sphstudy.solver.probes.shepard_probe)."""
+        p, st = self.particles, self.solver.settings
+        code, visc, eos = self.solver.codes
+        return shepard_probe(np.ascontiguousarray(points, dtype=float), p.pos, p.vel, p.rho, p.mass, p.kind, p.n,
+                             code, st.h, st.support, eos, st.rho0, st.cs, st.p0)
 
     def ensure_room(self, extra: int) -> None:
         p = self.particles

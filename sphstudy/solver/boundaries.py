@@ -12,14 +12,28 @@ from .walls import inverse_pressure
 
 FLUID, BOUNDARY, INFLOW, OUTFLOW, DEAD = 0, 1, 2, 3, 4
 
+#: inflow profiles by code: the inflow velocity at height y is u_in times inflow_factor(code, y, ...)
+PROFILES = {"uniform": 0, "parabolic": 1}
+
+
+@nb.njit(cache=True)
+def inflow_factor(profile_code, y, y0, height):
+    """The inflow velocity at height y over its mean: 1 (uniform), or 6 s (1 - s) with s = (y - y0) / height
+    (parabolic: plane Poiseuille flow between walls at y0 and y0 + height, mean 1, maximum 3/2)."""
+    if profile_code == 0:
+        return 1.0
+    s = (y - y0) / height
+    return 6.0 * s * (1.0 - s)
+
 
 @nb.njit(cache=True)
 def update_buffers(pos, vel, rho, vel_prev, rho_prev, mass, kind, normal, depth, body, n, x_in, x_out, x_end,
-                   buffer_width, u_in, rho_in, rho_out=-1.0):
+                   buffer_width, u_in, rho_in, rho_out, profile_code, y0, height):
     """Change particle roles at the thresholds, in place.
 
     An INFLOW particle that passes x_in becomes FLUID and a new INFLOW particle with velocity
-    u_in and density rho_in is created buffer_width upstream of it, so the inflow lattice stays
+    u_in (times the profile's factor at its height, ``inflow_factor``) and density rho_in is created
+    buffer_width upstream of it, so the inflow lattice stays
     regular; a FLUID particle that passes x_out becomes OUTFLOW and keeps its velocity and density
     from then on (paper Section 2.4.2), or, with ``rho_out`` > 0, keeps its velocity and takes the
     density rho_out: the outlet then holds the pressure P(rho_out), one of the "specific outflow
@@ -44,9 +58,10 @@ def update_buffers(pos, vel, rho, vel_prev, rho_prev, mass, kind, normal, depth,
                 n_new += 1
                 pos[j, 0] = pos[i, 0] - buffer_width
                 pos[j, 1] = pos[i, 1]
-                vel[j, 0] = u_in
+                u_new = u_in * inflow_factor(profile_code, pos[i, 1], y0, height)
+                vel[j, 0] = u_new
                 vel[j, 1] = 0.0
-                vel_prev[j, 0] = u_in
+                vel_prev[j, 0] = u_new
                 vel_prev[j, 1] = 0.0
                 rho[j] = rho_in
                 rho_prev[j] = rho_in
@@ -73,27 +88,32 @@ def update_buffers(pos, vel, rho, vel_prev, rho_prev, mass, kind, normal, depth,
 
 @nb.njit(cache=True)
 def characteristic_state(pos, vel, rho, kind, n, x_in, x_out, strip, y_lo, width, u_in, eos_code, rho0, cs, p0,
-                         relax_dt, state):
+                         relax_dt, state, profile_code):
     """Set the buffer particles' velocity and density for ``open_boundary=characteristic``, in place.
 
     The fluid in a strip of width ``strip`` beside each threshold is averaged per lateral bin (the bins of
     ``state``; a bin with no fluid keeps its values).
 
-    Inflow (Lastiwka, Basa & Quinlan 2009): u = (u_in, 0) imposed, the pressure extrapolated from the fluid
-    (zero gradient), so the inlet does not fix the pressure level and the domain cannot be pumped.
+    Inflow (Lastiwka, Basa & Quinlan 2009): u = (u_in f(y), 0) imposed (f the profile, ``inflow_factor``),
+    the pressure extrapolated from the fluid (zero gradient), so the inlet does not fix the pressure level
+    and the domain cannot be pumped.
 
     Outflow: u and v extrapolated from the fluid; the pressure through the incoming characteristic
     J- = p - rho0 Cs (u - u_in), which an outgoing wave does not change and which relaxes toward the
     reference state: d J- / dt = -K (p - P(rho0)), K = sigma Cs (1 - M^2) / L (the partially non-reflecting
     outlet of Poinsot & Lele 1992, J. Comput. Phys. 101, Eq. (40); with SPH buffers, Negi, Ramachandran &
     Haftu 2020).  The velocity is taken relative to the imposed inflow u_in so that a change of the whole
-    stream (the ramped start) is not read as a wave.  The buffer holds one value per bin: continuing the
+    stream (the ramped start) is not read as a wave; across a profile f the outlet extrapolates the fluid's
+    departure from u_in f(y) instead, and imposes u_in f(y) plus it.  The buffer holds one value per bin: continuing the
     strip's streamwise gradient into it reflected a pulse far more (84 % against 5 %), and so did the
     zero-gradient pressure (24 %).  ``relax_dt`` is K dt.
     Densities follow from the inverse EOS.  ``state`` columns: outlet u, v, p, inlet p, the u_in when the bin
     last had fluid, initialised (0/1); the first call initialises the outlet state from the fluid.
     """
     nbins = state.shape[0]
+    # across a profile the outlet carries the fluid's departure from it (the bin's velocity would smear the
+    # shear across the bin: measured in plane Poiseuille flow, 7-9 % off near the outlet)
+    deviation = profile_code != 0
     sums = np.zeros((nbins, 6))
     for i in range(n):
         if kind[i] != 0:
@@ -116,13 +136,17 @@ def characteristic_state(pos, vel, rho, kind, n, x_in, x_out, strip, y_lo, width
             sums[bin_, 1] += p
         else:
             sums[bin_, 2] += 1.0
-            sums[bin_, 3] += vel[i, 0]
+            if deviation:
+                sums[bin_, 3] += vel[i, 0] - u_in * inflow_factor(profile_code, pos[i, 1], y_lo, width)
+            else:
+                sums[bin_, 3] += vel[i, 0]
             sums[bin_, 4] += vel[i, 1]
             sums[bin_, 5] += p
     p_ref = pressure(eos_code, rho0, rho0, cs, p0)
     first = state[0, 5] == 0.0
     for k in range(nbins):
-        du_ref = u_in - state[k, 4]  # per bin: an empty bin has missed the changes since its last fluid
+        # per bin: an empty bin has missed the changes since its last fluid (a departure has no reference)
+        du_ref = 0.0 if deviation else u_in - state[k, 4]
         if sums[k, 0] > 0.0:
             state[k, 3] = sums[k, 1] / sums[k, 0]
         elif first:
@@ -138,7 +162,7 @@ def characteristic_state(pos, vel, rho, kind, n, x_in, x_out, strip, y_lo, width
             state[k, 1] = v_new
             state[k, 4] = u_in
         elif first:
-            state[k, 0] = u_in
+            state[k, 0] = 0.0 if deviation else u_in
             state[k, 1] = 0.0
             state[k, 2] = p_ref
             state[k, 4] = u_in
@@ -150,11 +174,14 @@ def characteristic_state(pos, vel, rho, kind, n, x_in, x_out, strip, y_lo, width
         bin_ = int((pos[i, 1] - y_lo) / width * nbins)
         bin_ = min(max(bin_, 0), nbins - 1)
         if k_ == 2:
-            vel[i, 0] = u_in
+            vel[i, 0] = u_in * inflow_factor(profile_code, pos[i, 1], y_lo, width)
             vel[i, 1] = 0.0
             rho[i] = inverse_pressure(eos_code, state[bin_, 3], rho0, cs, p0)
         else:
-            vel[i, 0] = state[bin_, 0]
+            if deviation:
+                vel[i, 0] = u_in * inflow_factor(profile_code, pos[i, 1], y_lo, width) + state[bin_, 0]
+            else:
+                vel[i, 0] = state[bin_, 0]
             vel[i, 1] = state[bin_, 1]
             rho[i] = inverse_pressure(eos_code, state[bin_, 2], rho0, cs, p0)
 
@@ -165,6 +192,15 @@ def impose_velocity(vel, kind, n, which, u):
     for i in range(n):
         if kind[i] == which:
             vel[i, 0] = u
+            vel[i, 1] = 0.0
+
+
+@nb.njit(cache=True)
+def impose_profile(vel, pos, kind, n, which, u, profile_code, y0, height):
+    """Set the velocity of every particle of kind ``which`` to (u f(y), 0), f the inflow profile."""
+    for i in range(n):
+        if kind[i] == which:
+            vel[i, 0] = u * inflow_factor(profile_code, pos[i, 1], y0, height)
             vel[i, 1] = 0.0
 
 

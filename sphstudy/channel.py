@@ -1,0 +1,99 @@
+"""The channel scene: a cylinder between two no-slip walls, fed by a parabolic (or uniform) inflow.
+
+Layout (lengths in D; ``channel.*`` of the config): inflow buffer [-b, 0) | fluid [0, L) | outflow
+buffer [L, L + b) along x, shifted by b so that x starts at 0 in the scene; the fluid fills
+0 <= y <= H on the same square lattice as the stream, and below y = 0 and above y = H lie
+``buffer_layers`` rows of fixed wall particles (kind BOUNDARY, not part of the reported force) along the
+whole length, buffers included.  A wall particle's normal points into the fluid and its depth is its
+distance below the wall surface, as for the cylinder's rings (paper Section 2.4.1, Morris et al. 1997), so
+both wall models serve the flat walls too.  The inflow profile is plane Poiseuille flow with mean U
+(Re, Cd and Cl are defined on it), u(y) = 6 U y (H - y) / H^2; the cylinder (when there is one) is the
+stream's ring body at the centre (x, y).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .config import Case
+from .registry import BOUNDARY, FLUID, INFLOW, OUTFLOW
+from .scene import CylinderScene, StreamScene, cylinder_rings
+from .solver.boundaries import PROFILES
+from .solver.core import Box, Particles
+
+
+def wall_rows(length: float, height: float, dx: float, layers: int, rho0: float) -> Particles:
+    """The two walls: ``layers`` rows below y = 0 and above y = height, spaced dx along x in [0, length)."""
+    xs = (np.arange(int(round(length / dx))) + 0.5) * dx
+    pos, normal, depth = [], [], []
+    for k in range(layers):
+        d = (k + 0.5) * dx
+        for y, ny in ((-d, 1.0), (height + d, -1.0)):
+            pos.append(np.column_stack([xs, np.full_like(xs, y)]))
+            normal.append(np.tile([0.0, ny], (len(xs), 1)))
+            depth.append(np.full(len(xs), d))
+    pos = np.concatenate(pos)
+    n = len(pos)
+    return Particles(pos=pos, vel=np.zeros((n, 2)), rho=np.full(n, rho0), mass=np.full(n, rho0 * dx * dx),
+                     kind=np.full(n, BOUNDARY), normal=np.concatenate(normal), depth=np.concatenate(depth),
+                     body=np.zeros(n, dtype=bool))
+
+
+def channel_layout(case: Case, spare: float = 0.25, body: bool = True) -> CylinderScene:
+    """All particles of the channel case, the fluid moving with the inflow profile (impulsive start) or at
+    rest (start=ramp); ``body`` False, or ``channel.cylinder`` false, leaves the cylinder out."""
+    ch = case.config["channel"]
+    body = body and bool(ch["cylinder"])
+    dx, u, rho0 = case.dx, case.velocity, case.rho0
+    height = case.width
+    b = case.buffer_width
+    xs = (np.arange(case.nx) + 0.5) * dx
+    ys = (np.arange(case.ny) + 0.5) * dx
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    lattice = np.column_stack([gx.ravel(), gy.ravel()])
+    cx, cy = case.center
+    clearance = float(case.numerics.get("surface_clearance", 0.0)) * dx
+    outside = np.hypot(lattice[:, 0] - cx, lattice[:, 1] - cy) >= (case.radius + clearance if body else -1.0)
+    hole_area = (len(lattice) - np.count_nonzero(outside)) * dx * dx
+    lattice = lattice[outside]
+    kind = np.full(len(lattice), FLUID, dtype=np.int8)
+    kind[lattice[:, 0] < b] = INFLOW
+    kind[lattice[:, 0] >= case.length - b] = OUTFLOW
+    profile = PROFILES[ch["profile"]]
+    s = lattice[:, 1] / height
+    factor = 6.0 * s * (1.0 - s) if profile == PROFILES["parabolic"] else np.ones(len(lattice))
+    u0 = 0.0 if case.config.get("start", "impulsive") == "ramp" else u
+    vel = np.column_stack([u0 * factor, np.zeros(len(lattice))])
+    flow = Particles(pos=lattice, vel=vel, rho=np.full(len(lattice), rho0),
+                     mass=np.full(len(lattice), case.particle_mass), kind=kind)
+    walls = wall_rows(case.length, height, dx, case.buffer_layers, rho0)
+    bpos, bnormal, bdepth, bmass = cylinder_rings(case.center, case.radius, dx, case.body_layers, rho0)
+    if not body:
+        bpos, bnormal, bdepth, bmass = np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), np.zeros(0)
+    nb_ = len(bpos)
+    cylinder = Particles(pos=bpos, vel=np.zeros((nb_, 2)), rho=np.full(nb_, rho0), mass=bmass,
+                         kind=np.full(nb_, BOUNDARY), normal=bnormal, depth=bdepth, body=np.ones(nb_, dtype=bool))
+    particles = Particles.concat(flow, walls, cylinder, spare=spare)
+    inner = max(case.radius - case.body_layers * dx, 0.0)
+    exact = math.pi * (case.radius**2 - inner**2)
+    thickness = case.buffer_layers * dx
+    return CylinderScene(
+        particles=particles,
+        box=Box(lo=(0.0, -thickness), length=(case.length, height + 2 * thickness), periodic=(False, False)),
+        x_in=b, x_out=case.length - b, x_end=case.length, buffer_width=b,
+        center=case.center, radius=case.radius,
+        body_area_error=float((bmass.sum() / rho0 - exact) / exact) if nb_ else 0.0,
+        hole_area_error=float(hole_area / (math.pi * case.radius**2) - 1.0) if body else 0.0,
+        body_surface_radius=case.radius, n_body=nb_, has_body=body, profile_code=profile,
+        fluid_y0=0.0, fluid_height=height, bin_supports=2.0,
+    )
+
+
+class ChannelScene(StreamScene):
+    """The channel as a run sees it: the particles of :func:`channel_layout`, and after every step the same
+    boundary updates as the stream's, carrying the inflow profile (sphstudy.scene.StreamScene)."""
+
+    @staticmethod
+    def build_layout(case: Case, body: bool) -> CylinderScene:
+        return channel_layout(case, body=body)
