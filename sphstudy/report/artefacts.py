@@ -8,6 +8,7 @@ from pathlib import Path
 from ..studies import FIDELITIES
 from . import figures, tables
 from .analysis import COMMON_WINDOW
+from .channel import channel
 from .context import ARTEFACTS, FIGURE_STUDY, ReportContext
 
 
@@ -40,7 +41,7 @@ BUILDERS = {"table1": tables.table1, "table1_convergence": table1_convergence, "
             "table3": tables.table3, "fig1": figures.fig1, "fig11": figures.fig11, "fig12": figures.fig12,
             "pareto": pareto, "stability": stability,
             **{k: partial(figures.cd_history_figure, name=k) for k in FIGURE_STUDY},
-            "boundary": boundary, "ablation": ablation}
+            "boundary": boundary, "ablation": ablation, "channel": channel}
 
 
 def build(artefact: str, fidelity: str, root: Path, out: Path | None = None, studies=None, *,

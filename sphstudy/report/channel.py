@@ -1,0 +1,103 @@
+"""The channel artefact: the benchmark of Schaefer & Turek (1996) against D/dx, its table and its figure."""
+from __future__ import annotations
+
+import math
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from ..runfile import in_window
+from .analysis import run_series
+from .context import ReportContext
+
+#: the quantities of each benchmark case: the steady one (Re 20) and the periodic one (Re 100)
+QUANTITIES = {20.0: ("cd", "cl", "dp"), 100.0: ("cd_max", "cl_max", "strouhal")}
+
+
+def channel_reference():
+    """The reference intervals of Schaefer & Turek (1996), sphstudy/data/channel_reference.csv."""
+    import pandas as pd
+
+    with resources.files("sphstudy.data").joinpath("channel_reference.csv").open() as fh:
+        return pd.read_csv(fh)
+
+
+def window_values(ds, run_id) -> dict:
+    """Over a run's steady window (the last window when the steady rule did not hold): the means of Cd, Cl
+    and the front-back pressure difference ``dp_probes``, and the largest Cd and Cl (the periodic case's
+    amplitudes are read as maxima, as the benchmark reports them)."""
+    r = ds.sel(run=run_id)
+    t, cd = run_series(ds, run_id, "cd")
+    _, cl = run_series(ds, run_id, "cl")
+    dp = run_series(ds, run_id, "dp_probes")[1] if "dp_probes" in ds else np.full(len(t), np.nan)
+    sel = in_window(t, float(r["window_start"].values), float(r["window_end"].values), str(r["window_kind"].values))
+    if not sel.any():
+        return dict.fromkeys(("cd_mean", "cl", "dp", "cd_max", "cl_max"), math.nan)
+    return {"cd_mean": float(np.mean(cd[sel])), "cl": float(np.mean(cl[sel])), "dp": float(np.nanmean(dp[sel])),
+            "cd_max": float(np.max(cd[sel])), "cl_max": float(np.max(cl[sel]))}
+
+
+def channel_frame(ds, df):
+    """One row per channel run: Re, D/dx, Cd (steady answer), Cl, the pressure difference, the largest Cd and
+    Cl, St, how it ended and its cost; and per Re the change of each benchmark quantity from the next coarser
+    D/dx, in percent, and the reference interval's midpoint."""
+    import pandas as pd
+
+    ref = channel_reference()
+    rows = []
+    for _, r in df.iterrows():
+        w = window_values(ds, r.run)
+        rows.append({"re": r.re, "resolution": int(r.resolution), "cd": r.cd, "cd_uncertainty": r.cd_uncertainty,
+                     "cl": w["cl"], "dp": w["dp"], "cd_max": w["cd_max"], "cl_max": w["cl_max"],
+                     "strouhal": r.strouhal, "status": r.status, "stop_rule": r.stop_rule, "t_stop": r.t_stop,
+                     "wall_s": r.wall_s, "particle_steps": r.particle_steps})
+    out = pd.DataFrame(rows).sort_values(["re", "resolution"]).reset_index(drop=True)
+    for re_, keys in QUANTITIES.items():
+        rows_re = out.re == re_
+        for key in keys:
+            values = out.loc[rows_re, key].to_numpy(dtype=float)
+            change = np.r_[np.nan, 100.0 * np.diff(values) / values[1:]] if len(values) else values
+            out.loc[rows_re, f"{key}_change_%"] = change
+            band = ref[(ref.re == re_) & (ref.quantity == key)]
+            if len(band):
+                out.loc[rows_re, f"{key}_reference"] = float(0.5 * (band.low.iloc[0] + band.high.iloc[0]))
+    return out
+
+
+def channel(ctx: ReportContext) -> list[Path]:
+    """The channel study: the table, then the benchmark quantities against D/dx with the reference bands."""
+    from .figures import _plt, save_figure
+    from .tables import write_table
+
+    ds, df = ctx.study_frame(["channel"])
+    if ds is None or not len(df):
+        frame = None
+    else:
+        frame = channel_frame(ds, df)
+    note = (f"{ctx.fidelity} fidelity.  Cd, Cl on the mean inflow velocity U and D; dp = p(front) - p(back) of the "
+            "cylinder over rho U^2 (probes at -0.5 D and +0.5 D from the centre); '_change_%' is the change from the "
+            "next coarser D/dx; '_reference' the midpoint of the interval of Schaefer & Turek (1996).")
+    import pandas as pd
+
+    paths = [write_table(frame if frame is not None else pd.DataFrame(), ctx.out / "channel",
+                         "Cylinder in a channel (Schaefer & Turek 1996)", note)]
+    plt = _plt()
+    ref = channel_reference()
+    panels = [(20.0, "cd", "Cd (Re 20)"), (20.0, "cl", "Cl (Re 20)"), (20.0, "dp", "dp / (rho U^2) (Re 20)"),
+              (100.0, "strouhal", "St (Re 100)"), (100.0, "cd_max", "max Cd (Re 100)"),
+              (100.0, "cl_max", "max Cl (Re 100)")]
+    fig, axes = plt.subplots(2, 3, figsize=(10, 5.5))
+    for ax, (re_, key, title) in zip(axes.ravel(), panels, strict=True):
+        band = ref[(ref.re == re_) & (ref.quantity == key)]
+        if len(band):
+            ax.axhspan(band.low.iloc[0], band.high.iloc[0], color="tab:green", alpha=0.3, label="Schaefer & Turek")
+        if frame is not None:
+            sel = frame[(frame.re == re_) & (frame.status == "ok")]
+            ax.plot(sel.resolution, sel[key], "o-", color="k", label="sphstudy (modern)")
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("D / dx")
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7)
+    paths.append(save_figure(plt, fig, ctx.out / "channel.png"))
+    return paths
