@@ -26,6 +26,10 @@ Columns:
   cached    the same in a second subprocess that finds the cache from the first
 Compile and cached times do not depend on N or the thread count (one compiled step serves every
 kernel); they are measured once per kernel.
+
+``--scenes stream channel`` times whole run steps instead (``sphstudy.loop.Run.advance``: the solver step,
+the force recorder and the scene's boundary updates) of a cylinder case of about each size in each scene,
+D/dx 20, so the two scenes' costs per particle-step compare at the same N.
 """
 from __future__ import annotations
 
@@ -204,6 +208,43 @@ def startup_times(kernel: str) -> dict:
 
 # ----------------------------------------------------------------------------- main
 
+def scene_case(scene: str, n_target: int, scheme: str, kernel: str):
+    """A cylinder case of about ``n_target`` particles in ``scene`` at D/dx 20: the stream's square side, or
+    the channel's length at the benchmark's height 4.1 D, chosen for that count."""
+    from .config import derive
+    from .schemes import BUNDLES
+
+    resolution = 20
+    cfg = {"scene": scene, "kernel": kernel, "resolution": resolution, "re": 100.0}
+    if scene == "stream":
+        cfg["side"] = max(round((n_target ** 0.5) / resolution, 2), 5.0)
+    else:
+        cfg["channel"] = {"length": max(round(n_target / (4.1 * resolution**2), 2), 5.0), "height": 4.1}
+    if scheme == "modern":
+        cfg.update({k: v for k, v in BUNDLES["modern"].items() if k != "numerics"})
+        cfg["numerics"] = dict(BUNDLES["modern"]["numerics"])
+    return derive(cfg)
+
+
+def time_scene(scene: str, n_target: int, scheme: str, kernel: str, steps: int, repeat: int) -> dict:
+    """Particle-steps per second of whole run steps (the solver's step, the force recorder and the scene's
+    boundary updates, ``sphstudy.loop.Run.advance``) from a run 50 steps past its start."""
+    from .run import cylinder_run
+
+    run = cylinder_run(scene_case(scene, n_target, scheme, kernel))
+    for _ in range(50):
+        run.advance()
+    rates = []
+    for _ in range(repeat):
+        before = run.particle_steps
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            run.advance()
+        rates.append((run.particle_steps - before) / (time.perf_counter() - t0))
+    return {"scene": scene, "scheme": scheme, "kernel": kernel, "N": int(run.backend.n), "rate": max(rates),
+            "rate_median": statistics.median(rates), "threads": run.backend.threads()}
+
+
 def _format(rows: list[dict]) -> str:
     head = f"{'kernel':<10} {'scheme':<7} {'N':>8} {'thr':>3} {'rate [M/s]':>10} {'median':>7} {'neigh':>6} " \
            f"{'mem [B/p]':>9} {'compile [s]':>11} {'cached [s]':>10}"
@@ -235,8 +276,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", action="store_true", help="print one JSON object per row instead of a table")
     ap.add_argument("--no-startup", action="store_true", help="skip the compile / cached start-up subprocesses")
     ap.add_argument("--no-memory", action="store_true", help="skip the memory subprocesses")
+    ap.add_argument("--scenes", nargs="+", choices=("stream", "channel"), default=None,
+                    help="time whole run steps of these scenes (solver step, force, boundary updates) at about "
+                         "each --sizes count instead of the solver step in the periodic box")
     ap.add_argument("--_child", choices=("start", "mem"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.scenes:
+        print(f"{'scene':<8} {'scheme':<7} {'kernel':<9} {'N':>8} {'thr':>3} {'rate [M/s]':>10} {'median':>7}")
+        for size in args.sizes:
+            for scheme in args.schemes:
+                for scene in args.scenes:
+                    r = time_scene(scene, size, scheme, args.kernels[0], args.steps, args.repeat)
+                    print(json.dumps(r) if args.json else
+                          f"{r['scene']:<8} {r['scheme']:<7} {r['kernel']:<9} {r['N']:>8d} {r['threads']:>3d} "
+                          f"{r['rate'] / 1e6:>10.2f} {r['rate_median'] / 1e6:>7.2f}", flush=True)
+        return 0
 
     if args._child == "start":
         print(json.dumps(_child_start(args.kernels[0])))
