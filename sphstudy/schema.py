@@ -15,7 +15,7 @@ FORCE_SAMPLING = ("interval_mean", "instant")
 
 @dataclass
 class Numerics:
-    """Numerical choices the paper leaves open (DESIGN.md), each a parameter."""
+    """Numerical choices the paper leaves open (docs/numerics.md), each a parameter."""
 
     # modified Verlet: an Euler step every this many steps (Monaghan 1994).  40 is common, but the
     # leapfrog parasitic mode grows under the viscous term: at D/dx = 10, Re = 20 fluid pairs merged in

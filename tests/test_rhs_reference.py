@@ -1,7 +1,7 @@
 """The compiled right-hand side (Solver.compute_rhs) against the plain NumPy reference.
 
 ``sphstudy.solver.reference`` is written independently from the paper's printed formulas
-(Eqs. (1)-(9) with the corrections of DESIGN.md) as an all-pairs loop with minimum-image
+(Eqs. (1)-(9) with the corrections of docs/numerics.md) as an all-pairs loop with minimum-image
 distances.  Both must agree to round-off on a jittered, moving particle set with a straight
 resting wall, a moving wall, a rotating disk of boundary particles with radial normals, inflow,
 outflow and dead particles, for all 48 kernel x viscosity x EOS combinations.

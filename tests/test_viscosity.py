@@ -1,6 +1,6 @@
 """Each viscosity formula, paper Eqs. (6)-(9), approximates (mu / rho) lap v on a lattice.
 
-This is the check that exposed the sign misprint of Eqs. (8) and (9) (DESIGN.md): as printed they
+This is the check that exposed the sign misprint of Eqs. (8) and (9) (docs/numerics.md): as printed they
 are anti-diffusive (about -1 times nu lap u for a shear field); with v_ba = v_b - v_a they match.
 Quintic spline, h = 1.1 dx, 40 x 40 periodic lattice, k = 2 pi; the discrete sums are within
 about 1.6% of the continuum value (0.4% for Eqs. (6), (7)), so 3% is a clear pass/fail line.

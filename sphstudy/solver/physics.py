@@ -32,7 +32,7 @@ def viscous_pair(visc_code, dim, m_b, vol_b, rho_a, rho_b, mu, mu_over_rho_a, vx
     morris (0): paper Eq. (6), Morris et al. 1997.
     shao_lo (1): paper Eq. (7), Shao and Lo 2003.
     takeda (2): paper Eq. (8), Takeda et al. 1994, with v_ba = -v_ab in place of v_ab: as
-        printed the term is anti-diffusive (DESIGN.md; checked in tests/test_viscosity.py).
+        printed the term is anti-diffusive (docs/numerics.md; checked in tests/test_viscosity.py).
         Equals nu [lap v + 1/3 grad(div v)] for a smooth field.
     incompressible (3): paper Eq. (9) with v_ba in place of v_ab, which reduces to
         nu sum V_b v_ba lap W, lap W = d2W/dr2 + (n - 1) F.

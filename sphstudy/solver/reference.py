@@ -3,7 +3,7 @@
 Written for clarity, not speed: every pair (a, b) of live particles is visited (O(N^2)), the
 distance uses the minimum image along periodic axes, and every term is taken directly from the
 printed formulas of Gholami Korzani et al. (2017), Sections 2.1-2.3, with the corrections
-recorded in DESIGN.md ("Numerical details the paper leaves open"):
+recorded in docs/numerics.md ("Misprints of the paper"):
 
 * the 2D quintic spline normalisation is 7/(478 pi h^2), not the printed 7/(47 pi h^2);
 * the 3D Wendland C2 normalisation is 21/(16 pi h^3), not the printed 7/(8 pi h^3);
@@ -46,7 +46,7 @@ from ..registry import BOUNDARY, DEAD, FLUID, INFLOW, OUTFLOW
 def alpha_d(name: str, h: float, dim: int) -> float:
     """Normalisation alpha_d of the paper's kernels, Eqs. (10)-(13), in 2 or 3 dimensions.
 
-    Printed values, except the two misprints found by integrating each kernel (DESIGN.md):
+    Printed values, except the two misprints found by integrating each kernel (docs/numerics.md):
     2D quintic spline 7/(478 pi h^2) (printed 7/(47 pi h^2)) and 3D Wendland C2
     21/(16 pi h^3) (printed 7/(8 pi h^3)).
     """
@@ -133,7 +133,7 @@ def eos_pressure(name: str, rho: np.ndarray, rho0: float, cs: float, p0: float) 
 
     ideal_gas: P = Cs^2 rho, paper Eq. (3) (Morris et al. 1997);
     linear: P = Cs^2 (rho - rho0), paper Eq. (4);
-    background: P = P0 + Cs^2 (rho - rho0), paper Eq. (5), P0 = beta Cs^2 rho0 (DESIGN.md).
+    background: P = P0 + Cs^2 (rho - rho0), paper Eq. (5), P0 = beta Cs^2 rho0 (docs/numerics.md).
     """
     rho = np.asarray(rho, dtype=float)
     if name == "ideal_gas":
