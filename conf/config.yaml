@@ -43,6 +43,8 @@ hydra:
   callbacks:
     preflight:                     # validates every job before anything is written (sphstudy/preflight.py)
       _target_: sphstudy.preflight.Preflight
+    progress:                      # a sweep's jobs done / total with an ETA (sphstudy/progress.py)
+      _target_: sphstudy.progress.SweepProgress
   job:
     name: sphstudy
     chdir: false

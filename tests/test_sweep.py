@@ -79,11 +79,23 @@ def test_typing_it_again_computes_nothing(basic):
     assert {f: f.stat().st_mtime_ns for f in (out / "runs").glob("*/*")} == mtimes
 
 
+def progress_lines(log: str) -> list[str]:
+    return [line for line in log.splitlines() if line.startswith("sphstudy: sweep ")]
+
+
+def test_a_sweep_reports_its_progress_job_by_job(basic):
+    """One line per finished job: k/N done, with an ETA until the last."""
+    lines = progress_lines(basic[1])
+    assert [line.split()[2] for line in lines] == ["1/4", "2/4", "3/4", "4/4"]
+    assert all("ETA" in line for line in lines[:-1]) and "ETA" not in lines[-1]
+
+
 def test_dask_launcher_gives_the_same_cd(basic, tmp_path):
     out, _ = basic
     dask_out = tmp_path / "results"
-    sphstudy_cli(*SWEEP, f"output={dask_out}", "hydra/launcher=dask", "hydra.launcher.n_workers=2",
+    log = sphstudy_cli(*SWEEP, f"output={dask_out}", "hydra/launcher=dask", "hydra.launcher.n_workers=2",
                        "hydra.launcher.threads_per_worker=1", cwd=tmp_path)
+    assert [line.split()[2] for line in progress_lines(log)] == ["1/4", "2/4", "3/4", "4/4"]
     ref, got = cd_by_hash(out), cd_by_hash(dask_out)
     assert sorted(got) == sorted(ref)
     for key in ref:

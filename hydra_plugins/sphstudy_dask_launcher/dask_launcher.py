@@ -109,6 +109,14 @@ class DaskLauncher(Launcher):
                     execute_job, idx, list(overrides), self.hydra_context, self.config, self.task_function,
                     singleton_state, self.threads_per_worker, key=f"hydra-job-{idx}-{os.getpid()}",
                     pure=False, retries=self.retries))
+            from distributed import as_completed
+
+            from sphstudy.progress import SweepCounter
+
+            counter = SweepCounter(len(futures))
+            labels = {f.key: " ".join(filter_overrides(o)) for f, o in zip(futures, job_overrides, strict=True)}
+            for done in as_completed(futures):
+                counter.finished(labels.get(done.key, ""))
             results = client.gather(futures)
         finally:
             client.close()
