@@ -42,7 +42,7 @@ class Backend(Protocol):
 
     def fluid_diagnostics(self, rho0: float, center, radius: float, clump_r2: float) -> dict: ...
 
-    def snapshot_fields(self) -> dict: ...  # pos, vel, rho of the fluid and buffer particles
+    def snapshot_fields(self) -> dict: ...  # pos, vel, rho, kind of the fluid and buffer particles
 
     def probe_values(self, points: np.ndarray) -> np.ndarray: ...  # (gauge pressure, u, v) at each point
 
@@ -139,7 +139,8 @@ class NumbaBackend:
     def snapshot_fields(self) -> dict:
         p, n = self.particles, self.particles.n
         keep = (p.kind[:n] == FLUID) | (p.kind[:n] == INFLOW) | (p.kind[:n] == OUTFLOW)
-        return {"pos": p.pos[:n][keep].copy(), "vel": p.vel[:n][keep].copy(), "rho": p.rho[:n][keep].copy()}
+        return {"pos": p.pos[:n][keep].copy(), "vel": p.vel[:n][keep].copy(), "rho": p.rho[:n][keep].copy(),
+                "kind": p.kind[:n][keep].copy()}
 
     def probe_values(self, points: np.ndarray) -> np.ndarray:
         """Gauge pressure and velocity at the points (sphstudy.solver.probes.shepard_probe)."""
