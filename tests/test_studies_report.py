@@ -40,9 +40,7 @@ def ci_root(tmp_path_factory):
     return tmp_path_factory.mktemp("ci_runs")
 
 
-@pytest.mark.parametrize("artefact", ["table1", "table2", "table3", "fig1", "fig4", "fig5", "fig6", "fig7", "fig8",
-                                      "fig9", "fig10", "fig11", "fig12", "pareto", "stability", "boundary",
-                                      "table1_convergence", "ablation"])
+@pytest.mark.parametrize("artefact", report.ARTEFACTS)
 def test_artefact_builds_at_ci_fidelity(artefact, ci_root, tmp_path):
     """Each table has a row per CSV row in its Markdown, some finished run, and a finite Cd on every
     finished row; each figure is a readable image with something drawn on it.  The ci runs have no
@@ -172,7 +170,7 @@ def test_convergence_frame_compares_each_rung_with_the_coarser_one():
     assert list(takeda.index) == [20, 30, 45]
     assert math.isnan(takeda.loc[20, "change_from_coarser_%"])
     assert takeda.loc[45, "change_from_coarser_%"] == pytest.approx(100 * (1.76 - 1.80) / 1.80)
-    assert takeda.loc[30, "ended"] == "density at t* 21.0"
+    assert takeda.loc[30, "ended"] == "unstable at t* 21.0 (density)"
     assert takeda.loc[30, "cd_window_vs_paper_%"] == pytest.approx(100 * (1.80 - 1.73) / 1.73)
     row = extrapolated.set_index("viscosity").loc["takeda"]
     assert row.ladder == "20 30 45" and 1.6 < row.cd_extrapolated < 1.76  # 1.90, 1.80, 1.76 converge from above

@@ -42,10 +42,15 @@ def failure_class(status, reason):
 
 
 def how_it_ended(r) -> str:
-    """How a summary row's run ended: its failure class and time, 't_end', or the time it was steady."""
+    """How a summary row's run ended, for a reader: 'steady at t* 22.6 (mean rule)', 't_end reached, not steady',
+    or 'unstable at t* 10.2 (clumping)'.  A run that reached t_end before the steady rule held is never called
+    steady, whatever Cd it shows."""
     if r.status != "ok":
-        return f"{failure_class(r.status, r.reason)} at t* {r.t_fail:.1f}"
-    return "t_end" if str(r.stop_rule).startswith("t_end") else f"steady at t* {r.t_stop:.1f}"
+        return f"unstable at t* {r.t_fail:.1f} ({failure_class(r.status, r.reason)})"
+    rule = str(r.stop_rule)
+    if rule.startswith("t_end"):
+        return "t_end reached, not steady"
+    return f"steady at t* {r.t_stop:.1f} ({rule.split(':')[0]} rule)"
 
 
 def scheme_label_of(row) -> str:
@@ -162,6 +167,7 @@ def table1_frame(df):
                      "cd_before_fail": float(r.cd_before_fail.iloc[0]) if len(r) else math.nan,
                      "cd_viscous_before_fail": float(r.cd_viscous_before_fail.iloc[0]) if len(r) else math.nan,
                      "status": r.status.iloc[0] if len(r) else "missing",
+                     "ended": how_it_ended(r.iloc[0]) if len(r) else "missing",
                      "t_stop": float(r.t_stop.iloc[0]) if len(r) else math.nan,
                      "wall_s": float(r.wall_s.iloc[0]) if len(r) else math.nan})
     return pd.DataFrame(rows)
@@ -186,8 +192,8 @@ def table2_frame(df):
                      "cd": r.cd, "cd_uncertainty": r.cd_uncertainty, "cd_paper": p_cd,
                      "diff_vs_paper_%": relative_difference(r.cd, p_cd),
                      "diff_vs_1.41_%": relative_difference(r.cd, TARGET_CD_RE60) if r.re == 60 else math.nan,
-                     "cd_before_fail": r.cd_before_fail, "status": r.status, "t_stop": r.t_stop,
-                     "wall_s": r.wall_s})
+                     "cd_before_fail": r.cd_before_fail, "status": r.status, "ended": how_it_ended(r),
+                     "t_stop": r.t_stop, "wall_s": r.wall_s})
     return pd.DataFrame(rows)
 
 
@@ -359,7 +365,7 @@ def boundary_frame(ds, df):
                      "cd_paper": float(paper.cd_total.iloc[0]),
                      "max_density_error_after_t2": err_after,
                      "fluid_count_change_%": 100.0 * (count[-1] - count[0]) / count[0],
-                     "status": r.status, "t_stop": r.t_stop, "wall_s": r.wall_s})
+                     "status": r.status, "ended": how_it_ended(r), "t_stop": r.t_stop, "wall_s": r.wall_s})
     return pd.DataFrame(rows)
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..runfile import in_window
-from .analysis import run_series
+from .analysis import how_it_ended, run_series
 from .context import ReportContext
 
 #: the quantities of each benchmark case: the steady one (Re 20) and the periodic one (Re 100)
@@ -50,7 +50,7 @@ def channel_frame(ds, df):
         w = window_values(ds, r.run)
         rows.append({"re": r.re, "resolution": int(r.resolution), "cd": r.cd, "cd_uncertainty": r.cd_uncertainty,
                      "cl": w["cl"], "dp": w["dp"], "cd_max": w["cd_max"], "cl_max": w["cl_max"],
-                     "strouhal": r.strouhal, "status": r.status, "stop_rule": r.stop_rule, "t_stop": r.t_stop,
+                     "strouhal": r.strouhal, "status": r.status, "ended": how_it_ended(r), "t_stop": r.t_stop,
                      "wall_s": r.wall_s, "particle_steps": r.particle_steps})
     out = pd.DataFrame(rows).sort_values(["re", "resolution"]).reset_index(drop=True)
     for re_, keys in QUANTITIES.items():

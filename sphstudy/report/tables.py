@@ -20,23 +20,40 @@ from .analysis import (
 from .context import ARTEFACT_STUDIES, ReportContext
 from .paper import fidelity_note
 
+#: Markdown headers of the columns whose generic form (``human_header``) would not say what they are
+HEADERS = {"cd_uncertainty": "Cd spread of window means", "strouhal": "St", "t_stop": "t* at stop",
+           "t_fail": "t* at failure", "wall_s": "wall s", "particle_steps": "particle-steps",
+           "resolution": "D/dx", "re": "Re", "ended": "how it ended", "dp": "dp / (rho U^2)"}
+
+
+def human_header(column: str) -> str:
+    """The Markdown header of a column: ``cd_viscous_diff_%`` -> 'Cd viscous diff %', ``cl_max`` -> 'Cl max'."""
+    if column in HEADERS:
+        return HEADERS[column]
+    words = column.replace("_%", " %").split("_")
+    names = {"cd": "Cd", "cl": "Cl", "cdv": "Cd viscous", "st": "St"}
+    return " ".join(names.get(w, w) for w in words)
+
 
 def write_table(df, out: Path, title: str, note: str = "") -> Path:
-    """``out``.csv (every column, full precision) and ``out``.md (title, note, one row per CSV row, floats
-    to 4 significant digits); returns the Markdown path."""
+    """``out``.csv (every column under its machine name, full precision) and ``out``.md (title, note, human
+    headers, one row per CSV row, numbers to 3 significant digits); returns the Markdown path."""
     out.parent.mkdir(parents=True, exist_ok=True)
     df.to_csv(out.with_suffix(".csv"), index=False)
     lines = [f"# {title}", ""]
     if note:
         lines += [note, ""]
     cols = list(df.columns)
-    lines.append("| " + " | ".join(cols) + " |")
+    lines.append("| " + " | ".join(human_header(c) for c in cols) + " |")
     lines.append("|" + "---|" * len(cols))
     for _, row in df.iterrows():
         cells = []
         for c in cols:
             v = row[c]
-            cells.append(f"{v:.4g}" if isinstance(v, float) and math.isfinite(v) else ("" if v is None else str(v)))
+            if isinstance(v, float):
+                cells.append(f"{v:.3g}" if math.isfinite(v) else "")
+            else:
+                cells.append("" if v is None else str(v))
         lines.append("| " + " | ".join(cells) + " |")
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
     return out.with_suffix(".md")
