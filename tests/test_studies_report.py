@@ -282,3 +282,36 @@ def test_plot_cd_writes_a_png(tmp_path):
     path = tmp_path / "cd.png"
     plot_cd(path, series, "a title", window=(2.0, 4.0), cd=2.0)
     assert imread(path).ndim == 3 and not list(tmp_path.glob(".*tmp*"))
+
+
+def test_the_stability_map_draws_one_marker_per_run(ci_root, monkeypatch):
+    """At every fidelity the map places each of the study's runs on its panel (ci included)."""
+    from matplotlib.axes import Axes
+
+    from sphstudy.report.context import ReportContext
+    from sphstudy.report.figures import stability_map
+
+    report.build("stability", "ci", ci_root)
+    drawn = []
+    scatter = Axes.scatter
+    monkeypatch.setattr(Axes, "scatter", lambda self, *a, **k: drawn.append(a) or scatter(self, *a, **k))
+    ctx = ReportContext(ci_root, "ci", ci_root / "report" / "map", run_missing=False)
+    stability_map(ctx)
+    _, df = ctx.study_frame(["stability"])
+    assert len(df) >= 2 and len(drawn) == len(df)
+
+
+def test_publish_writes_results_with_both_schemes_and_small_figures(ci_root, tmp_path):
+    """``--publish``: docs/results.md stamped with commit, machine, threads and date, Tables 1-3 with the paper
+    and both schemes side by side, and every figure it links under 300 kB."""
+    from sphstudy.report.publish import MAX_PNG_BYTES, publish
+
+    out = publish(ci_root, "ci", tmp_path / "docs", run_missing=True)
+    text = out.read_text()
+    assert "commit" in text and "cores" in text and "Numba thread" in text and " UTC" in text
+    assert "### Table 1" in text and "Cd paper scheme" in text and "Cd modern" in text
+    links = re.findall(r"\]\((figures/[^)]+)\)", text)
+    assert links and {"paper", "modern"} <= {link.split("/")[1].split("-")[0] for link in links}
+    for link in links:
+        size = (out.parent / link).stat().st_size
+        assert 0 < size <= MAX_PNG_BYTES, (link, size)

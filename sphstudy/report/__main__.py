@@ -25,6 +25,9 @@ def main(argv=None) -> int:
     ap.add_argument("--reference", default=None, metavar="CSV",
                     help="pareto: the reference Cd of each geometry (columns re, domain, side, shift, cd[, source]); "
                          "default: the Richardson limit of each geometry's finest ladder")
+    ap.add_argument("--publish", default=None, metavar="DOCS",
+                    help="with 'all': both schemes' artefacts as DOCS/results.md and DOCS/figures/ (stamped with the "
+                         "commit, machine, threads and date)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="override a parameter in every case, e.g. --set numerics.force_sampling=instant")
     args = ap.parse_args(argv)
@@ -49,6 +52,15 @@ def main(argv=None) -> int:
         if name not in known:
             print(f"sphstudy.report: --studies {name!r} is not known; allowed: {', '.join(known)}", file=sys.stderr)
             return 2
+    if args.publish is not None:
+        if args.artefact != "all" or args.set:
+            print("sphstudy.report: --publish builds 'all' under both schemes; give 'all' and no --set",
+                  file=sys.stderr)
+            return 2
+        from .publish import publish
+
+        print(f"sphstudy.report: {publish(Path(args.root), args.fidelity, Path(args.publish), not args.no_run)}")
+        return 0
     try:
         build(args.artefact, args.fidelity, Path(args.root), args.out, studies=studies, run_missing=not args.no_run,
               overrides=overrides, reference_file=args.reference)

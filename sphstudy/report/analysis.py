@@ -340,8 +340,8 @@ def stability_frame(ds, df):
         t, cd = run_series(ds, r.run)
         end = t[-1]
         before = cd[t > end - 2.0]
-        rows.append({"kernel": r.kernel, "viscosity": r.viscosity, "eos": r.eos, "alpha": r.alpha, "beta": r.beta,
-                     "lam": r.lam, "resolution": r.resolution, "re": r.re, "status": r.status,
+        rows.append({"run": r.run, "kernel": r.kernel, "viscosity": r.viscosity, "eos": r.eos, "alpha": r.alpha,
+                     "beta": r.beta, "lam": r.lam, "resolution": r.resolution, "re": r.re, "status": r.status,
                      "failure": failure_class(r.status, r.reason), "t_fail": r.t_fail, "t_stop": r.t_stop,
                      "cd": r.cd, "cd_before_end": float(np.nanmean(before)) if len(before) else math.nan,
                      "paper": paper_expectation(r), "reason": r.reason})

@@ -127,8 +127,22 @@ class ReportContext:
         return self._studies
 
     def cases(self, study_name: str) -> list[dict]:
-        """The cases of one study at this fidelity, with the overrides applied."""
-        return [with_overrides(c, self.overrides) for c in self.studies[study_name].cases(self.fidelity)]
+        """The cases of one study at this fidelity, with the overrides applied; a case the overrides make
+        invalid (``--set scheme=modern`` on a wall option of the paper's wall) is left out, and said so."""
+        from ..config import ConfigError, validate
+
+        out = []
+        for case in self.studies[study_name].cases(self.fidelity):
+            case = with_overrides(case, self.overrides)
+            if self.overrides:
+                try:
+                    validate(case)
+                except ConfigError as exc:
+                    print(f"sphstudy.report: study {study_name} ({self.fidelity}): a case left out under the "
+                          f"overrides: {exc}", flush=True)
+                    continue
+            out.append(case)
+        return out
 
     def collected(self):
         """The dataset of every complete run under ``root`` (None when there is none), collected once."""
@@ -180,6 +194,8 @@ class ReportContext:
             for h in hashes:
                 wanted.setdefault(h, name)
         ds = self.collected()
+        if ds is not None and not any(str(r) in wanted for r in ds["run"].values):
+            ds = None  # runs are there, but none of these studies'
         if ds is None:
             from ..config import SWEPT
 

@@ -2,6 +2,7 @@
 Table 1, the speed-accuracy chart and the stability map) and a run's own Cd(t*) plot, as PNG files."""
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,7 @@ from .analysis import (
     stability_frame,
     with_window_means,
 )
-from .context import ARTEFACT_STUDIES, FIGURE_STUDY, ReportContext
+from .context import ARTEFACT_STUDIES, FIGURE_STUDY, ReportContext, case_hash, with_overrides
 from .paper import VISCOSITIES, reference_table
 
 #: the marker of each failure class on the stability map
@@ -221,6 +222,20 @@ def pareto_chart(ctx: ReportContext, studies=None) -> list[Path]:
     return [save_figure(plt, fig, ctx.out / "pareto.png", dpi=110)]
 
 
+def panel_sweeps(study, fidelity: str) -> tuple:
+    """The sweeps a study runs at a fidelity (its quick or ci replacements where it has them), one map panel
+    each."""
+    if fidelity == "ci":
+        if study.ci_sweeps is not None:
+            return study.ci_sweeps
+        first = (study.quick_sweeps or study.sweeps)[0]
+        key = next(iter(first))
+        return ({key: list(first[key])[:2]},)
+    if fidelity == "quick" and study.quick_sweeps:
+        return study.quick_sweeps
+    return study.sweeps
+
+
 def stability_map(ctx: ReportContext) -> list[Path]:
     """A map per panel of the stability study: outcome colour, failure-class marker."""
     plt = _plt()
@@ -228,18 +243,16 @@ def stability_map(ctx: ReportContext) -> list[Path]:
     fidelity = ctx.fidelity
     ds, df = ctx.study_frame(["stability"])
     frame = stability_frame(ds, df)
-    sweeps = study.quick_sweeps if fidelity != "paper" and study.quick_sweeps else study.sweeps
+    sweeps = panel_sweeps(study, fidelity)
     fig, axes = plt.subplots(1, len(sweeps), figsize=(4.3 * len(sweeps), 4), squeeze=False)
     for ax, sweep in zip(axes[0], sweeps, strict=True):
         keys = list(sweep)
         xk, yk = keys[0], keys[1] if len(keys) > 1 else keys[0]
-        sel = np.ones(len(frame), dtype=bool)
-        for k in frame.columns:
-            if k in sweep or k not in study.base:
-                continue
-            base_v = dict(study.base, **(study.quick if fidelity != "paper" else {}))[k]
-            sel &= frame[k].astype(str).to_numpy() == str(base_v)
-        sub = frame[sel & frame[xk].astype(str).isin([str(v) for v in sweep[xk]])]
+        # the panel's runs: the cases this sweep makes at this fidelity, by their hash
+        hashes = {case_hash(with_overrides(c, ctx.overrides))
+                  for c in dataclasses.replace(study, sweeps=(sweep,), quick_sweeps=None, ci_sweeps=(sweep,)).cases(
+                      fidelity)}
+        sub = frame[frame.run.isin(hashes)] if len(frame) else frame
         xs = {str(v): i for i, v in enumerate(sweep[xk])}
         ys = {str(v): i for i, v in enumerate(sweep[yk])}
         for _, r in sub.iterrows():
@@ -257,6 +270,6 @@ def stability_map(ctx: ReportContext) -> list[Path]:
         ax.set_xlim(-0.6, len(xs) - 0.4)
         ax.set_ylim(-0.6, len(ys) - 0.4)
     handles = [plt.Line2D([], [], marker=m, ls="", color="k", label=k) for k, m in FAILURE_MARKERS.items()]
-    axes[0][-1].legend(handles=handles, fontsize=7, loc="upper right")
-    fig.suptitle(f"Stability map ({fidelity}): green stable, red unstable; marker = failure class")
+    axes[0][-1].legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    fig.suptitle(f"Stability map ({fidelity})\ngreen: stable, red: unstable; marker: failure class", fontsize=9)
     return [save_figure(plt, fig, ctx.out / "stability.png", dpi=110)]

@@ -50,6 +50,10 @@ def fidelity_note(study, fidelity: str) -> str:
     """The sentence under a table that names its study (a ``sphstudy.studies.Study``), the paper's
     section and, below paper fidelity, what the study changes from the paper's setup."""
     doc = f"Study `{study.name}` (paper Section {study.section}) at `{fidelity}` fidelity."
-    if fidelity != "paper":
+    if fidelity == "quick":
         doc += f" Changes from the paper's setup: {study.quick}."
+    elif fidelity == "ci":
+        from ..studies import CI_CASE
+
+        doc += f" Changes from the paper's setup: {dict(study.quick, **CI_CASE)} (a tiny case for the tests)."
     return doc
