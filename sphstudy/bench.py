@@ -210,7 +210,8 @@ def startup_times(kernel: str) -> dict:
 
 def scene_case(scene: str, n_target: int, scheme: str, kernel: str):
     """A cylinder case of about ``n_target`` particles in ``scene`` at D/dx 20: the stream's square side, or
-    the channel's length at the benchmark's height 4.1 D, chosen for that count."""
+    the channel's length at the benchmark's height 4.1 D, chosen for that count (the channel's wall rows,
+    0.2 D on each side, counted in)."""
     from .config import derive
     from .schemes import BUNDLES
 
@@ -219,7 +220,7 @@ def scene_case(scene: str, n_target: int, scheme: str, kernel: str):
     if scene == "stream":
         cfg["side"] = max(round((n_target ** 0.5) / resolution, 2), 5.0)
     else:
-        cfg["channel"] = {"length": max(round(n_target / (4.1 * resolution**2), 2), 5.0), "height": 4.1}
+        cfg["channel"] = {"length": max(round(n_target / (4.5 * resolution**2), 2), 5.0), "height": 4.1}
     if scheme == "modern":
         cfg.update({k: v for k, v in BUNDLES["modern"].items() if k != "numerics"})
         cfg["numerics"] = dict(BUNDLES["modern"]["numerics"])
