@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..study import START_UP
 from .analysis import (
     COMMON_WINDOW,
     convergence_frame,
@@ -90,19 +91,27 @@ def cd_history_figure(ctx: ReportContext, name: str) -> list[Path]:
                   ("shape and shift", df[(df.domain == "rectangle") | (df.re != 60)])]
     fig, axes = plt.subplots(1, len(groups), figsize=(6.5 * len(groups), 4.2), squeeze=False)
     for ax, (title, g) in zip(axes[0], groups, strict=True):
+        after_start = []
         for _, r in g.iterrows():
             t, cd = run_series(ds, r.run)
             label = _label_for(study, r)
             if r.status != "ok":
                 label += f" (unstable at t* {r.t_fail:.1f})"
             # the raw force is noisy at the particle scale; the running mean over 1 t* shows the trend
-            (line,) = ax.plot(t, running_mean(t, cd, 1.0), lw=1.4, label=label)
+            smooth = running_mean(t, cd, 1.0)
+            (line,) = ax.plot(t, smooth, lw=1.4, label=label)
             ax.plot(t, cd, lw=0.5, alpha=0.25, color=line.get_color())
-        ax.set_xlabel("t* = t U / D  (bold: running mean over 1 t*; faint: raw)")
+            after_start.append(smooth[(t > START_UP) & np.isfinite(smooth)])
+        ax.set_xlabel(f"t* = t U / D  (bold: running mean over 1 t*; faint: raw; the start-up before t* {START_UP:g} "
+                      "clipped)", fontsize=8)
         ax.set_ylabel("Cd")
-        ax.set_ylim(0, 4)
-        ax.set_title(f"{study.title} {title} ({ctx.fidelity})")
-        ax.legend(fontsize=8)
+        values = np.concatenate(after_start) if after_start else np.array([])
+        if values.size:
+            lo, hi = np.percentile(values, [1, 99])
+            pad = 0.15 * max(hi - lo, 0.05 * abs(hi))
+            ax.set_ylim(lo - pad, hi + pad)
+        ax.set_title(f"{study.title} {title} ({ctx.fidelity})", fontsize=9)
+        ax.legend(fontsize=7)
     return [save_figure(plt, fig, ctx.out / f"{name}.png", dpi=110)]
 
 
@@ -207,13 +216,14 @@ def pareto_chart(ctx: ReportContext, studies=None) -> list[Path]:
         return []
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 5))
-    for study, g in frame.groupby("study"):
-        ax.scatter(g.core_s, g.error, s=18, label=study)
-    f = frame[frame.pareto]
-    ax.plot(f.core_s, f.error, "k-", lw=1, label="Pareto front")
-    for _, r in f.iterrows():
-        ax.annotate(f"{r.kernel},{r.viscosity},a={r.alpha:g},{r.domain[0]}{r.side:g},D/dx={int(r.resolution)},"
-                    f"Re={r.re:g},{r.scheme}", (r.core_s, r.error), fontsize=6)
+    markers = {"paper": "o", "modern": "s"}
+    for (study, scheme), g in frame.groupby(["study", "scheme"]):
+        ax.scatter(g.core_s, g.error, s=18, marker=markers.get(scheme, "^"), label=f"{study} ({scheme} scheme)")
+    f = frame[frame.pareto].reset_index(drop=True)
+    ax.plot(f.core_s, f.error, "k-", lw=1, label="Pareto front (numbered as in pareto.md)")
+    # numbers, not the method text, at the points: the front's methods are listed in pareto.md
+    for k, r in f.iterrows():
+        ax.annotate(str(k + 1), (r.core_s, r.error), textcoords="offset points", xytext=(3, 3), fontsize=7)
     ax.set_xscale("log")
     ax.set_xlabel("cost (core-seconds)")
     ax.set_ylabel("|Cd - reference|")

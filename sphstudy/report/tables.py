@@ -111,6 +111,9 @@ def pareto(ctx: ReportContext, studies=None) -> list[Path]:
         return [write_table(frame, ctx.out / "pareto", title,
                             "No run has a reference of its geometry (a --reference table, or a ladder of three or "
                             "more resolutions of one method).")]
+    front = frame.pareto.to_numpy(dtype=bool)
+    frame["front_no"] = [float("nan")] * len(frame)
+    frame.loc[front, "front_no"] = range(1, int(front.sum()) + 1)  # the numbers at the chart's front points
     return [write_table(frame, ctx.out / "pareto", title,
                         "Reference: the Cd of the run's own geometry (Re, domain, side, shift): a --reference table, "
                         "else the Richardson limit of that geometry's finest ladder of three or more resolutions; runs "
