@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import importlib.util
 import itertools
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -76,20 +77,34 @@ class Study:
         return out
 
 
+#: folders of a user's own study files, separated by os.pathsep, loaded after the package's
+STUDY_PATH_ENV = "SPHSTUDY_STUDY_PATH"
+
+
 def studies_dir() -> Path:
     return Path(__file__).resolve().parents[1] / "studies"
 
 
+def study_dirs() -> list[Path]:
+    """The package's ``studies/`` and the folders named by SPHSTUDY_STUDY_PATH, in that order."""
+    extra = [Path(p) for p in os.environ.get(STUDY_PATH_ENV, "").split(os.pathsep) if p]
+    return [studies_dir(), *extra]
+
+
 def load_studies() -> dict[str, Study]:
-    """Every ``STUDY`` defined in ``studies/*.py``, by name."""
-    found = {}
-    for path in sorted(studies_dir().glob("*.py")):
-        if path.name.startswith("_"):
-            continue
-        spec = importlib.util.spec_from_file_location(f"sphstudy_studies_{path.stem}", path)
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-        study = getattr(module, "STUDY", None)
-        if isinstance(study, Study):
-            found[study.name] = study
+    """Every ``STUDY`` defined in ``*.py`` of the study folders (``study_dirs``), by name; a user's study
+    may not take the name of another."""
+    found, where = {}, {}
+    for folder in study_dirs():
+        for path in sorted(Path(folder).glob("*.py")):
+            if path.name.startswith("_"):
+                continue
+            spec = importlib.util.spec_from_file_location(f"sphstudy_studies_{path.stem}", path)
+            module = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(module)
+            study = getattr(module, "STUDY", None)
+            if isinstance(study, Study):
+                if study.name in found:
+                    raise ValueError(f"study name {study.name!r} of {path} is taken by {where[study.name]}")
+                found[study.name], where[study.name] = study, path
     return found
