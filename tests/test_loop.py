@@ -44,6 +44,9 @@ class ToyBackend:
     def snapshot_fields(self):
         return {"pos": np.zeros((1, 2)), "vel": np.zeros((1, 2)), "rho": np.ones(1)}
 
+    def probe_values(self, points):
+        return np.zeros((len(points), 3))
+
     def ensure_room(self, extra): pass
 
     def compact(self): pass
