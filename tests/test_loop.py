@@ -148,4 +148,7 @@ def test_the_modern_scheme_reproduces_its_stored_history():
                               "open_boundary": "characteristic", "density": "delta", "integrator": "kdk",
                               "start": "ramp", "numerics": {"c_visc": 0.125, "delta_form": "antuono"}}))
     for key in stored.files:
-        np.testing.assert_allclose(result.series[key], stored[key], rtol=1e-10, atol=1e-12, err_msg=key)
+        # the lift of this symmetric start is round-off around zero (1e-11), which the vector code's order of
+        # summation changes from one build to the next; it is held to 1e-9 absolute, the rest to 1e-10 relative
+        np.testing.assert_allclose(result.series[key], stored[key], rtol=1e-10,
+                                   atol=1e-9 if key.startswith("cl") else 1e-12, err_msg=key)

@@ -305,7 +305,10 @@ def test_paper_scheme_reproduces_its_stored_history():
     stored = np.load(ROOT / "tests" / "data" / "paper_history.npz")
     result = run_case(derive({"re": 60.0, "resolution": 12, "t_end": 1.5}))
     for key in stored.files:
-        np.testing.assert_allclose(result.series[key], stored[key], rtol=1e-10, atol=1e-12, err_msg=key)
+        # the lift of this symmetric start is round-off around zero (1e-11), which the vector code's order of
+        # summation changes from one build to the next; it is held to 1e-9 absolute, the rest to 1e-10 relative
+        np.testing.assert_allclose(result.series[key], stored[key], rtol=1e-10,
+                                   atol=1e-9 if key.startswith("cl") else 1e-12, err_msg=key)
 
 
 def test_renormalised_delta_sph_leaves_a_smooth_density_field_alone():
