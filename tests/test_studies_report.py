@@ -315,3 +315,11 @@ def test_publish_writes_results_with_both_schemes_and_small_figures(ci_root, tmp
     for link in links:
         size = (out.parent / link).stat().st_size
         assert 0 < size <= MAX_PNG_BYTES, (link, size)
+
+
+def test_table3_does_not_compare_across_a_missing_rung():
+    """Rungs 8 and 16 of the ladder 8, 12, 16 are not neighbours: with 12 missing or failed, no D/dx is
+    chosen from them."""
+    frame = pd.DataFrame({"re": [60.0] * 2, "resolution": [8, 16], "cd": [1.598, 1.613], "status": ["ok"] * 2})
+    assert math.isnan(report.table3_frame(frame, ladders={60.0: [8, 12, 16]}).resolution.iloc[0])
+    assert report.table3_frame(frame, ladders={60.0: [8, 16]}).resolution.iloc[0] == 8

@@ -197,9 +197,11 @@ def table2_frame(df):
     return pd.DataFrame(rows)
 
 
-def table3_frame(df, tol=0.02):
+def table3_frame(df, tol=0.02, ladders: dict | None = None):
     """Paper Table 3, computed: for each Re the smallest D/dx on the ladder whose steady Cd differs
-    from the next finer one by less than ``tol`` (relative)."""
+    from the next finer one by less than ``tol`` (relative).  ``ladders`` {Re: the study's D/dx values}: two
+    rungs are compared only when they are neighbours on it (a failed or missing rung between them breaks the
+    ladder there); without it, neighbours among the finished rungs."""
     import pandas as pd
 
     paper = paper_table("table3").set_index("re")
@@ -210,7 +212,11 @@ def table3_frame(df, tol=0.02):
         g = group.sort_values("resolution")
         res, cds = g.resolution.to_numpy(), g.cd.to_numpy()
         chosen = math.nan
+        full = sorted(float(v) for v in (ladders or {}).get(re, res))
         for k in range(len(res) - 1):
+            if float(res[k]) in full and float(res[k + 1]) in full and (
+                    full.index(float(res[k + 1])) != full.index(float(res[k])) + 1):
+                continue  # not neighbours on the study's ladder
             if abs(cds[k] - cds[k + 1]) < tol * abs(cds[k + 1]):
                 chosen = res[k]
                 break

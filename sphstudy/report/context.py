@@ -144,6 +144,13 @@ class ReportContext:
             out.append(case)
         return out
 
+    def ladders(self, study_name: str) -> dict:
+        """{Re: the sorted D/dx values} of a study's cases at this fidelity (the ladders Table 3 climbs)."""
+        out = {}
+        for case in self.cases(study_name):
+            out.setdefault(float(case["re"]), set()).add(int(case["resolution"]))
+        return {re: sorted(v) for re, v in out.items()}
+
     def collected(self):
         """The dataset of every complete run under ``root`` (None when there is none), collected once."""
         from .. import study as study_file

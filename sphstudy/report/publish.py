@@ -51,9 +51,10 @@ def _markdown(header: list[str], rows: list[list]) -> list[str]:
     return lines + [""]
 
 
-def side_by_side(frames: dict) -> list[str]:
+def side_by_side(frames: dict, ladders: dict | None = None) -> list[str]:
     """Tables 1-3 with the paper's value, the paper scheme's and the modern scheme's, row by row; a cell says
-    how its run ended, and 'not run' where the run is missing."""
+    how its run ended, and 'not run' where the run is missing (``ladders``: {scheme: Table 3's ladders})."""
+    ladders = ladders or {}
     lines = ["## Tables 1-3: the paper, its scheme, the modern scheme", ""]
     t1 = {s: table1_frame(df[df.study == "viscosity"]).set_index("viscosity") for s, df in frames.items()
           if "viscosity" in df.study.values}
@@ -69,7 +70,10 @@ def side_by_side(frames: dict) -> list[str]:
         lines += _markdown(["viscosity", "Cd paper", "Cd paper scheme", "how it ended", "Cd modern",
                             "how it ended"], rows)
     t2 = {s: table2_frame(df[df.study == "domain"]) for s, df in frames.items() if "domain" in df.study.values}
-    if t2:
+    if not t2:
+        lines += ["### Table 2: domain shape and size", "", "No run of the domain study has finished at this fidelity.",
+                  ""]
+    else:
         lines += ["### Table 2: domain shape and size", ""]
         keys = ["re", "domain", "side", "shift"]
         base = next(iter(t2.values()))
@@ -83,8 +87,8 @@ def side_by_side(frames: dict) -> list[str]:
             rows.append(row)
         lines += _markdown(["Re", "domain", "side / D", "shift / D", "Cd paper", "Cd paper scheme", "how it ended",
                             "Cd modern", "how it ended"], rows)
-    t3 = {s: table3_frame(df[df.study == "reynolds"]).set_index("re") for s, df in frames.items()
-          if "reynolds" in df.study.values}
+    t3 = {s: table3_frame(df[df.study == "reynolds"], ladders=ladders.get(s)).set_index("re")
+          for s, df in frames.items() if "reynolds" in df.study.values}
     if t3:
         lines += ["### Table 3: the D/dx at which Cd changes by less than 2 % to the next rung", ""]
         rows = []
@@ -130,11 +134,12 @@ def publish(root: Path, fidelity: str, docs: Path, run_missing: bool = False) ->
     docs = Path(docs)
     figures = docs / "figures"
     work = Path(tempfile.mkdtemp(prefix="sphstudy-publish-"))
-    frames, images, runs, threads = {}, [], 0, set()
+    frames, ladders, images, runs, threads = {}, {}, [], 0, set()
     for scheme, overrides in SCHEMES.items():
         ctx = ReportContext(Path(root), fidelity, work / scheme, run_missing=run_missing, overrides=overrides)
         _, df = ctx.study_frame(["viscosity", "domain", "reynolds"])
         frames[scheme] = df
+        ladders[scheme] = ctx.ladders("reynolds")
         for name in FIGURES:
             if name == "channel" and scheme != "modern":
                 continue
@@ -159,7 +164,7 @@ def publish(root: Path, fidelity: str, docs: Path, run_missing: bool = False) ->
              f"on {machine()}, runs with {', '.join(str(t) for t in sorted(threads)) or '?'} Numba thread(s) each, "
              f"{datetime.now(UTC).strftime('%Y-%m-%d %H:%M UTC')}, in {time.perf_counter() - t0:.0f} s.  "
              "A cell without a number is a run that is missing or ended unstable; 'how it ended' says which.", ""]
-    lines += side_by_side(frames)
+    lines += side_by_side(frames, ladders)
     lines += ["## Figures", ""]
     for scheme, name, path in images:
         lines += [f"### {name}, {scheme} scheme", "", f"![{name} ({scheme})](figures/{path.name})", ""]

@@ -80,7 +80,8 @@ def table2(ctx: ReportContext) -> list[Path]:
 def table3(ctx: ReportContext, tol=0.02) -> list[Path]:
     """Paper Table 3 (Section 4.2.7): the resolution at which Cd stops changing, for each Re."""
     _, df = ctx.study_frame(["reynolds"])
-    return [write_table(table3_frame(df, tol), ctx.out / "table3", f"Table 3 ({ctx.fidelity} fidelity)",
+    frame = table3_frame(df, tol, ctx.ladders("reynolds"))
+    return [write_table(frame, ctx.out / "table3", f"Table 3 ({ctx.fidelity} fidelity)",
                         _note(ctx, "reynolds")
                         + f" Smallest D/dx whose Cd is within {100 * tol:g}% of the next finer one;"
                         " NaN: not converged on this ladder.")]
