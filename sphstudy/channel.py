@@ -17,8 +17,8 @@ import math
 import numpy as np
 
 from .config import Case
-from .registry import BOUNDARY, FLUID, INFLOW, OUTFLOW
-from .scene import CylinderScene, StreamScene, cylinder_rings
+from .registry import BOUNDARY
+from .scene import CylinderScene, StreamScene, cylinder_rings, fluid_lattice
 from .solver.boundaries import PROFILES
 from .solver.core import Box, Particles
 
@@ -48,18 +48,7 @@ def channel_layout(case: Case, spare: float = 0.25, body: bool = True) -> Cylind
     dx, u, rho0 = case.dx, case.velocity, case.rho0
     height = case.width
     b = case.buffer_width
-    xs = (np.arange(case.nx) + 0.5) * dx
-    ys = (np.arange(case.ny) + 0.5) * dx
-    gx, gy = np.meshgrid(xs, ys, indexing="ij")
-    lattice = np.column_stack([gx.ravel(), gy.ravel()])
-    cx, cy = case.center
-    clearance = float(case.numerics.get("surface_clearance", 0.0)) * dx
-    outside = np.hypot(lattice[:, 0] - cx, lattice[:, 1] - cy) >= (case.radius + clearance if body else -1.0)
-    hole_area = (len(lattice) - np.count_nonzero(outside)) * dx * dx
-    lattice = lattice[outside]
-    kind = np.full(len(lattice), FLUID, dtype=np.int8)
-    kind[lattice[:, 0] < b] = INFLOW
-    kind[lattice[:, 0] >= case.length - b] = OUTFLOW
+    lattice, kind, hole_area = fluid_lattice(case, body)
     profile = PROFILES[ch["profile"]]
     s = lattice[:, 1] / height
     factor = 6.0 * s * (1.0 - s) if profile == PROFILES["parabolic"] else np.ones(len(lattice))

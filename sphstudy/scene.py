@@ -69,11 +69,11 @@ def cylinder_rings(center, radius, dx, layers, rho0):
     return np.array(pos), np.array(normal), np.array(depth), np.array(mass)
 
 
-def cylinder_scene(case: Case, spare: float = 0.25, body: bool = True) -> CylinderScene:
-    """All particles of the cylinder case, with fluid moving at U everywhere (impulsive start) or at rest
-    (start=ramp).  ``body=False`` leaves the cylinder out: the same stream through an empty box (the
-    open-boundary tests)."""
-    dx, u, rho0 = case.dx, case.velocity, case.rho0
+def fluid_lattice(case: Case, body: bool):
+    """The fluid's points: the centres of the nx x ny cells of spacing dx, less those closer to the cylinder's
+    centre than R (plus ``numerics.surface_clearance`` dx) when there is a body; their kinds by the buffer
+    thresholds (INFLOW before x = b, OUTFLOW from L - b); and the area removed for the body."""
+    dx = case.dx
     xs = (np.arange(case.nx) + 0.5) * dx
     ys = (np.arange(case.ny) + 0.5) * dx
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
@@ -87,6 +87,16 @@ def cylinder_scene(case: Case, spare: float = 0.25, body: bool = True) -> Cylind
     kind = np.full(len(lattice), FLUID, dtype=np.int8)
     kind[lattice[:, 0] < b] = INFLOW
     kind[lattice[:, 0] >= case.length - b] = OUTFLOW
+    return lattice, kind, hole_area
+
+
+def cylinder_scene(case: Case, spare: float = 0.25, body: bool = True) -> CylinderScene:
+    """All particles of the cylinder case, with fluid moving at U everywhere (impulsive start) or at rest
+    (start=ramp).  ``body=False`` leaves the cylinder out: the same stream through an empty box (the
+    open-boundary tests)."""
+    dx, u, rho0 = case.dx, case.velocity, case.rho0
+    lattice, kind, hole_area = fluid_lattice(case, body)
+    b = case.buffer_width
     nf = len(lattice)
     # start=ramp: the fluid starts at rest and the run brings it to U (StreamScene.set_inflow)
     u0 = 0.0 if case.config.get("start", "impulsive") == "ramp" else u
