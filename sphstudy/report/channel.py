@@ -25,8 +25,11 @@ def channel_reference():
 
 def window_values(ds, run_id) -> dict:
     """Over a run's steady window (the last window when the steady rule did not hold): the means of Cd, Cl
-    and the front-back pressure difference ``dp_probes``, and the largest Cd and Cl (the periodic case's
-    amplitudes are read as maxima, as the benchmark reports them)."""
+    and the front-back pressure difference ``dp_probes``, and the largest Cd and Cl of their running means over
+    0.5 t* (the periodic case's amplitudes are read as maxima, as the benchmark reports them; the raw force's
+    particle noise would set the maximum otherwise)."""
+    from ..steady import running_mean
+
     r = ds.sel(run=run_id)
     t, cd = run_series(ds, run_id, "cd")
     _, cl = run_series(ds, run_id, "cl")
@@ -35,7 +38,8 @@ def window_values(ds, run_id) -> dict:
     if not sel.any():
         return dict.fromkeys(("cd_mean", "cl", "dp", "cd_max", "cl_max"), math.nan)
     return {"cd_mean": float(np.mean(cd[sel])), "cl": float(np.mean(cl[sel])), "dp": float(np.nanmean(dp[sel])),
-            "cd_max": float(np.max(cd[sel])), "cl_max": float(np.max(cl[sel]))}
+            "cd_max": float(np.max(running_mean(t, cd, 0.5)[sel])),
+            "cl_max": float(np.max(running_mean(t, cl, 0.5)[sel]))}
 
 
 def channel_frame(ds, df):
