@@ -131,6 +131,7 @@ def publish(root: Path, fidelity: str, docs: Path, run_missing: bool = False) ->
     from .artefacts import BUILDERS
 
     t0 = time.perf_counter()
+    prov = provenance()  # before anything is written: the stamp is of the code, not of the new figures
     docs = Path(docs)
     figures = docs / "figures"
     work = Path(tempfile.mkdtemp(prefix="sphstudy-publish-"))
@@ -156,7 +157,6 @@ def publish(root: Path, fidelity: str, docs: Path, run_missing: bool = False) ->
             runs = max(runs, int(every.sizes["run"]))
             threads |= {int(t) for t in every["threads"].values if math.isfinite(t)}
     shutil.rmtree(work, ignore_errors=True)
-    prov = provenance()
     dirty = " (with local changes)" if prov["git_dirty"] == "true" else ""
     lines = ["# Results", "",
              f"Built by `python -m sphstudy.report all --fidelity {fidelity} --publish {docs}` from the {runs} run "
