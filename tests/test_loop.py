@@ -152,3 +152,11 @@ def test_the_modern_scheme_reproduces_its_stored_history():
         # summation changes from one build to the next; it is held to 1e-9 absolute, the rest to 1e-10 relative
         np.testing.assert_allclose(result.series[key], stored[key], rtol=1e-10,
                                    atol=1e-9 if key.startswith("cl") else 1e-12, err_msg=key)
+
+
+def test_the_config_allows_exactly_the_registered_backends():
+    """The validation's list of backends (read before any compute, without importing the engines) and the
+    backend registry name the same engines."""
+    from sphstudy.config import BACKENDS as ALLOWED
+
+    assert set(ALLOWED) == set(BACKENDS)
