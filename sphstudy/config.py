@@ -29,8 +29,11 @@ from .solver.kernels import SUPPORT
 from .solver.shifting import SHIFTS
 
 DOMAINS = ("square", "rectangle")
-BACKENDS = ("numba",)
+BACKENDS = ("numba", "cuda")
+#: scheme options backend=cuda does not have: numerics key -> refused values (sphstudy.solver.cuda_backend)
+CUDA_REFUSES = {"shifting": ("fickian",)}
 OUTFLOW_DENSITY = ("frozen", "rho0")
+PRECISIONS = ("float64", "float32")
 
 
 class ConfigError(ValueError):
@@ -258,6 +261,12 @@ def validate(cfg) -> dict:
         raise ConfigError("domain", merged["domain"], f"one of {', '.join(DOMAINS)}")
     if merged["backend"] not in BACKENDS:
         raise ConfigError("backend", merged["backend"], f"one of {', '.join(BACKENDS)}")
+    if merged["backend"] == "cuda":
+        for key, refused in CUDA_REFUSES.items():
+            if merged["numerics"].get(key) in refused:
+                raise ConfigError(f"numerics.{key}", merged["numerics"][key],
+                                  "is not available with backend=cuda (the device step has no particle shift); "
+                                  "use none, or backend=numba")
     alpha = _number(merged, "alpha")
     if alpha <= 0:
         raise ConfigError("alpha", alpha, "h/dx must be > 0")
@@ -297,6 +306,12 @@ def validate(cfg) -> dict:
         raise ConfigError("numerics.shifting", numerics["shifting"], f"one of {', '.join(SHIFTS)}")
     if numerics["force_sampling"] not in FORCE_SAMPLING:
         raise ConfigError("numerics.force_sampling", numerics["force_sampling"], f"one of {', '.join(FORCE_SAMPLING)}")
+    if numerics["precision"] not in PRECISIONS:
+        raise ConfigError("numerics.precision", numerics["precision"], f"one of {', '.join(PRECISIONS)}")
+    if numerics["precision"] != "float64" and merged["backend"] != "cuda":
+        raise ConfigError("numerics.precision", numerics["precision"],
+                          f"backend={merged['backend']} computes in float64 only; float32 storage is a backend=cuda "
+                          "option")
     if numerics["outflow_density"] not in OUTFLOW_DENSITY:
         raise ConfigError("numerics.outflow_density", numerics["outflow_density"],
                           f"one of {', '.join(OUTFLOW_DENSITY)}")

@@ -100,6 +100,17 @@ def cd_figure(folder: Path, case, result) -> None:
         print(f"sphstudy: warning: no figure for {folder}: {exc}")
 
 
+def _check_backend(name: str) -> None:
+    """A backend that cannot run on this machine (backend=cuda without a GPU) fails before anything is written."""
+    from .config import ConfigError
+    from .solver.backend import check_available
+
+    try:
+        check_available(name)
+    except RuntimeError as exc:
+        raise ConfigError("backend", name, str(exc)) from None
+
+
 def execute(cfg, label: str | None = None) -> dict:
     """Run one job or skip it: the task function of every launcher.
 
@@ -112,6 +123,7 @@ def execute(cfg, label: str | None = None) -> dict:
 
     physics, app = split(cfg)
     case = derive(physics)  # raises ConfigError before anything is written
+    _check_backend(case.config["backend"])
     output = Path(app.get("output", "results"))
     digest = store.config_hash(case.config)
     folder = store.run_dir(output, digest)

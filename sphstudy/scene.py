@@ -22,7 +22,7 @@ import numpy as np
 
 from .config import Case
 from .registry import BOUNDARY, EOS, FLUID, INFLOW, OUTFLOW
-from .solver.boundaries import characteristic_state, impose_profile, impose_velocity, ramp_velocity, update_buffers
+from .solver.boundaries import ramp_velocity
 from .solver.core import Box, Particles
 
 
@@ -181,15 +181,9 @@ class StreamScene:
         u_in, du = ramp_velocity(t, self.ramp_time, c.velocity)
         backend.set_body_accel(du, 0.0)
         if t <= self.ramp_time:
-            arrays = backend.arrays()
-            pos, vel, kind = arrays[0], arrays[1], arrays[6]
             sc = self.layout
-            for which in (INFLOW,) if self.characteristic else (INFLOW, OUTFLOW):
-                if sc.profile_code == 0:
-                    impose_velocity(vel, kind, backend.n, which, u_in)
-                else:
-                    impose_profile(vel, pos, kind, backend.n, which, u_in, sc.profile_code, sc.fluid_y0,
-                                   sc.fluid_height)
+            kinds = (INFLOW,) if self.characteristic else (INFLOW, OUTFLOW)
+            backend.impose_inflow(kinds, u_in, sc.profile_code, sc.fluid_y0, sc.fluid_height)
         return u_in
 
     def update(self, backend) -> None:
@@ -197,20 +191,17 @@ class StreamScene:
         c, sc = self.case, self.layout
         backend.ensure_room(c.ny + 1)  # at most one new inflow column per step
         u_in = self.set_inflow(backend, backend.time)
-        arrays = backend.arrays()
-        n_new, m_in, m_out, removed = update_buffers(
-            *arrays, backend.n, sc.x_in, sc.x_out, sc.x_end, sc.buffer_width, u_in, c.rho0, self.outflow_rho,
-            sc.profile_code, sc.fluid_y0, sc.fluid_height)
-        backend.set_n(n_new)
+        m_in, m_out, removed = backend.update_buffers(
+            sc.x_in, sc.x_out, sc.x_end, sc.buffer_width, u_in, c.rho0, self.outflow_rho, sc.profile_code,
+            sc.fluid_y0, sc.fluid_height)
         if m_in > 0.0:
             # particles that just entered the fluid have no right-hand side yet (buffer rows get none):
             # kick-drift-kick must not start their first step from a zero acceleration
             backend.invalidate_rhs()
         if self.characteristic:
-            pos, vel, rho, kind = arrays[0], arrays[1], arrays[2], arrays[6]
-            characteristic_state(pos, vel, rho, kind, backend.n, sc.x_in, sc.x_out, c.dx,
-                                 sc.fluid_y0, sc.fluid_height, u_in, self.eos_code, c.rho0, c.cs, c.p0,
-                                 self.outlet_rate * backend.dt, self.boundary_state, sc.profile_code)
+            backend.characteristic_state(sc.x_in, sc.x_out, c.dx, sc.fluid_y0, sc.fluid_height, u_in, self.eos_code,
+                                         c.rho0, c.cs, c.p0, self.outlet_rate * backend.dt, self.boundary_state,
+                                         sc.profile_code)
         self.mass_in += m_in
         self.mass_out += m_out
         if removed and backend.dead_count() > 0.05 * backend.n:

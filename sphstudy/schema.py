@@ -77,6 +77,9 @@ class Numerics:
     # open_boundary=characteristic: the outlet's incoming characteristic relaxes toward P0 at the rate
     # K = sigma Cs (1 - M^2) / L (Poinsot & Lele 1992; Rudy & Strikwerda 1980 recommend sigma ~ 0.27)
     outlet_sigma: float = 0.25
+    # storage of the particle arrays on backend=cuda: "float32" halves the memory traffic of the step (the
+    # arithmetic stays float64 in registers); the numba backend is float64 only
+    precision: str = "float64"
     checkpoint_every_s: float = 60.0  # wall seconds between two checkpoints
     snapshot_times: list = field(default_factory=list)  # t* at which to keep a field snapshot
     final_snapshot: bool = True  # keep the fields at the end of the run (paper Fig. 12)

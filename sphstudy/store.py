@@ -46,7 +46,8 @@ IMPLICIT_DEFAULTS = {("numerics", "body_density"): "continuity", ("numerics", "o
                      (None, "integrator"): "paper", (None, "start"): "impulsive", ("numerics", "delta_coef"): 0.1,
                      ("numerics", "delta_form"): "molteni",
                      ("numerics", "ramp_time"): 1.0, ("numerics", "outlet_sigma"): 0.25,
-                     ("steady", "lift_growth"): 1.1, (None, "scene"): "stream", (None, "probes"): []}
+                     ("steady", "lift_growth"): 1.1, ("numerics", "precision"): "float64",
+                     (None, "scene"): "stream", (None, "probes"): []}
 
 #: the parameters of one scene that another scene does not read: left out of the hash of the other's runs
 SCENE_ONLY = {"stream": ("domain", "side", "shift"), "channel": ("channel",)}

@@ -18,7 +18,7 @@ BAD = [
     ("kernel=foo", "kernel"), ("viscosity=bar", "viscosity"), ("eos=ideal", "eos"),
     ("alpha=0", "alpha"), ("alpha=-1", "alpha"), ("resolution=3", "resolution"), ("re=0", "re"), ("re=-5", "re"),
     ("beta=-0.1", "beta"), ("lam=0.5", "lam"), ("side=1.5", "side"), ("shift=3.5", "shift"), ("t_end=0", "t_end"),
-    ("re=abc", "re"), ("resolution=6.5", "resolution"), ("domain=circle", "domain"), ("backend=cuda", "backend"),
+    ("re=abc", "re"), ("resolution=6.5", "resolution"), ("domain=circle", "domain"), ("backend=opencl", "backend"),
     ("nonsense=1", "nonsense"), ("numerics.euler_period=0", "numerics.euler_period"),
     ("numerics.c_cfl=0", "numerics.c_cfl"), ("numerics.c_visc=2", "numerics.c_visc"),
     ("numerics.beta_max=0.5", "numerics.beta_max"), ("numerics.sample_every=-1", "numerics.sample_every"),

@@ -57,9 +57,11 @@ class ToyBackend:
 
     def invalidate_rhs(self): pass
 
-    def arrays(self): return ()
+    def impose_inflow(self, kinds, u, profile_code, y0, height): pass
 
-    def set_n(self, n): self.n = n
+    def update_buffers(self, *args): return 0.0, 0.0, 0
+
+    def characteristic_state(self, *args): pass
 
     def state(self): return {"clock": np.array([self.time, self.steps, self.dt])}
 

@@ -14,7 +14,8 @@ import numba
 import numpy as np
 
 from ..registry import DEAD, FLUID, INFLOW, OUTFLOW
-from .core import Box, Particles, Solver, SolverSettings
+from .boundaries import characteristic_state, impose_profile, impose_velocity, update_buffers
+from .core import Box, Particles, Solver, SolverSettings, solver_settings
 from .probes import shepard_probe
 
 
@@ -56,30 +57,22 @@ class Backend(Protocol):
 
     def invalidate_rhs(self) -> None: ...  # new particles: the stored right-hand side is not theirs
 
-    def arrays(self): ...  # the per-particle arrays a scene's boundary update changes in place
+    # the open-boundary operations a scene's update asks for (sphstudy.solver.boundaries gives their rules)
+    def impose_inflow(self, kinds, u: float, profile_code: int, y0: float, height: float) -> None: ...
 
-    def set_n(self, n: int) -> None: ...  # rows in use after a boundary update
+    def update_buffers(self, x_in: float, x_out: float, x_end: float, buffer_width: float, u_in: float,
+                       rho_in: float, rho_out: float, profile_code: int, y0: float,
+                       height: float) -> tuple[float, float, int]: ...  # (mass in, mass out, removed)
+
+    def characteristic_state(self, x_in: float, x_out: float, strip: float, y_lo: float, width: float, u_in: float,
+                             eos_code: int, rho0: float, cs: float, p0: float, relax_dt: float, state: np.ndarray,
+                             profile_code: int) -> None: ...
 
     def state(self) -> dict: ...
 
     def restore(self, state: dict) -> None: ...
 
     def threads(self) -> int: ...
-
-
-def solver_settings(case) -> SolverSettings:
-    """The solver's settings of a derived case (``sphstudy.config.Case``): physics from the case, numerics
-    from its ``numerics`` section, the scheme pieces from their slots."""
-    num = case.numerics
-    return SolverSettings(
-        kernel=case.kernel, viscosity=case.viscosity, eos=case.eos, h=case.h, cs=case.cs, nu=case.nu,
-        rho0=case.rho0, p0=case.p0, beta_max=num["beta_max"], euler_period=int(num["euler_period"]),
-        c_cfl=num["c_cfl"], c_visc=num["c_visc"], c_force=num["c_force"],
-        density_filter=num["density_filter"], density_filter_period=int(num["density_filter_period"]),
-        body_density=num["body_density"], shifting=num["shifting"], shift_coef=float(num["shift_coef"]),
-        wall=case.config["wall"], density=case.config["density"], delta_coef=float(num["delta_coef"]),
-        delta_form=num["delta_form"], integrator=case.config["integrator"],
-    )
 
 
 class NumbaBackend:
@@ -170,14 +163,31 @@ class NumbaBackend:
     def invalidate_rhs(self) -> None:
         self.solver.rhs_current = False
 
-    def arrays(self):
-        """(pos, vel, rho, vel_prev, rho_prev, mass, kind, normal, depth, body): the rows a scene's buffers
-        move between roles."""
-        p, s = self.particles, self.solver
-        return p.pos, p.vel, p.rho, s.vel_prev, s.rho_prev, p.mass, p.kind, p.normal, p.depth, p.body
+    def impose_inflow(self, kinds, u: float, profile_code: int, y0: float, height: float) -> None:
+        """The velocity (u f(y), 0) on every row of the given kinds (sphstudy.solver.boundaries.impose_profile)."""
+        p = self.particles
+        for which in kinds:
+            if profile_code == 0:
+                impose_velocity(p.vel, p.kind, p.n, which, u)
+            else:
+                impose_profile(p.vel, p.pos, p.kind, p.n, which, u, profile_code, y0, height)
 
-    def set_n(self, n: int) -> None:
-        self.particles.n = int(n)
+    def update_buffers(self, x_in, x_out, x_end, buffer_width, u_in, rho_in, rho_out, profile_code, y0, height):
+        """The buffers' role changes and new inflow rows (sphstudy.solver.boundaries.update_buffers); returns
+        (mass that entered the fluid, mass that left it, rows removed)."""
+        p, s = self.particles, self.solver
+        n_new, m_in, m_out, removed = update_buffers(
+            p.pos, p.vel, p.rho, s.vel_prev, s.rho_prev, p.mass, p.kind, p.normal, p.depth, p.body, p.n, x_in, x_out,
+            x_end, buffer_width, u_in, rho_in, rho_out, profile_code, y0, height)
+        p.n = int(n_new)
+        return m_in, m_out, removed
+
+    def characteristic_state(self, x_in, x_out, strip, y_lo, width, u_in, eos_code, rho0, cs, p0, relax_dt, state,
+                             profile_code) -> None:
+        """The non-reflecting buffers' state (sphstudy.solver.boundaries.characteristic_state), ``state`` in place."""
+        p = self.particles
+        characteristic_state(p.pos, p.vel, p.rho, p.kind, p.n, x_in, x_out, strip, y_lo, width, u_in, eos_code, rho0,
+                             cs, p0, relax_dt, state, profile_code)
 
     def state(self) -> dict:
         p, s = self.particles, self.solver
@@ -211,8 +221,30 @@ class NumbaBackend:
         return numba.get_num_threads()
 
 
+class _CudaEngine:
+    """``backend=cuda`` (sphstudy.solver.cuda_backend.CudaBackend), imported when a run asks for it: numba-cuda's
+    import is not free, and a CPU run has no use for it."""
+
+    @staticmethod
+    def load():
+        from .cuda_backend import CudaBackend
+
+        return CudaBackend
+
+    def for_case(self, case, box: Box, particles: Particles):
+        return self.load().for_case(case, box, particles)
+
+
 #: the engines a run can use (``backend=<name>``), each with ``for_case(case, box, particles)``
-BACKENDS = {"numba": NumbaBackend}
+BACKENDS = {"numba": NumbaBackend, "cuda": _CudaEngine()}
+
+
+def check_available(name: str) -> None:
+    """Raise RuntimeError, naming the backend and what it needs, where ``backend=name`` cannot run here."""
+    if name == "cuda":
+        from .cuda_backend import require_device
+
+        require_device()
 
 
 def create_backend(case, box: Box, particles: Particles) -> Backend:

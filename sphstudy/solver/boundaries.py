@@ -142,6 +142,34 @@ def characteristic_state(pos, vel, rho, kind, n, x_in, x_out, strip, y_lo, width
                 sums[bin_, 3] += vel[i, 0]
             sums[bin_, 4] += vel[i, 1]
             sums[bin_, 5] += p
+    characteristic_update(sums, state, u_in, eos_code, rho0, cs, p0, relax_dt, profile_code)
+    for i in range(n):
+        k_ = kind[i]
+        if k_ != 2 and k_ != 3:
+            continue
+        bin_ = int((pos[i, 1] - y_lo) / width * nbins)
+        bin_ = min(max(bin_, 0), nbins - 1)
+        if k_ == 2:
+            vel[i, 0] = u_in * inflow_factor(profile_code, pos[i, 1], y_lo, width)
+            vel[i, 1] = 0.0
+            rho[i] = inverse_pressure(eos_code, state[bin_, 3], rho0, cs, p0)
+        else:
+            if deviation:
+                vel[i, 0] = u_in * inflow_factor(profile_code, pos[i, 1], y_lo, width) + state[bin_, 0]
+            else:
+                vel[i, 0] = state[bin_, 0]
+            vel[i, 1] = state[bin_, 1]
+            rho[i] = inverse_pressure(eos_code, state[bin_, 2], rho0, cs, p0)
+
+
+@nb.njit(cache=True)
+def characteristic_update(sums, state, u_in, eos_code, rho0, cs, p0, relax_dt, profile_code):
+    """The bins' state of ``open_boundary=characteristic`` from the strips' sums (the middle pass of
+    ``characteristic_state``, whose docstring gives the rules; each backend sums the strips its own way):
+    ``sums`` columns are the inlet count and pressure sum, the outlet count and sums of u (or its departure
+    from the profile), v and p."""
+    deviation = profile_code != 0
+    nbins = state.shape[0]
     p_ref = pressure(eos_code, rho0, rho0, cs, p0)
     first = state[0, 5] == 0.0
     for k in range(nbins):
@@ -167,23 +195,6 @@ def characteristic_state(pos, vel, rho, kind, n, x_in, x_out, strip, y_lo, width
             state[k, 2] = p_ref
             state[k, 4] = u_in
     state[:, 5] = 1.0
-    for i in range(n):
-        k_ = kind[i]
-        if k_ != 2 and k_ != 3:
-            continue
-        bin_ = int((pos[i, 1] - y_lo) / width * nbins)
-        bin_ = min(max(bin_, 0), nbins - 1)
-        if k_ == 2:
-            vel[i, 0] = u_in * inflow_factor(profile_code, pos[i, 1], y_lo, width)
-            vel[i, 1] = 0.0
-            rho[i] = inverse_pressure(eos_code, state[bin_, 3], rho0, cs, p0)
-        else:
-            if deviation:
-                vel[i, 0] = u_in * inflow_factor(profile_code, pos[i, 1], y_lo, width) + state[bin_, 0]
-            else:
-                vel[i, 0] = state[bin_, 0]
-            vel[i, 1] = state[bin_, 1]
-            rho[i] = inverse_pressure(eos_code, state[bin_, 2], rho0, cs, p0)
 
 
 @nb.njit(cache=True)

@@ -28,11 +28,17 @@ def neighbour_cell(c, ox, oy, ncell, box_len, periodic):
     """The cell at offset (ox, oy) from cell c of the grid, folded across periodic edges: (cell index,
     x and y shifts added to a neighbour's coordinates, usable).  The walk over a particle's
     neighbourhood that the filter, the shift and the body-force sums share."""
-    nx, ny = ncell[0], ncell[1]
+    return grid_neighbour(c, ox, oy, ncell[0], ncell[1], box_len[0], box_len[1], periodic[0], periodic[1])
+
+
+@nb.njit(cache=True)
+def grid_neighbour(c, ox, oy, nx, ny, lx, ly, per_x, per_y):
+    """``neighbour_cell`` with the grid as scalars: nx x ny cells over lengths lx, ly, periodic per axis (the
+    form the CUDA kernels call)."""
     cy = c // nx
     cx = c - cy * nx
-    jy, sy, ok_y = periodic_cell(cy + oy, ny, box_len[1], periodic[1])
-    jx, sx, ok_x = periodic_cell(cx + ox, nx, box_len[0], periodic[0])
+    jy, sy, ok_y = periodic_cell(cy + oy, ny, ly, per_y)
+    jx, sx, ok_x = periodic_cell(cx + ox, nx, lx, per_x)
     return jy * nx + jx, sx, sy, ok_x and ok_y
 
 

@@ -401,3 +401,18 @@ class Solver:
         """(Fx_p, Fy_p, Fx_v, Fy_v, Fx_uniform, Fy_uniform) of the last right-hand side, in one pass."""
         return body_force_sums(self.p.body, self.p.kind, self.p.mass, self.acc_p, self.acc_v, self.acc_uniform,
                                self.p.n)
+
+
+def solver_settings(case) -> SolverSettings:
+    """The solver's settings of a derived case (``sphstudy.config.Case``): physics from the case, numerics
+    from its ``numerics`` section, the scheme pieces from their slots."""
+    num = case.numerics
+    return SolverSettings(
+        kernel=case.kernel, viscosity=case.viscosity, eos=case.eos, h=case.h, cs=case.cs, nu=case.nu,
+        rho0=case.rho0, p0=case.p0, beta_max=num["beta_max"], euler_period=int(num["euler_period"]),
+        c_cfl=num["c_cfl"], c_visc=num["c_visc"], c_force=num["c_force"],
+        density_filter=num["density_filter"], density_filter_period=int(num["density_filter_period"]),
+        body_density=num["body_density"], shifting=num["shifting"], shift_coef=float(num["shift_coef"]),
+        wall=case.config["wall"], density=case.config["density"], delta_coef=float(num["delta_coef"]),
+        delta_form=num["delta_form"], integrator=case.config["integrator"],
+    )

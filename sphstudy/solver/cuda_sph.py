@@ -1,0 +1,364 @@
+"""The CUDA backend's neighbour sums (numba-cuda kernels, one thread per cell-ordered particle).
+
+Each kernel is the device form of a CPU function and calls the same scalar physics, compiled for the device
+from the one source: the kernel shapes of paper Eqs. (10)-(13) (sphstudy.solver.kernels.shape, grad_factor),
+the equations of state, Eqs. (3)-(5), and the viscous terms, Eqs. (6)-(9) (sphstudy.solver.physics), the
+inverse EOS of the Adami wall (sphstudy.solver.walls) and the periodic cell walk (sphstudy.solver.cells).  A
+kernel written once serves both backends.  Neighbours are visited in the CPU's order: cell rows from bottom
+to top, and within a row the unwrapped range first, then the part that wraps around a periodic x axis.
+"""
+from __future__ import annotations
+
+import math
+
+from numba import cuda
+
+from .cells import MASS, P_RHO2, RHO, VOL, VX, VY, X, Y, grid_neighbour
+from .kernels import SIGMA, grad_factor, shape
+from .physics import pressure, viscous_pair
+from .walls import inverse_pressure
+
+FLUID, BOUNDARY, INFLOW, OUTFLOW, DEAD = 0, 1, 2, 3, 4
+
+
+@cuda.jit(device=True)
+def _pair_sums_one(a, fields, skind, wall, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,
+                   kernel_code, visc_code, h, support, mu, beta_max, wall_code, delta_hc, density_only,
+                   grad_sorted, grad_out, renormalise, order, acc_p, acc_v, drho, min_r2):
+    kind_a = skind[a]
+    i = order[a]
+    if kind_a == INFLOW or kind_a == OUTFLOW:
+        drho[i] = 0.0
+        if not density_only:
+            acc_p[i, 0] = 0.0
+            acc_p[i, 1] = 0.0
+            acc_v[i, 0] = 0.0
+            acc_v[i, 1] = 0.0
+            min_r2[i] = math.inf
+        return
+    inv_h = 1.0 / h
+    sigma = SIGMA[kernel_code, 1] / (h * h)
+    norm_f = sigma * inv_h * inv_h
+    support2 = support * support
+    need_d2 = visc_code >= 2 and not density_only
+    is_fluid_a = kind_a == FLUID
+    xa = fields[a, X]
+    ya = fields[a, Y]
+    vxa = fields[a, VX]
+    vya = fields[a, VY]
+    rho_a = fields[a, RHO]
+    pa_term = fields[a, P_RHO2]
+    mu_over_rho_a = mu / rho_a
+    gax = 0.0
+    gay = 0.0
+    if density_only:
+        gax = grad_sorted[a, 0]
+        gay = grad_sorted[a, 1]
+    sum_div = 0.0
+    sum_diff = 0.0
+    apx = 0.0
+    apy = 0.0
+    avx = 0.0
+    avy = 0.0
+    r2min = math.inf
+    m00 = 0.0
+    m01 = 0.0
+    m11 = 0.0
+    g0 = 0.0
+    g1 = 0.0
+    c = cell_sorted[a]
+    ccy = c // nx
+    ccx = c - ccy * nx
+    for oy in range(-reach, reach + 1):
+        jy = ccy + oy
+        shift_y = 0.0
+        if jy < 0:
+            if not per_y:
+                continue
+            jy += ny
+            shift_y = -ly
+        elif jy >= ny:
+            if not per_y:
+                continue
+            jy -= ny
+            shift_y = ly
+        row = jy * nx
+        lo1 = ccx - reach
+        hi1 = ccx + reach
+        wrap = False
+        lo2 = 0
+        hi2 = -1
+        sh2 = 0.0
+        if per_x:
+            if lo1 < 0:
+                wrap = True
+                lo2 = lo1 + nx
+                hi2 = nx - 1
+                sh2 = -lx
+                lo1 = 0
+            elif hi1 >= nx:
+                wrap = True
+                lo2 = 0
+                hi2 = hi1 - nx
+                sh2 = lx
+                hi1 = nx - 1
+        else:
+            lo1 = max(lo1, 0)
+            hi1 = min(hi1, nx - 1)
+        for seg in range(2):
+            if seg == 0:
+                b_lo = cell_start[row + lo1]
+                b_hi = cell_start[row + hi1 + 1]
+                shx = 0.0
+            else:
+                if not wrap:
+                    continue
+                b_lo = cell_start[row + lo2]
+                b_hi = cell_start[row + hi2 + 1]
+                shx = sh2
+            for b in range(b_lo, b_hi):
+                rx = xa - (fields[b, X] + shx)
+                ry = ya - (fields[b, Y] + shift_y)
+                r2 = rx * rx + ry * ry
+                kind_b = skind[b]
+                if r2 >= support2 or r2 == 0.0 or (not is_fluid_a and kind_b != FLUID):
+                    continue
+                q = math.sqrt(r2) * inv_h
+                f_grad = norm_f * grad_factor(kernel_code, q)
+                vol_b = fields[b, VOL]
+                if density_only:
+                    sum_div += vol_b * f_grad * ((vxa - fields[b, VX]) * rx + (vya - fields[b, VY]) * ry)
+                    if is_fluid_a and kind_b != BOUNDARY:
+                        d_rho = fields[b, RHO] - rho_a
+                        sum_diff += vol_b * (d_rho + 0.5 * ((gax + grad_sorted[b, 0]) * rx
+                                                            + (gay + grad_sorted[b, 1]) * ry)) * f_grad
+                        if renormalise:
+                            cw = vol_b * f_grad
+                            m00 -= cw * rx * rx
+                            m01 -= cw * rx * ry
+                            m11 -= cw * ry * ry
+                            g0 += cw * d_rho * rx
+                            g1 += cw * d_rho * ry
+                    continue
+                d2w = norm_f * shape(kernel_code, q)[2] if need_d2 else 0.0
+                gx = f_grad * rx
+                gy = f_grad * ry
+                m_b = fields[b, MASS]
+                vx = vxa - fields[b, VX]
+                vy = vya - fields[b, VY]
+                sum_div += vol_b * (vx * gx + vy * gy)
+                pcoef = m_b * (pa_term + fields[b, P_RHO2])
+                apx -= pcoef * gx
+                apy -= pcoef * gy
+                if kind_b == BOUNDARY or not is_fluid_a:
+                    if wall_code == 1:
+                        if is_fluid_a:
+                            vx = vxa - wall[b, 0]
+                            vy = vya - wall[b, 1]
+                        else:
+                            vx = wall[a, 0] - fields[b, VX]
+                            vy = wall[a, 1] - fields[b, VY]
+                    else:
+                        if is_fluid_a:
+                            d_wall = wall[b, 2]
+                            d_fluid = rx * wall[b, 0] + ry * wall[b, 1] - d_wall
+                        else:
+                            d_wall = wall[a, 2]
+                            d_fluid = -(rx * wall[a, 0] + ry * wall[a, 1]) - d_wall
+                        beta = beta_max
+                        if d_fluid > 0.0:
+                            beta = min(beta_max, 1.0 + d_wall / d_fluid)
+                        vx *= beta
+                        vy *= beta
+                else:
+                    sum_diff += vol_b * (fields[b, RHO] - rho_a) * f_grad
+                    if kind_b == FLUID and r2 < r2min:
+                        r2min = r2
+                dvx, dvy = viscous_pair(visc_code, 2, m_b, vol_b, rho_a, fields[b, RHO], mu, mu_over_rho_a,
+                                        vx, vy, rx, ry, r2, f_grad, d2w)
+                avx += dvx
+                avy += dvy
+    if density_only and renormalise and is_fluid_a:
+        det = m00 * m11 - m01 * m01
+        if det > 1e-2:
+            grad_out[i, 0] = (m11 * g0 - m01 * g1) / det
+            grad_out[i, 1] = (m00 * g1 - m01 * g0) / det
+        else:
+            grad_out[i, 0] = g0
+            grad_out[i, 1] = g1
+    drho[i] = rho_a * sum_div - 2.0 * delta_hc * sum_diff
+    if not density_only:
+        acc_p[i, 0] = apx
+        acc_p[i, 1] = apy
+        acc_v[i, 0] = avx
+        acc_v[i, 1] = avy
+        min_r2[i] = r2min
+
+
+@cuda.jit
+def pair_sums_kernel(fields, skind, wall, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,
+                     kernel_code, visc_code, h, support, mu, beta_max, wall_code, delta_hc, density_only,
+                     grad_sorted, grad_out, renormalise, order, acc_p, acc_v, drho, min_r2):
+    """Continuity, paper Eq. (1), and momentum, paper Eq. (2), of one particle: the device form of
+    sphstudy.solver.step.pair_sums (its docstring gives the wall, delta-SPH and density-only rules), with the
+    same outputs in particle order."""
+    for a in range(cuda.grid(1), cell_start[nx * ny], cuda.gridsize(1)):
+        _pair_sums_one(a, fields, skind, wall, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,
+                       kernel_code, visc_code, h, support, mu, beta_max, wall_code, delta_hc, density_only,
+                       grad_sorted, grad_out, renormalise, order, acc_p, acc_v, drho, min_r2)
+
+
+@cuda.jit(device=True)
+def _adami_wall_one(a, fields, skind, wall, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,
+                    kernel_code, h, support, eos_code, rho0, cs, p0, accel_x, accel_y, order, rho_out):
+    if skind[a] != BOUNDARY:
+        return
+    inv_h = 1.0 / h
+    sigma = SIGMA[kernel_code, 1] * inv_h * inv_h
+    support2 = support * support
+    xa = fields[a, X]
+    ya = fields[a, Y]
+    c = cell_sorted[a]
+    sum_w = 0.0
+    sum_pw = 0.0
+    sum_rx = 0.0
+    sum_ry = 0.0
+    sum_ux = 0.0
+    sum_uy = 0.0
+    for oy in range(-reach, reach + 1):
+        for ox in range(-reach, reach + 1):
+            cell, sx, sy, usable = grid_neighbour(c, ox, oy, nx, ny, lx, ly, per_x, per_y)
+            if not usable:
+                continue
+            for b in range(cell_start[cell], cell_start[cell + 1]):
+                if skind[b] == BOUNDARY:
+                    continue
+                rx = xa - (fields[b, X] + sx)
+                ry = ya - (fields[b, Y] + sy)
+                r2 = rx * rx + ry * ry
+                if r2 >= support2:
+                    continue
+                w = sigma * shape(kernel_code, r2**0.5 * inv_h)[0]
+                rho_b = fields[b, RHO]
+                sum_w += w
+                sum_pw += fields[b, P_RHO2] * rho_b * rho_b * w
+                sum_rx += rho_b * rx * w
+                sum_ry += rho_b * ry * w
+                sum_ux += fields[b, VX] * w
+                sum_uy += fields[b, VY] * w
+    if sum_w > 0.0:
+        p_w = (sum_pw + accel_x * sum_rx + accel_y * sum_ry) / sum_w
+        wall[a, 0] = 2.0 * fields[a, VX] - sum_ux / sum_w
+        wall[a, 1] = 2.0 * fields[a, VY] - sum_uy / sum_w
+    else:
+        p_w = pressure(eos_code, rho0, rho0, cs, p0)
+        wall[a, 0] = fields[a, VX]
+        wall[a, 1] = fields[a, VY]
+    rho_w = max(inverse_pressure(eos_code, p_w, rho0, cs, p0), 1e-3 * rho0)
+    p_w = pressure(eos_code, rho_w, rho0, cs, p0)
+    fields[a, RHO] = rho_w
+    fields[a, P_RHO2] = p_w / (rho_w * rho_w)
+    fields[a, VOL] = fields[a, MASS] / rho_w
+    rho_out[order[a]] = rho_w
+
+
+@cuda.jit
+def adami_wall_kernel(fields, skind, wall, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly, kernel_code, h,
+                      support, eos_code, rho0, cs, p0, accel_x, accel_y, order, rho_out):
+    """The wall state of Adami, Hu & Adams (2012), Eqs. (22), (23), (27), (28), of one BOUNDARY particle: the
+    device form of sphstudy.solver.walls.adami_wall_state."""
+    for a in range(cuda.grid(1), cell_start[nx * ny], cuda.gridsize(1)):
+        _adami_wall_one(a, fields, skind, wall, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,
+                        kernel_code, h, support, eos_code, rho0, cs, p0, accel_x, accel_y, order, rho_out)
+
+
+@cuda.jit(device=True)
+def _kernel_sum_density_one(a, fields, skind, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,
+                            kernel_code, h, support, order, rho_out, normalise, target_kind, source_kind):
+    if skind[a] != target_kind:
+        return
+    inv_h = 1.0 / h
+    sigma = SIGMA[kernel_code, 1] * inv_h * inv_h
+    support2 = support * support
+    xa = fields[a, X]
+    ya = fields[a, Y]
+    c = cell_sorted[a]
+    num = 0.0
+    den = 0.0
+    for oy in range(-reach, reach + 1):
+        for ox in range(-reach, reach + 1):
+            cell, sx, sy, usable = grid_neighbour(c, ox, oy, nx, ny, lx, ly, per_x, per_y)
+            if not usable:
+                continue
+            for b in range(cell_start[cell], cell_start[cell + 1]):
+                if source_kind >= 0 and skind[b] != source_kind:
+                    continue
+                rx = xa - (fields[b, X] + sx)
+                ry = ya - (fields[b, Y] + sy)
+                r2 = rx * rx + ry * ry
+                if r2 >= support2:
+                    continue
+                w = sigma * shape(kernel_code, math.sqrt(r2) * inv_h)[0]
+                num += fields[b, MASS] * w
+                den += fields[b, VOL] * w
+    if normalise:
+        rho_out[order[a]] = num / den if den > 0.0 else fields[a, RHO]
+    else:
+        rho_out[order[a]] = num
+
+
+@cuda.jit
+def kernel_sum_density_kernel(fields, skind, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly, kernel_code,
+                              h, support, order, rho_out, normalise, target_kind, source_kind):
+    """The kernel-sum density of one ``target_kind`` particle (Monaghan 1992; Shepard-normalised with
+    ``normalise``, Colagrossi & Landrini 2003): the device form of sphstudy.solver.filters.kernel_sum_density."""
+    for a in range(cuda.grid(1), cell_start[nx * ny], cuda.gridsize(1)):
+        _kernel_sum_density_one(a, fields, skind, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,
+                                kernel_code, h, support, order, rho_out, normalise, target_kind, source_kind)
+
+
+@cuda.jit(device=True)
+def _uniform_pressure_one(a, fields, skind, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,
+                          kernel_code, h, support, order, p_rest, acc_out):
+    if skind[a] != BOUNDARY:
+        return
+    inv_h = 1.0 / h
+    norm_f = SIGMA[kernel_code, 1] * inv_h**4
+    support2 = support * support
+    xa = fields[a, X]
+    ya = fields[a, Y]
+    inv_rho_a2 = 1.0 / (fields[a, RHO] * fields[a, RHO])
+    c = cell_sorted[a]
+    ax = 0.0
+    ay = 0.0
+    for oy in range(-reach, reach + 1):
+        for ox in range(-reach, reach + 1):
+            cell, sx, sy, usable = grid_neighbour(c, ox, oy, nx, ny, lx, ly, per_x, per_y)
+            if not usable:
+                continue
+            for b in range(cell_start[cell], cell_start[cell + 1]):
+                if skind[b] != FLUID:
+                    continue
+                rx = xa - (fields[b, X] + sx)
+                ry = ya - (fields[b, Y] + sy)
+                r2 = rx * rx + ry * ry
+                if r2 >= support2 or r2 == 0.0:
+                    continue
+                f_grad = norm_f * grad_factor(kernel_code, (r2**0.5) * inv_h)
+                rho_b = fields[b, RHO]
+                coef = fields[b, MASS] * p_rest * (inv_rho_a2 + 1.0 / (rho_b * rho_b)) * f_grad
+                ax -= coef * rx
+                ay -= coef * ry
+    acc_out[order[a], 0] = ax
+    acc_out[order[a], 1] = ay
+
+
+@cuda.jit
+def uniform_pressure_kernel(fields, skind, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly, kernel_code, h,
+                            support, order, p_rest, acc_out):
+    """The rest pressure's part of a BOUNDARY particle's pressure acceleration, paper Eq. (2) with P = p_rest:
+    the device form of sphstudy.solver.forces.uniform_pressure_accel."""
+    for a in range(cuda.grid(1), cell_start[nx * ny], cuda.gridsize(1)):
+        _uniform_pressure_one(a, fields, skind, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,
+                              kernel_code, h, support, order, p_rest, acc_out)
+
