@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 import sphstudy
 from sphstudy import runfile, store
@@ -112,3 +113,26 @@ def test_joblib_launcher_gives_the_same_cd(basic, tmp_path):
     assert len(got) == 2
     for key in got:
         np.testing.assert_array_equal(got[key], ref[key])
+
+
+def test_a_dask_sweep_places_backend_cuda_runs_on_workers_with_a_gpu(tmp_path):
+    """Jobs that ask for a GPU run on workers that advertise one, each selecting its own (here numba's CUDA
+    simulator, which tests/conftest.py turns on), and give the numba backend's drag."""
+    small = ["kernel=wendland", "resolution=4", "side=3.6", "t_end=0.1", "steady.enabled=false"]
+    ref_out, gpu_out = tmp_path / "numba", tmp_path / "cuda"
+    sphstudy_cli("-m", "re=20,40", *small, f"output={ref_out}", cwd=tmp_path)
+    log = sphstudy_cli("-m", "re=20,40", *small, "backend=cuda", f"output={gpu_out}", "hydra/launcher=dask",
+                       "hydra.launcher.n_workers=2", "hydra.launcher.resources={GPU:1}",
+                       "hydra.launcher.worker_resources={GPU:1}", cwd=tmp_path)
+    assert [line.split()[2] for line in progress_lines(log)] == ["1/2", "2/2"]
+
+    def cd_by_re(out):
+        runs = [runfile.open_run(f) for f in sorted((out / "runs").glob("*/run.nc"))]
+        return {yaml.safe_load(ds.attrs["config_yaml"])["re"]: (yaml.safe_load(ds.attrs["config_yaml"])["backend"],
+                                                                ds["cd"].values) for ds in runs}
+
+    ref, got = cd_by_re(ref_out), cd_by_re(gpu_out)
+    assert sorted(ref) == sorted(got) == [20.0, 40.0]
+    for re_ in ref:
+        assert (ref[re_][0], got[re_][0]) == ("numba", "cuda")
+        np.testing.assert_allclose(got[re_][1], ref[re_][1], rtol=1e-9)

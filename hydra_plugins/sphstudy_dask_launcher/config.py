@@ -27,6 +27,13 @@ class DaskLauncherConf:
     dashboard_address: str = ":0"
     # level of the dask.distributed loggers in the launching process (INFO shows every worker event)
     log_level: str = "WARNING"
+    # resources every job asks of a worker (dask.distributed worker resources), e.g. {GPU: 1} for backend=cuda
+    # sweeps: a job runs only on a worker that advertises them (`dask worker ADDRESS --resources GPU=1`), and
+    # with GPU it selects the worker's GPU (worker k of a LocalCluster takes GPU k), so one run per GPU
+    # (typed Any, default null, so that `hydra.launcher.resources={GPU:1}` sets the mapping as typed)
+    resources: Any = None
+    # LocalCluster only: the resources each worker advertises, e.g. {GPU: 1} with n_workers = the GPU count
+    worker_resources: Any = None
     # extra keyword arguments for LocalCluster
     cluster_kwargs: dict[str, Any] = field(default_factory=dict)
 
