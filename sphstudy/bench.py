@@ -27,6 +27,9 @@ Columns:
 Compile and cached times do not depend on N or the thread count (one compiled step serves every
 kernel); they are measured once per kernel.
 
+``--backend cuda`` times backend=cuda's step instead (sphstudy.bench_cuda: N = 60k to 4M, float64 and float32,
+with the host-device transfer share).
+
 ``--scenes stream channel`` times whole run steps instead (``sphstudy.loop.Run.advance``: the solver step,
 the force recorder and the scene's boundary updates) of a cylinder case of about each size in each scene,
 D/dx 20, so the two scenes' costs per particle-step compare at the same N.
@@ -269,7 +272,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m sphstudy.bench", description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
     ap.add_argument("--kernels", nargs="+", default=list(DEFAULT_KERNELS))
-    ap.add_argument("--sizes", nargs="+", type=int, default=list(DEFAULT_SIZES), help="target particle counts")
+    ap.add_argument("--sizes", nargs="+", type=int, default=None,
+                    help=f"target particle counts (default {' '.join(map(str, DEFAULT_SIZES))}; with --backend cuda "
+                         "60000 250000 1000000 4000000)")
     ap.add_argument("--threads", nargs="+", type=int, default=list(DEFAULT_THREADS))
     ap.add_argument("--schemes", nargs="+", choices=list(SCHEME_SETTINGS), default=list(DEFAULT_SCHEMES))
     ap.add_argument("--steps", type=int, default=10, help="steps per timing")
@@ -280,8 +285,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scenes", nargs="+", choices=("stream", "channel"), default=None,
                     help="time whole run steps of these scenes (solver step, force, boundary updates) at about "
                          "each --sizes count instead of the solver step in the periodic box")
+    ap.add_argument("--backend", choices=("numba", "cuda"), default="numba",
+                    help="cuda: time backend=cuda's step on the GPU (sphstudy.bench_cuda; default sizes 60k-4M)")
+    ap.add_argument("--precisions", nargs="+", choices=("float64", "float32"), default=["float64", "float32"],
+                    help="with --backend cuda: the storage of the device arrays")
     ap.add_argument("--_child", choices=("start", "mem"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.backend == "cuda":
+        from . import bench_cuda
+
+        return bench_cuda.run(make_solver, args.kernels, args.sizes or list(bench_cuda.DEFAULT_SIZES), args.schemes,
+                              args.precisions, args.steps, args.repeat, args.json)
+    args.sizes = args.sizes or list(DEFAULT_SIZES)
     if args.scenes:
         print(f"{'scene':<8} {'scheme':<7} {'kernel':<9} {'N':>8} {'thr':>3} {'rate [M/s]':>10} {'median':>7}")
         for size in args.sizes:
