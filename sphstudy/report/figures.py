@@ -137,44 +137,55 @@ def fig11(ctx: ReportContext) -> list[Path]:
     return [save_figure(plt, fig, ctx.out / "fig11.png", dpi=110)]
 
 
+def _cell_mean(x, y, value, extent, cell: float = 0.04):
+    """The mean of a particle field over square cells of ``cell`` D in ``extent`` (NaN where no particle): an
+    image that a PNG compresses, where a scatter of every particle does not."""
+    bins = (int(round((extent[1] - extent[0]) / cell)), int(round((extent[3] - extent[2]) / cell)))
+    limits = ((extent[0], extent[1]), (extent[2], extent[3]))
+    total, _, _ = np.histogram2d(x, y, bins=bins, range=limits, weights=value)
+    count, _, _ = np.histogram2d(x, y, bins=bins, range=limits)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return (total / count).T
+
+
 def fig12(ctx: ReportContext) -> list[Path]:
-    """Paper Fig. 12: velocity magnitude and vectors around the cylinder at several Re (final snapshots)."""
-    import xarray as xr
+    """Paper Fig. 12: velocity magnitude and vectors around the cylinder at several Re, beside the vorticity
+    (sphstudy.export.snapshot_fields, the SPH velocity gradient), all from each run's last snapshot."""
+    from ..export import snapshot_fields
 
     plt = _plt()
     _, df = ctx.study_frame(["reynolds"])
     ok = df[df.status == "ok"].sort_values("resolution").groupby("re").tail(1).sort_values("re")
-    panels = []
-    for _, r in ok.iterrows():
-        path = ctx.root / "runs" / r.run / "snapshots.nc"
-        if path.exists():
-            panels.append((r, path))
+    panels = [r for _, r in ok.iterrows() if (ctx.root / "runs" / r.run / "snapshots.nc").exists()]
     if not panels:
         raise RuntimeError("fig12: no field snapshots found (runs write snapshots.nc at their end)")
-    fig, axes = plt.subplots(len(panels), 2, figsize=(10, 2.6 * len(panels)), squeeze=False)
-    for (r, path), row in zip(panels, axes, strict=True):
-        with xr.open_dataset(path) as snap:
-            k = snap.sizes.get("snapshot", 1) - 1
-            s = snap.isel(snapshot=k) if "snapshot" in snap.dims else snap
-            x, y = s["x"].values, s["y"].values
-            u, v = s["u"].values, s["v"].values
-        good = np.isfinite(x)
-        x, y, u, v = x[good], y[good], u[good], v[good]
-        cx, cy = np.nanmedian(x), np.nanmedian(y)
-        near = (np.abs(x - cx) < 4) & (np.abs(y - cy) < 2)
-        sc = row[0].scatter(x[near] - cx, y[near] - cy, c=np.hypot(u[near], v[near]), s=2, cmap="viridis",
-                            vmin=0, vmax=1.5)
-        fig.colorbar(sc, ax=row[0], label="|v| / U")
-        step = max(int(near.sum() / 1500), 1)
-        idx = np.nonzero(near)[0][::step]
-        row[1].quiver(x[idx] - cx, y[idx] - cy, u[idx], v[idx], scale=30, width=0.002)
-        for ax in row:
+    fig, axes = plt.subplots(len(panels), 3, figsize=(13, 2.4 * len(panels)), squeeze=False)
+    for r, row in zip(panels, axes, strict=True):
+        snaps, case = snapshot_fields(ctx.root / "runs" / r.run)
+        s = snaps[-1]
+        fluid = s["kind"] == 0
+        x = s["points"][fluid, 0] / case.diameter - case.center[0] / case.diameter
+        y = s["points"][fluid, 1] / case.diameter - case.center[1] / case.diameter
+        u, v = (s["velocity"][fluid] / case.velocity).T
+        extent, cell = (-2, 4, -2, 2), 1.5 / float(r.resolution)
+        im = row[0].imshow(_cell_mean(x, y, np.hypot(u, v), extent, cell), origin="lower", extent=extent,
+                           cmap="viridis", vmin=0, vmax=1.5)
+        fig.colorbar(im, ax=row[0], label="|v| / U")
+        coarse = 0.2
+        gx, gy = np.meshgrid(np.arange(extent[0], extent[1], coarse) + coarse / 2,
+                             np.arange(extent[2], extent[3], coarse) + coarse / 2)
+        row[1].quiver(gx, gy, _cell_mean(x, y, u, extent, coarse), _cell_mean(x, y, v, extent, coarse), scale=30,
+                      width=0.003)
+        im = row[2].imshow(_cell_mean(x, y, s["vorticity"][fluid], extent, cell), origin="lower", extent=extent,
+                           cmap="RdBu_r", vmin=-5, vmax=5)
+        fig.colorbar(im, ax=row[2], label="vorticity [U / D]")
+        for ax, what in zip(row, ("speed", "velocity", "vorticity"), strict=True):
             ax.add_patch(plt.Circle((0, 0), 0.5, color="k"))
             ax.set_aspect("equal")
             ax.set_xlim(-2, 4)
             ax.set_ylim(-2, 2)
-            ax.set_title(f"Re = {r.re:g}, D/dx = {int(r.resolution)}, t* = {r.t_stop:.1f}")
-    return [save_figure(plt, fig, ctx.out / "fig12.png", dpi=100)]
+            ax.set_title(f"{what}: Re {r.re:g}, D/dx {int(r.resolution)}, t* {s['t']:.1f}", fontsize=9)
+    return [save_figure(plt, fig, ctx.out / "fig12.png", dpi=80)]
 
 
 def convergence_figure(ctx: ReportContext, window=COMMON_WINDOW) -> list[Path]:
