@@ -1,4 +1,4 @@
-"""Test session set-up: backend=cuda runs in numba's CUDA simulator unless SPHSTUDY_GPU=1 asks for the real
+"""Test set-up: backend=cuda runs in numba's CUDA simulator unless SPHSTUDY_GPU=1 asks for the real
 device.  numba reads NUMBA_ENABLE_CUDASIM when it is first imported, so this must run before any test module
 imports numba."""
 import os
