@@ -94,20 +94,53 @@ def vorticity_figure(run_dir: Path, path: Path | None = None) -> Path:
     return path
 
 
+def wake_length(points, velocity, rho, mass, case, reach: float = 4.0, samples: int = 801) -> float:
+    """Length of the recirculation bubble behind the cylinder, from its rear surface, in D: the first point
+    downstream where the Shepard-interpolated streamwise velocity on the wake's centre line turns from negative
+    to positive (sphstudy.solver.probes.shepard_probe over the fluid particles), linearly interpolated between
+    samples.  0 where the centre line has no reversed flow."""
+    from .registry import EOS, KERNELS
+    from .solver.probes import shepard_probe
+
+    xc, yc = case.center
+    xs = xc + case.diameter * np.linspace(0.5, 0.5 + reach, samples)
+    kind = np.zeros(len(rho), dtype=np.int8)
+    u = shepard_probe(np.c_[xs, np.full_like(xs, yc)], np.asarray(points, float), np.asarray(velocity, float),
+                      np.asarray(rho, float), np.asarray(mass, float), kind, len(rho), KERNELS.code(case.kernel),
+                      case.h, case.support, EOS.code(case.eos), case.rho0, case.cs, case.p0)[:, 1]
+    if not np.nanmin(u) < 0.0:
+        return 0.0
+    turn = np.nonzero((u[:-1] < 0.0) & (u[1:] >= 0.0))[0]
+    if not len(turn):
+        return float(reach)
+    k = turn[0]
+    x0 = xs[k] + (xs[k + 1] - xs[k]) * (-u[k]) / (u[k + 1] - u[k])
+    return float((x0 - xc) / case.diameter - 0.5)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m sphstudy.export", description=__doc__.splitlines()[0])
     ap.add_argument("run_dir", type=Path, help="a run folder, results/runs/<hash>")
     ap.add_argument("--vtk", action="store_true", help="write RUN_DIR/vtk/snapshot_*.vtu and snapshots.pvd")
     ap.add_argument("--png", action="store_true", help="draw the vorticity of the last snapshot, RUN_DIR/vorticity.png")
+    ap.add_argument("--wake", action="store_true", help="print the recirculation length behind the cylinder (in D) "
+                    "at each snapshot")
     ap.add_argument("--out", type=Path, default=None, help="folder for the VTK files (default RUN_DIR/vtk)")
     args = ap.parse_args(argv)
     if not (args.run_dir / store.SNAPSHOT_FILE).is_file():
         print(f"sphstudy.export: error: {args.run_dir} has no {store.SNAPSHOT_FILE} (numerics.snapshot_times, "
               "numerics.final_snapshot)", file=sys.stderr)
         return 2
-    if not (args.vtk or args.png):
-        print("sphstudy.export: error: nothing to do; give --vtk and/or --png", file=sys.stderr)
+    if not (args.vtk or args.png or args.wake):
+        print("sphstudy.export: error: nothing to do; give --vtk, --png and/or --wake", file=sys.stderr)
         return 2
+    if args.wake:
+        snapshots, case = snapshot_fields(args.run_dir)
+        for s in snapshots:
+            fluid = s["kind"] == 0
+            length = wake_length(s["points"][fluid], s["velocity"][fluid], s["density"][fluid] * case.rho0,
+                                 np.full(int(fluid.sum()), case.particle_mass), case)
+            print(f"sphstudy.export: t* {s['t']:.2f}: recirculation length {length:.3f} D")
     if args.vtk:
         print(f"sphstudy.export: {write_vtk(args.run_dir, args.out)}")
     if args.png:

@@ -44,3 +44,24 @@ def test_vtk_files_read_back_with_every_field(tmp_path):
     assert set(np.unique(mesh.point_data["kind"])) <= {0, 2, 3}
     assert (run_dir / "vorticity.png").stat().st_size > 10_000
     assert export.main([str(tmp_path), "--vtk"]) == 2  # no snapshots there: a clear error
+
+
+def test_the_wake_length_is_where_the_centre_line_velocity_turns_positive():
+    """A field with reversed flow up to 1.2 D behind the cylinder's rear, u = U tanh((x - x_end) / 0.3 D)."""
+    from sphstudy.config import derive
+    from sphstudy.export import wake_length
+
+    case = derive({})
+    xc, yc = case.center
+    d = case.diameter
+    xs = np.arange(xc - d, xc + 6 * d, case.dx)
+    ys = np.arange(yc - d, yc + d, case.dx) + 0.5 * case.dx
+    X, Y = np.meshgrid(xs, ys)
+    keep = np.hypot(X - xc, Y - yc) > 0.5 * d
+    points = np.c_[X[keep], Y[keep]]
+    x_end = xc + 0.5 * d + 1.2 * d
+    velocity = np.c_[case.velocity * np.tanh((points[:, 0] - x_end) / (0.3 * d)), np.zeros(len(points))]
+    rho = np.full(len(points), case.rho0)
+    mass = np.full(len(points), case.particle_mass)
+    assert abs(wake_length(points, velocity, rho, mass, case) - 1.2) < 0.01
+    assert wake_length(points, np.abs(velocity), rho, mass, case) == 0.0
