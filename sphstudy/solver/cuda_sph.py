@@ -13,10 +13,12 @@ import math
 
 from numba import cuda
 
-from .cells import MASS, P_RHO2, RHO, VOL, VX, VY, X, Y, grid_neighbour
+from .cells import MASS, P_RHO2, RHO, VOL, VX, VY, X, Y
+from .filters import kernel_sum_density_row
+from .forces import uniform_pressure_row
 from .kernels import SIGMA, grad_factor, shape
-from .physics import pressure, viscous_pair
-from .walls import inverse_pressure
+from .physics import viscous_pair
+from .walls import adami_wall_row
 
 FLUID, BOUNDARY, INFLOW, OUTFLOW, DEAD = 0, 1, 2, 3, 4
 
@@ -208,58 +210,8 @@ def pair_sums_kernel(fields, skind, wall, cell_start, cell_sorted, nx, ny, reach
                        grad_sorted, grad_out, renormalise, order, acc_p, acc_v, drho, min_r2)
 
 
-@cuda.jit(device=True)
-def _adami_wall_one(a, fields, skind, wall, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,
-                    kernel_code, h, support, eos_code, rho0, cs, p0, accel_x, accel_y, order, rho_out):
-    if skind[a] != BOUNDARY:
-        return
-    inv_h = 1.0 / h
-    sigma = SIGMA[kernel_code, 1] * inv_h * inv_h
-    support2 = support * support
-    xa = fields[a, X]
-    ya = fields[a, Y]
-    c = cell_sorted[a]
-    sum_w = 0.0
-    sum_pw = 0.0
-    sum_rx = 0.0
-    sum_ry = 0.0
-    sum_ux = 0.0
-    sum_uy = 0.0
-    for oy in range(-reach, reach + 1):
-        for ox in range(-reach, reach + 1):
-            cell, sx, sy, usable = grid_neighbour(c, ox, oy, nx, ny, lx, ly, per_x, per_y)
-            if not usable:
-                continue
-            for b in range(cell_start[cell], cell_start[cell + 1]):
-                if skind[b] == BOUNDARY:
-                    continue
-                rx = xa - (fields[b, X] + sx)
-                ry = ya - (fields[b, Y] + sy)
-                r2 = rx * rx + ry * ry
-                if r2 >= support2:
-                    continue
-                w = sigma * shape(kernel_code, r2**0.5 * inv_h)[0]
-                rho_b = fields[b, RHO]
-                sum_w += w
-                sum_pw += fields[b, P_RHO2] * rho_b * rho_b * w
-                sum_rx += rho_b * rx * w
-                sum_ry += rho_b * ry * w
-                sum_ux += fields[b, VX] * w
-                sum_uy += fields[b, VY] * w
-    if sum_w > 0.0:
-        p_w = (sum_pw + accel_x * sum_rx + accel_y * sum_ry) / sum_w
-        wall[a, 0] = 2.0 * fields[a, VX] - sum_ux / sum_w
-        wall[a, 1] = 2.0 * fields[a, VY] - sum_uy / sum_w
-    else:
-        p_w = pressure(eos_code, rho0, rho0, cs, p0)
-        wall[a, 0] = fields[a, VX]
-        wall[a, 1] = fields[a, VY]
-    rho_w = max(inverse_pressure(eos_code, p_w, rho0, cs, p0), 1e-3 * rho0)
-    p_w = pressure(eos_code, rho_w, rho0, cs, p0)
-    fields[a, RHO] = rho_w
-    fields[a, P_RHO2] = p_w / (rho_w * rho_w)
-    fields[a, VOL] = fields[a, MASS] / rho_w
-    rho_out[order[a]] = rho_w
+_adami_wall_one = cuda.jit(device=True)(adami_wall_row)
+
 
 
 @cuda.jit
@@ -272,39 +224,8 @@ def adami_wall_kernel(fields, skind, wall, cell_start, cell_sorted, nx, ny, reac
                         kernel_code, h, support, eos_code, rho0, cs, p0, accel_x, accel_y, order, rho_out)
 
 
-@cuda.jit(device=True)
-def _kernel_sum_density_one(a, fields, skind, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,
-                            kernel_code, h, support, order, rho_out, normalise, target_kind, source_kind):
-    if skind[a] != target_kind:
-        return
-    inv_h = 1.0 / h
-    sigma = SIGMA[kernel_code, 1] * inv_h * inv_h
-    support2 = support * support
-    xa = fields[a, X]
-    ya = fields[a, Y]
-    c = cell_sorted[a]
-    num = 0.0
-    den = 0.0
-    for oy in range(-reach, reach + 1):
-        for ox in range(-reach, reach + 1):
-            cell, sx, sy, usable = grid_neighbour(c, ox, oy, nx, ny, lx, ly, per_x, per_y)
-            if not usable:
-                continue
-            for b in range(cell_start[cell], cell_start[cell + 1]):
-                if source_kind >= 0 and skind[b] != source_kind:
-                    continue
-                rx = xa - (fields[b, X] + sx)
-                ry = ya - (fields[b, Y] + sy)
-                r2 = rx * rx + ry * ry
-                if r2 >= support2:
-                    continue
-                w = sigma * shape(kernel_code, math.sqrt(r2) * inv_h)[0]
-                num += fields[b, MASS] * w
-                den += fields[b, VOL] * w
-    if normalise:
-        rho_out[order[a]] = num / den if den > 0.0 else fields[a, RHO]
-    else:
-        rho_out[order[a]] = num
+_kernel_sum_density_one = cuda.jit(device=True)(kernel_sum_density_row)
+
 
 
 @cuda.jit
@@ -317,40 +238,8 @@ def kernel_sum_density_kernel(fields, skind, cell_start, cell_sorted, nx, ny, re
                                 kernel_code, h, support, order, rho_out, normalise, target_kind, source_kind)
 
 
-@cuda.jit(device=True)
-def _uniform_pressure_one(a, fields, skind, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,
-                          kernel_code, h, support, order, p_rest, acc_out):
-    if skind[a] != BOUNDARY:
-        return
-    inv_h = 1.0 / h
-    norm_f = SIGMA[kernel_code, 1] * inv_h**4
-    support2 = support * support
-    xa = fields[a, X]
-    ya = fields[a, Y]
-    inv_rho_a2 = 1.0 / (fields[a, RHO] * fields[a, RHO])
-    c = cell_sorted[a]
-    ax = 0.0
-    ay = 0.0
-    for oy in range(-reach, reach + 1):
-        for ox in range(-reach, reach + 1):
-            cell, sx, sy, usable = grid_neighbour(c, ox, oy, nx, ny, lx, ly, per_x, per_y)
-            if not usable:
-                continue
-            for b in range(cell_start[cell], cell_start[cell + 1]):
-                if skind[b] != FLUID:
-                    continue
-                rx = xa - (fields[b, X] + sx)
-                ry = ya - (fields[b, Y] + sy)
-                r2 = rx * rx + ry * ry
-                if r2 >= support2 or r2 == 0.0:
-                    continue
-                f_grad = norm_f * grad_factor(kernel_code, (r2**0.5) * inv_h)
-                rho_b = fields[b, RHO]
-                coef = fields[b, MASS] * p_rest * (inv_rho_a2 + 1.0 / (rho_b * rho_b)) * f_grad
-                ax -= coef * rx
-                ay -= coef * ry
-    acc_out[order[a], 0] = ax
-    acc_out[order[a], 1] = ay
+_uniform_pressure_one = cuda.jit(device=True)(uniform_pressure_row)
+
 
 
 @cuda.jit

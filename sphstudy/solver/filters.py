@@ -16,14 +16,55 @@ keeps the mean density of Eq. (1), drift included.
 """
 from __future__ import annotations
 
-import numba as nb
-import numpy as np
+import math
 
-from .cells import MASS, RHO, VOL, X, Y, neighbour_cell
+import numba as nb
+
+from .cells import MASS, RHO, VOL, X, Y, grid_neighbour
 from .kernels import SIGMA, shape
 
 FLUID, BOUNDARY = 0, 1
 FILTERS = ("none", "shepard", "summation")
+
+
+def kernel_sum_density_row(a, fields, skind, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,
+                           kernel_code, h, support, order, rho_out, normalise, target_kind, source_kind):
+    """One cell-ordered particle a of ``kernel_sum_density`` (its docstring gives the rule), with the grid as
+    scalars: written once as plain Python, compiled for the CPU (``nb.njit``) and for the GPU
+    (``cuda.jit(device=True)``, sphstudy.solver.cuda_sph)."""
+    if skind[a] != target_kind:
+        return
+    inv_h = 1.0 / h
+    sigma = SIGMA[kernel_code, 1] * inv_h * inv_h
+    support2 = support * support
+    xa = fields[a, X]
+    ya = fields[a, Y]
+    c = cell_sorted[a]
+    num = 0.0
+    den = 0.0
+    for oy in range(-reach, reach + 1):
+        for ox in range(-reach, reach + 1):
+            cell, sx, sy, usable = grid_neighbour(c, ox, oy, nx, ny, lx, ly, per_x, per_y)
+            if not usable:
+                continue
+            for b in range(cell_start[cell], cell_start[cell + 1]):
+                if source_kind >= 0 and skind[b] != source_kind:
+                    continue
+                rx = xa - (fields[b, X] + sx)
+                ry = ya - (fields[b, Y] + sy)
+                r2 = rx * rx + ry * ry
+                if r2 >= support2:
+                    continue
+                w = sigma * shape(kernel_code, math.sqrt(r2) * inv_h)[0]
+                num += fields[b, MASS] * w
+                den += fields[b, VOL] * w
+    if normalise:
+        rho_out[order[a]] = num / den if den > 0.0 else fields[a, RHO]
+    else:
+        rho_out[order[a]] = num
+
+
+_kernel_sum_density_row_cpu = nb.njit(cache=True)(kernel_sum_density_row)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -36,37 +77,10 @@ def kernel_sum_density(fields, skind, cell_start, cell_sorted, ncell, reach, per
     normalised target with no source in its support keeps its density.  ``fields``/``skind`` are the
     cell-ordered arrays of gather_sorted."""
     n = fields.shape[0]
-    inv_h = 1.0 / h
-    sigma = SIGMA[kernel_code, 1] * inv_h * inv_h
-    support2 = support * support
     for a in nb.prange(n):
-        if skind[a] != target_kind:
-            continue
-        xa = fields[a, X]
-        ya = fields[a, Y]
-        c = cell_sorted[a]
-        num = 0.0
-        den = 0.0
-        for oy in range(-reach, reach + 1):
-            for ox in range(-reach, reach + 1):
-                cell, sx, sy, usable = neighbour_cell(c, ox, oy, ncell, box_len, periodic)
-                if not usable:
-                    continue
-                for b in range(cell_start[cell], cell_start[cell + 1]):
-                    if source_kind >= 0 and skind[b] != source_kind:
-                        continue
-                    rx = xa - (fields[b, X] + sx)
-                    ry = ya - (fields[b, Y] + sy)
-                    r2 = rx * rx + ry * ry
-                    if r2 >= support2:
-                        continue
-                    w = sigma * shape(kernel_code, np.sqrt(r2) * inv_h)[0]
-                    num += fields[b, MASS] * w
-                    den += fields[b, VOL] * w
-        if normalise:
-            rho_out[order[a]] = num / den if den > 0.0 else fields[a, RHO]
-        else:
-            rho_out[order[a]] = num
+        _kernel_sum_density_row_cpu(a, fields, skind, cell_start, cell_sorted, ncell[0], ncell[1], reach, periodic[0],
+                                    periodic[1], box_len[0], box_len[1], kernel_code, h, support, order, rho_out,
+                                    normalise, target_kind, source_kind)
 
 
 #: how BOUNDARY particles get their density: "continuity" integrates Eq. (1) on the fixed particles

@@ -22,10 +22,51 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .cells import MASS, RHO, X, Y, neighbour_cell
+from .cells import MASS, RHO, X, Y, grid_neighbour
 from .kernels import SIGMA, grad_factor
 
 FLUID, BOUNDARY = 0, 1
+
+
+def uniform_pressure_row(a, fields, skind, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,
+                         kernel_code, h, support, order, p_rest, acc_out):
+    """One cell-ordered particle a of ``uniform_pressure_accel`` (its docstring gives the rule), with the grid as
+    scalars: written once as plain Python, compiled for the CPU (``nb.njit``) and for the GPU
+    (``cuda.jit(device=True)``, sphstudy.solver.cuda_sph)."""
+    if skind[a] != BOUNDARY:
+        return
+    inv_h = 1.0 / h
+    norm_f = SIGMA[kernel_code, 1] * inv_h**4
+    support2 = support * support
+    xa = fields[a, X]
+    ya = fields[a, Y]
+    inv_rho_a2 = 1.0 / (fields[a, RHO] * fields[a, RHO])
+    c = cell_sorted[a]
+    ax = 0.0
+    ay = 0.0
+    for oy in range(-reach, reach + 1):
+        for ox in range(-reach, reach + 1):
+            cell, sx, sy, usable = grid_neighbour(c, ox, oy, nx, ny, lx, ly, per_x, per_y)
+            if not usable:
+                continue
+            for b in range(cell_start[cell], cell_start[cell + 1]):
+                if skind[b] != FLUID:
+                    continue
+                rx = xa - (fields[b, X] + sx)
+                ry = ya - (fields[b, Y] + sy)
+                r2 = rx * rx + ry * ry
+                if r2 >= support2 or r2 == 0.0:
+                    continue
+                f_grad = norm_f * grad_factor(kernel_code, (r2**0.5) * inv_h)
+                rho_b = fields[b, RHO]
+                coef = fields[b, MASS] * p_rest * (inv_rho_a2 + 1.0 / (rho_b * rho_b)) * f_grad
+                ax -= coef * rx
+                ay -= coef * ry
+    acc_out[order[a], 0] = ax
+    acc_out[order[a], 1] = ay
+
+
+_uniform_pressure_row_cpu = nb.njit(cache=True)(uniform_pressure_row)
 
 
 @nb.njit(cache=True)
@@ -38,39 +79,9 @@ def uniform_pressure_accel(fields, skind, cell_start, cell_sorted, ncell, reach,
     ``fields``/``skind`` are the cell-ordered arrays of gather_sorted; ``p_rest`` is the EOS pressure at
     rho0 (P0 for Eq. (5)).  Serial: only the body's few hundred particles do work.
     """
-    n = fields.shape[0]
-    inv_h = 1.0 / h
-    norm_f = SIGMA[kernel_code, 1] * inv_h**4
-    support2 = support * support
-    for a in range(n):
-        if skind[a] != BOUNDARY:
-            continue
-        xa = fields[a, X]
-        ya = fields[a, Y]
-        inv_rho_a2 = 1.0 / (fields[a, RHO] * fields[a, RHO])
-        c = cell_sorted[a]
-        ax = 0.0
-        ay = 0.0
-        for oy in range(-reach, reach + 1):
-            for ox in range(-reach, reach + 1):
-                cell, sx, sy, usable = neighbour_cell(c, ox, oy, ncell, box_len, periodic)
-                if not usable:
-                    continue
-                for b in range(cell_start[cell], cell_start[cell + 1]):
-                    if skind[b] != FLUID:
-                        continue
-                    rx = xa - (fields[b, X] + sx)
-                    ry = ya - (fields[b, Y] + sy)
-                    r2 = rx * rx + ry * ry
-                    if r2 >= support2 or r2 == 0.0:
-                        continue
-                    f_grad = norm_f * grad_factor(kernel_code, (r2**0.5) * inv_h)
-                    rho_b = fields[b, RHO]
-                    coef = fields[b, MASS] * p_rest * (inv_rho_a2 + 1.0 / (rho_b * rho_b)) * f_grad
-                    ax -= coef * rx
-                    ay -= coef * ry
-        acc_out[order[a], 0] = ax
-        acc_out[order[a], 1] = ay
+    for a in range(fields.shape[0]):
+        _uniform_pressure_row_cpu(a, fields, skind, cell_start, cell_sorted, ncell[0], ncell[1], reach, periodic[0],
+                                  periodic[1], box_len[0], box_len[1], kernel_code, h, support, order, p_rest, acc_out)
 
 
 @nb.njit(cache=True)

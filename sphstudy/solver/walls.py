@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numba as nb
 
-from .cells import MASS, P_RHO2, RHO, VOL, VX, VY, X, Y, neighbour_cell
+from .cells import MASS, P_RHO2, RHO, VOL, VX, VY, X, Y, grid_neighbour
 from .kernels import SIGMA, shape
 from .physics import pressure
 
@@ -34,6 +34,65 @@ def inverse_pressure(eos_code, p, rho0, cs, p0):
     return rho0 + (p - p0) / (cs * cs)
 
 
+def adami_wall_row(a, fields, skind, wall, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,
+                   kernel_code, h, support, eos_code, rho0, cs, p0, accel_x, accel_y, order, rho_out):
+    """One cell-ordered particle a of ``adami_wall_state`` (its docstring gives the rule), with the grid as
+    scalars: written once as plain Python, compiled for the CPU (``nb.njit``) and for the GPU
+    (``cuda.jit(device=True)``, sphstudy.solver.cuda_sph)."""
+    if skind[a] != BOUNDARY:
+        return
+    inv_h = 1.0 / h
+    sigma = SIGMA[kernel_code, 1] * inv_h * inv_h
+    support2 = support * support
+    xa = fields[a, X]
+    ya = fields[a, Y]
+    c = cell_sorted[a]
+    sum_w = 0.0
+    sum_pw = 0.0
+    sum_rx = 0.0
+    sum_ry = 0.0
+    sum_ux = 0.0
+    sum_uy = 0.0
+    for oy in range(-reach, reach + 1):
+        for ox in range(-reach, reach + 1):
+            cell, sx, sy, usable = grid_neighbour(c, ox, oy, nx, ny, lx, ly, per_x, per_y)
+            if not usable:
+                continue
+            for b in range(cell_start[cell], cell_start[cell + 1]):
+                if skind[b] == BOUNDARY:
+                    continue
+                rx = xa - (fields[b, X] + sx)
+                ry = ya - (fields[b, Y] + sy)
+                r2 = rx * rx + ry * ry
+                if r2 >= support2:
+                    continue
+                w = sigma * shape(kernel_code, r2**0.5 * inv_h)[0]
+                rho_b = fields[b, RHO]
+                sum_w += w
+                sum_pw += fields[b, P_RHO2] * rho_b * rho_b * w
+                sum_rx += rho_b * rx * w
+                sum_ry += rho_b * ry * w
+                sum_ux += fields[b, VX] * w
+                sum_uy += fields[b, VY] * w
+    if sum_w > 0.0:
+        p_w = (sum_pw + accel_x * sum_rx + accel_y * sum_ry) / sum_w
+        wall[a, 0] = 2.0 * fields[a, VX] - sum_ux / sum_w
+        wall[a, 1] = 2.0 * fields[a, VY] - sum_uy / sum_w
+    else:
+        p_w = pressure(eos_code, rho0, rho0, cs, p0)
+        wall[a, 0] = fields[a, VX]
+        wall[a, 1] = fields[a, VY]
+    rho_w = max(inverse_pressure(eos_code, p_w, rho0, cs, p0), 1e-3 * rho0)
+    p_w = pressure(eos_code, rho_w, rho0, cs, p0)
+    fields[a, RHO] = rho_w
+    fields[a, P_RHO2] = p_w / (rho_w * rho_w)
+    fields[a, VOL] = fields[a, MASS] / rho_w
+    rho_out[order[a]] = rho_w
+
+
+_adami_wall_row_cpu = nb.njit(cache=True)(adami_wall_row)
+
+
 @nb.njit(cache=True, parallel=True)
 def adami_wall_state(fields, skind, wall, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h,
                      support, eos_code, rho0, cs, p0, accel_x, accel_y, order, rho_out):
@@ -46,55 +105,7 @@ def adami_wall_state(fields, skind, wall, cell_start, cell_sorted, ncell, reach,
     (the walls are fixed).  A wall particle with no fluid in its support takes rho0 and its own velocity.
     """
     n = fields.shape[0]
-    inv_h = 1.0 / h
-    sigma = SIGMA[kernel_code, 1] * inv_h * inv_h
-    support2 = support * support
-    p_rest = pressure(eos_code, rho0, rho0, cs, p0)
     for a in nb.prange(n):
-        if skind[a] != BOUNDARY:
-            continue
-        xa = fields[a, X]
-        ya = fields[a, Y]
-        c = cell_sorted[a]
-        sum_w = 0.0
-        sum_pw = 0.0
-        sum_rx = 0.0
-        sum_ry = 0.0
-        sum_ux = 0.0
-        sum_uy = 0.0
-        for oy in range(-reach, reach + 1):
-            for ox in range(-reach, reach + 1):
-                cell, sx, sy, usable = neighbour_cell(c, ox, oy, ncell, box_len, periodic)
-                if not usable:
-                    continue
-                for b in range(cell_start[cell], cell_start[cell + 1]):
-                    if skind[b] == BOUNDARY:
-                        continue
-                    rx = xa - (fields[b, X] + sx)
-                    ry = ya - (fields[b, Y] + sy)
-                    r2 = rx * rx + ry * ry
-                    if r2 >= support2:
-                        continue
-                    w = sigma * shape(kernel_code, r2**0.5 * inv_h)[0]
-                    rho_b = fields[b, RHO]
-                    sum_w += w
-                    sum_pw += fields[b, P_RHO2] * rho_b * rho_b * w
-                    sum_rx += rho_b * rx * w
-                    sum_ry += rho_b * ry * w
-                    sum_ux += fields[b, VX] * w
-                    sum_uy += fields[b, VY] * w
-        if sum_w > 0.0:
-            p_w = (sum_pw + accel_x * sum_rx + accel_y * sum_ry) / sum_w
-            wall[a, 0] = 2.0 * fields[a, VX] - sum_ux / sum_w
-            wall[a, 1] = 2.0 * fields[a, VY] - sum_uy / sum_w
-        else:
-            p_w = p_rest
-            wall[a, 0] = fields[a, VX]
-            wall[a, 1] = fields[a, VY]
-        # a suction beyond the EOS's zero (ideal gas, p_w <= 0) has no density: keep the wall's volume finite
-        rho_w = max(inverse_pressure(eos_code, p_w, rho0, cs, p0), 1e-3 * rho0)
-        p_w = pressure(eos_code, rho_w, rho0, cs, p0)
-        fields[a, RHO] = rho_w
-        fields[a, P_RHO2] = p_w / (rho_w * rho_w)
-        fields[a, VOL] = fields[a, MASS] / rho_w
-        rho_out[order[a]] = rho_w
+        _adami_wall_row_cpu(a, fields, skind, wall, cell_start, cell_sorted, ncell[0], ncell[1], reach, periodic[0],
+                            periodic[1], box_len[0], box_len[1], kernel_code, h, support, eos_code, rho0, cs, p0,
+                            accel_x, accel_y, order, rho_out)
