@@ -78,9 +78,10 @@ def kernel_sum_density(fields, skind, cell_start, cell_sorted, ncell, reach, per
     cell-ordered arrays of gather_sorted."""
     n = fields.shape[0]
     for a in nb.prange(n):
-        _kernel_sum_density_row_cpu(a, fields, skind, cell_start, cell_sorted, ncell[0], ncell[1], reach, periodic[0],
-                                    periodic[1], box_len[0], box_len[1], kernel_code, h, support, order, rho_out,
-                                    normalise, target_kind, source_kind)
+        if skind[a] == target_kind:  # as well as in the row: most rows of a boundary average are not targets
+            _kernel_sum_density_row_cpu(a, fields, skind, cell_start, cell_sorted, ncell[0], ncell[1], reach,
+                                        periodic[0], periodic[1], box_len[0], box_len[1], kernel_code, h, support,
+                                        order, rho_out, normalise, target_kind, source_kind)
 
 
 #: how BOUNDARY particles get their density: "continuity" integrates Eq. (1) on the fixed particles

@@ -80,8 +80,11 @@ def uniform_pressure_accel(fields, skind, cell_start, cell_sorted, ncell, reach,
     rho0 (P0 for Eq. (5)).  Serial: only the body's few hundred particles do work.
     """
     for a in range(fields.shape[0]):
-        _uniform_pressure_row_cpu(a, fields, skind, cell_start, cell_sorted, ncell[0], ncell[1], reach, periodic[0],
-                                  periodic[1], box_len[0], box_len[1], kernel_code, h, support, order, p_rest, acc_out)
+        # the kind test here as well as in the row: a call for every row would cost more than the sums
+        if skind[a] == BOUNDARY:
+            _uniform_pressure_row_cpu(a, fields, skind, cell_start, cell_sorted, ncell[0], ncell[1], reach,
+                                      periodic[0], periodic[1], box_len[0], box_len[1], kernel_code, h, support,
+                                      order, p_rest, acc_out)
 
 
 @nb.njit(cache=True)

@@ -106,6 +106,7 @@ def adami_wall_state(fields, skind, wall, cell_start, cell_sorted, ncell, reach,
     """
     n = fields.shape[0]
     for a in nb.prange(n):
-        _adami_wall_row_cpu(a, fields, skind, wall, cell_start, cell_sorted, ncell[0], ncell[1], reach, periodic[0],
-                            periodic[1], box_len[0], box_len[1], kernel_code, h, support, eos_code, rho0, cs, p0,
-                            accel_x, accel_y, order, rho_out)
+        if skind[a] == BOUNDARY:  # as well as in the row: a call for every fluid row would cost more than the sums
+            _adami_wall_row_cpu(a, fields, skind, wall, cell_start, cell_sorted, ncell[0], ncell[1], reach,
+                                periodic[0], periodic[1], box_len[0], box_len[1], kernel_code, h, support, eos_code,
+                                rho0, cs, p0, accel_x, accel_y, order, rho_out)
