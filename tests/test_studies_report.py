@@ -317,6 +317,32 @@ def test_publish_writes_results_with_both_schemes_and_small_figures(ci_root, tmp
         assert 0 < size <= MAX_PNG_BYTES, (link, size)
 
 
+def test_publish_adds_table1_at_the_paper_fidelity_from_finished_runs(ci_root, tmp_path, monkeypatch):
+    """The published results carry Table 1 at the paper's fidelity beside the chosen one, built from finished
+    runs only: each scheme's context is asked for the viscosity study without running it, and its rows land
+    under their own heading, both schemes side by side."""
+    from sphstudy.report import publish as pub
+    from sphstudy.report.context import ReportContext
+
+    asked = []
+
+    class FinishedOnly(ReportContext):
+        def __init__(self, root, fidelity, out, run_missing=True, overrides=None):
+            asked.append((fidelity, run_missing, bool(overrides)))
+            super().__init__(ci_root, "ci", out, run_missing=False, overrides=overrides)
+
+    _, df = ReportContext(ci_root, "ci", tmp_path / "x", run_missing=True).study_frame(["viscosity"])
+    monkeypatch.setattr(pub, "ReportContext", FinishedOnly)
+    lines = pub.paper_fidelity_table1(ci_root, tmp_path)
+    assert asked == [("paper", False, False), ("paper", False, True)]
+    text = "\n".join(lines)
+    assert text.startswith("### Table 1 at the paper's fidelity")
+    rows = [line for line in lines if line.startswith("| ") and not line.startswith("| viscosity")]
+    assert len(rows) == 4 and all(len(row.split("|")) == 8 for row in rows)
+    morris = next(row for row in rows if row.startswith("| morris"))
+    assert f"{float(df[df.viscosity == 'morris'].cd.iloc[0]):.3g}" in morris
+
+
 def test_table3_does_not_compare_across_a_missing_rung():
     """Rungs 8 and 16 of the ladder 8, 12, 16 are not neighbours: with 12 missing or failed, no D/dx is
     chosen from them."""

@@ -51,24 +51,31 @@ def _markdown(header: list[str], rows: list[list]) -> list[str]:
     return lines + [""]
 
 
+def table1_side_by_side(frames: dict, title: str) -> list[str]:
+    """Table 1 with the paper's value, the paper scheme's and the modern scheme's, row by row (empty when no
+    frame holds the viscosity study)."""
+    t1 = {s: table1_frame(df[df.study == "viscosity"]).set_index("viscosity") for s, df in frames.items()
+          if "viscosity" in df.study.values}
+    if not t1:
+        return []
+    lines = [f"### {title}", ""]
+    rows = []
+    for visc in next(iter(t1.values())).index:
+        row = [visc, float(next(iter(t1.values())).loc[visc, "cd_paper"])]
+        for s in SCHEMES:
+            r = t1[s].loc[visc] if s in t1 else None
+            row += [r.cd if r is not None else math.nan, r.ended if r is not None else "not run"]
+        rows.append(row)
+    return lines + _markdown(["viscosity", "Cd paper", "Cd paper scheme", "how it ended", "Cd modern",
+                              "how it ended"], rows)
+
+
 def side_by_side(frames: dict, ladders: dict | None = None) -> list[str]:
     """Tables 1-3 with the paper's value, the paper scheme's and the modern scheme's, row by row; a cell says
     how its run ended, and 'not run' where the run is missing (``ladders``: {scheme: Table 3's ladders})."""
     ladders = ladders or {}
     lines = ["## Tables 1-3: the paper, its scheme, the modern scheme", ""]
-    t1 = {s: table1_frame(df[df.study == "viscosity"]).set_index("viscosity") for s, df in frames.items()
-          if "viscosity" in df.study.values}
-    if t1:
-        lines += ["### Table 1: viscosity formulas (Re 60, square 8 D)", ""]
-        rows = []
-        for visc in next(iter(t1.values())).index:
-            row = [visc, float(next(iter(t1.values())).loc[visc, "cd_paper"])]
-            for s in SCHEMES:
-                r = t1[s].loc[visc] if s in t1 else None
-                row += [r.cd if r is not None else math.nan, r.ended if r is not None else "not run"]
-            rows.append(row)
-        lines += _markdown(["viscosity", "Cd paper", "Cd paper scheme", "how it ended", "Cd modern",
-                            "how it ended"], rows)
+    lines += table1_side_by_side(frames, "Table 1: viscosity formulas (Re 60, square 8 D)")
     t2 = {s: table2_frame(df[df.study == "domain"]) for s, df in frames.items() if "domain" in df.study.values}
     if not t2:
         lines += ["### Table 2: domain shape and size", "", "No run of the domain study has finished at this fidelity.",
@@ -107,6 +114,20 @@ def side_by_side(frames: dict, ladders: dict | None = None) -> list[str]:
         lines += _markdown(["Re", "D/dx paper", "D/dx paper scheme", "Cd ladder", "failed rungs", "D/dx modern",
                             "Cd ladder", "failed rungs"], rows)
     return lines
+
+
+def paper_fidelity_table1(root: Path, work: Path) -> list[str]:
+    """Table 1 from the finished runs at the paper's fidelity (D/dx 30, t* 60 or the steady rule), both
+    schemes; nothing is run here, and a missing run shows as 'not run'."""
+    frames = {}
+    for scheme, overrides in SCHEMES.items():
+        ctx = ReportContext(root, "paper", work / f"paper-{scheme}", run_missing=False, overrides=overrides)
+        _, df = ctx.study_frame(["viscosity"])
+        if df is not None and len(df):
+            frames[scheme] = df
+    if not frames:
+        return []
+    return table1_side_by_side(frames, "Table 1 at the paper's fidelity (D/dx 30, t* 60 or the steady rule)")
 
 
 def _copy_png(src: Path, dst: Path) -> Path:
@@ -156,6 +177,7 @@ def publish(root: Path, fidelity: str, docs: Path, run_missing: bool = False) ->
         if every is not None:
             runs = max(runs, int(every.sizes["run"]))
             threads |= {int(t) for t in every["threads"].values if math.isfinite(t)}
+    paper_table1 = paper_fidelity_table1(Path(root), work) if fidelity != "paper" else []
     shutil.rmtree(work, ignore_errors=True)
     dirty = " (with local changes)" if prov["git_dirty"] == "true" else ""
     lines = ["# Results", "",
@@ -165,6 +187,7 @@ def publish(root: Path, fidelity: str, docs: Path, run_missing: bool = False) ->
              f"{datetime.now(UTC).strftime('%Y-%m-%d %H:%M UTC')}, in {time.perf_counter() - t0:.0f} s.  "
              "A cell without a number is a run that is missing or ended unstable; 'how it ended' says which.", ""]
     lines += side_by_side(frames, ladders)
+    lines += paper_table1
     lines += ["## Figures", ""]
     for scheme, name, path in images:
         lines += [f"### {name}, {scheme} scheme", "", f"![{name} ({scheme})](figures/{path.name})", ""]
