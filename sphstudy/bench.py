@@ -30,6 +30,10 @@ kernel); they are measured once per kernel.
 ``--backend cuda`` times backend=cuda's step instead (sphstudy.bench_cuda: N = 60k to 4M, float64 and float32,
 with the host-device transfer share).
 
+``--passes`` times the pair passes of the two steps instead, on one cell list of the modern box: the paper's
+full pass, the modern full pass, the modern density pass and a bare density pass (the neighbour search and
+the kernel alone), in ms per call and against the paper's pass, interleaved so that load slows them alike.
+
 ``--scenes stream channel`` times whole run steps instead (``sphstudy.loop.Run.advance``: the solver step,
 the force recorder and the scene's boundary updates) of a cylinder case of about each size in each scene,
 D/dx 20, so the two scenes' costs per particle-step compare at the same N.
@@ -148,6 +152,56 @@ def time_kernel_size(kernel: str, n_target: int, threads: list[int], steps: int,
             setattr(core, name, wrapper.fn)
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     return rows
+
+
+#: the pair passes ``--passes`` times: (density_only, with delta-SPH, renormalised) on the modern box's state
+PASSES = {"full, paper (Eqs. 1-2)": (False, False, False), "full, modern (Eqs. 1-2 + delta-SPH)": (False, True, False),
+          "density only, modern (renormalised delta-SPH)": (True, True, True),
+          "density only, bare (Eq. 1, neighbour search and kernel)": (True, False, False)}
+
+
+def time_passes(kernel: str, n_target: int, repeat: int, calls: int = 5) -> list[dict]:
+    """Milliseconds per call of each pair pass of ``PASSES`` on one cell list of the modern box, the passes
+    interleaved in every repeat so that a loaded machine slows them alike; best of ``repeat``."""
+    import numpy as np
+
+    from .solver import core
+
+    sol = make_solver(kernel, n_target, scheme="modern")
+    for _ in range(3):
+        sol.step()
+    s, p = sol.settings, sol.p
+    order, cell_start, cell_sorted, _ = core.build_cells(p.pos, p.kind, p.n, sol._lo, sol._ncell, sol._cell_size)
+    fields = core.gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth, sol.codes[2],
+                                s.rho0, s.cs, s.p0)
+    grad = sol.grad_rho[order]
+    scratch = {name: np.zeros_like(getattr(sol, name)) for name in ("acc_p", "acc_v", "drho", "min_r2", "grad_rho")}
+
+    def call(density_only, delta, renormalise):
+        core.pair_sums(*fields, cell_start, cell_sorted, sol._ncell, core.CELL_REACH, sol._periodic, sol._len,
+                       sol.codes[0], sol.codes[1], s.h, s.support, s.mu, s.beta_max, sol.wall_code,
+                       sol.delta_hc if delta else 0.0, density_only, grad if density_only else sol._no_grad,
+                       scratch["grad_rho"], renormalise, order, scratch["acc_p"], scratch["acc_v"], scratch["drho"],
+                       scratch["min_r2"])
+
+    best = {name: np.inf for name in PASSES}
+    for flags in PASSES.values():
+        call(*flags)
+    for _ in range(repeat):
+        for name, flags in PASSES.items():
+            t0 = time.perf_counter()
+            for _ in range(calls):
+                call(*flags)
+            best[name] = min(best[name], (time.perf_counter() - t0) / calls)
+    ref = best[next(iter(PASSES))]
+    return [dict(kernel=kernel, N=p.n, threads=numba_threads(), pass_=name, ms=1e3 * t, vs_paper_pass=t / ref)
+            for name, t in best.items()]
+
+
+def numba_threads() -> int:
+    import numba
+
+    return numba.get_num_threads()
 
 
 # ----------------------------------------------------------------------------- subprocesses
@@ -289,6 +343,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="cuda: time backend=cuda's step on the GPU (sphstudy.bench_cuda; default sizes 60k-4M)")
     ap.add_argument("--precisions", nargs="+", choices=("float64", "float32"), default=["float64", "float32"],
                     help="with --backend cuda: the storage of the device arrays")
+    ap.add_argument("--passes", action="store_true",
+                    help="time each pair pass of the two schemes' steps (full and density-only) on one cell list, "
+                         "in ms per call and against the paper's full pass")
     ap.add_argument("--_child", choices=("start", "mem"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.backend == "cuda":
@@ -308,6 +365,14 @@ def main(argv: list[str] | None = None) -> int:
                           f"{r['rate'] / 1e6:>10.2f} {r['rate_median'] / 1e6:>7.2f}", flush=True)
         return 0
 
+    if args.passes:
+        print(f"{'kernel':<10} {'N':>8} {'thr':>3} {'pass':<56} {'ms':>7} {'vs paper pass':>13}")
+        for kernel in args.kernels:
+            for size in args.sizes:
+                for r in time_passes(kernel, size, args.repeat):
+                    print(json.dumps(r) if args.json else f"{r['kernel']:<10} {r['N']:>8d} {r['threads']:>3d} "
+                          f"{r['pass_']:<56} {r['ms']:>7.1f} {r['vs_paper_pass']:>13.2f}", flush=True)
+        return 0
     if args._child == "start":
         print(json.dumps(_child_start(args.kernels[0])))
         return 0
