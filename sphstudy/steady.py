@@ -128,3 +128,45 @@ def _periodic_steady(t, cd, cl, cl_raw, cl_rec, amp, rule):
             "cd": float(last), "cd_uncertainty": float(abs(last - first)), "strouhal": float(1.0 / period),
             # RMS-based amplitude of the raw lift over whole periods: unbiased by the smoothing
             "cl_amplitude": float(np.sqrt(2.0) * np.std(cl_raw[sel])), "window": (float(m), float(b))}
+
+
+def lift_spectrum_peak(t, cl, t_from: float, st_max: float = 1.0) -> dict:
+    """The Strouhal number of the largest peak of the lift's power spectrum, for a wake whose lift is not
+    regular enough for the whole-period rule: St = f D / U of the largest periodogram value (Hann window,
+    zero-padded 8 times) with 2 / T < f <= ``st_max`` over t* >= ``t_from`` (the record after the start-up);
+    ``share`` is the fraction of the power below ``st_max`` within one frequency bin 1 / T of the peak
+    (a regular shedding puts most of it there, particle noise little), and ``resolution`` is 1 / T, the
+    spacing of independent frequencies: the peak is known to about half of it.  NaN where fewer than 32
+    samples or 4 t* remain."""
+    nan = {"strouhal": float("nan"), "share": float("nan"), "resolution": float("nan")}
+    t = np.asarray(t, dtype=float)
+    sel = t >= t_from
+    if sel.sum() < 32:
+        return nan
+    ts, y = t[sel], np.asarray(cl, dtype=float)[sel]
+    span = ts[-1] - ts[0]
+    if span < 4.0 or not np.all(np.isfinite(y)):
+        return nan
+    dt = span / (len(ts) - 1)
+    y = (y - y.mean()) * np.hanning(len(y))
+    power = np.abs(np.fft.rfft(y, n=8 * len(y))) ** 2
+    freq = np.fft.rfftfreq(8 * len(y), dt)
+    band = (freq > 2.0 / span) & (freq <= st_max)
+    if not band.any() or power[band].sum() == 0.0:
+        return nan
+    peak = freq[band][np.argmax(power[band])]
+    near = band & (np.abs(freq - peak) <= 1.0 / span)
+    return {"strouhal": float(peak), "share": float(power[near].sum() / power[band].sum()),
+            "resolution": float(1.0 / span)}
+
+
+#: a spectral peak counts as shedding with at least this share of the power (broad-band noise over 40 t*
+#: reaches a third) and this many periods in the record (a slow wander of two periods also peaks)
+SPECTRUM_SHARE_MIN = 0.5
+SPECTRUM_PERIODS_MIN = 4.0
+
+
+def spectral_shedding(found: dict) -> bool:
+    """Whether a ``lift_spectrum_peak`` answer is a shedding frequency rather than noise or a slow wander."""
+    st, share, res = found.get("strouhal", np.nan), found.get("share", np.nan), found.get("resolution", np.nan)
+    return bool(np.isfinite(st) and share >= SPECTRUM_SHARE_MIN and st >= SPECTRUM_PERIODS_MIN * res)

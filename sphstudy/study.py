@@ -11,6 +11,7 @@ import numpy as np
 import yaml
 
 from .runfile import in_window, open_run, write_netcdf_atomic
+from .steady import lift_spectrum_peak, spectral_shedding
 from .store import CHECKPOINT_FILE, CONFIG_FILE, IMPLICIT_DEFAULTS, PHYSICS_VERSION, RUN_FILE, is_complete
 
 STUDY_FILE = "study.nc"
@@ -165,6 +166,12 @@ def summary(ds):
             amp = float(0.5 * (cl.max() - cl.min()))
         row["cl_amplitude"] = amp
         row["strouhal"] = float(r["steady_strouhal"].values)
+        # the lift's spectral peak over the second half of the record: the St of a wake whose lift is too
+        # irregular for the whole-period rule, where the peak is shedding (sphstudy.steady.spectral_shedding)
+        spectrum = lift_spectrum_peak(t, r["cl"].values[:n], max(START_UP, 0.5 * t[-1])) if ok and n else {}
+        row["strouhal_spectrum"] = spectrum["strouhal"] if spectral_shedding(spectrum) else math.nan
+        row["strouhal_spectrum_share"] = spectrum.get("share", math.nan)
+        row["strouhal_spectrum_resolution"] = spectrum.get("resolution", math.nan)
         # an unstable run is data too: its Cd over one window ending 1 t* before the failure (the
         # last t* is left out, where the instability already shows in the force)
         w = BEFORE_FAIL_WINDOW

@@ -142,6 +142,33 @@ def test_steady_rule_irregular_lift_falls_back_to_mean():
     assert steady_state(t, 1.8 + 0.01 * t, cl, rule) is None
 
 
+def test_lift_spectrum_finds_an_irregular_shedding_frequency_and_not_noise():
+    """Shedding at St 0.3 whose amplitude wanders and whose phase jitters (so that the whole-period rule may
+    not hold) is found by the spectral peak within its half resolution, with most of the power near it;
+    broad-band noise of the same amplitude gives a small share; the start-up before t_from is left out."""
+    from sphstudy.steady import lift_spectrum_peak, spectral_shedding
+
+    rng = np.random.default_rng(5)
+    t = np.arange(0, 50, 0.05)
+    phase = 2 * np.pi * 0.3 * t + np.cumsum(rng.normal(0, 0.02, t.size))
+    amplitude = 0.3 + 0.1 * np.sin(2 * np.pi * t / 17)
+    cl = amplitude * np.sin(phase) + 0.05 * rng.normal(size=t.size)
+    cl[t < 10] = 2.0 * np.sin(2 * np.pi * 0.08 * t[t < 10])  # a slow start-up swing that must not count
+    found = lift_spectrum_peak(t, cl, t_from=10.0)
+    assert found["resolution"] == pytest.approx(1 / 39.95)
+    assert abs(found["strouhal"] - 0.3) <= 0.5 * found["resolution"]
+    assert found["share"] > 0.8
+    # the lift's particle noise is broad-band (St ~ 4 at D/dx 12); over 40 t* its largest peak holds at most
+    # a third of the power (200 seeds), so a share of 0.8 tells shedding from noise
+    noise = 0.3 * rng.normal(size=t.size)
+    assert lift_spectrum_peak(t, noise, t_from=10.0)["share"] < 0.35
+    assert spectral_shedding(found) and not spectral_shedding(lift_spectrum_peak(t, noise, t_from=10.0))
+    # two periods of a slow swing over the record peak too, but are not shedding
+    slow = lift_spectrum_peak(t, np.sin(2 * np.pi * 0.05 * t), t_from=10.0)
+    assert slow["share"] > 0.5 and not spectral_shedding(slow)
+    assert math.isnan(lift_spectrum_peak(t[:60], cl[:60], t_from=0.0)["strouhal"])
+
+
 def test_outflow_threshold_freezes_or_imposes_density():
     """A fluid particle crossing x_out becomes OUTFLOW: it keeps its density (paper Section 2.4.2) or,
     with numerics.outflow_density = rho0, takes rho0 (Verlet history included); inflow is unaffected."""

@@ -42,6 +42,18 @@ def window_values(ds, run_id) -> dict:
             "cl_max": float(np.max(running_mean(t, cl, 0.5)[sel]))}
 
 
+def strouhal_of(r) -> dict:
+    """St of a run: the whole-period rule's where it held, else the lift's spectral peak
+    (sphstudy.steady.lift_spectrum_peak) with its share of the power and the record's 1 / T, and which."""
+    if math.isfinite(r.strouhal):
+        return {"strouhal": r.strouhal, "strouhal_from": "periodic rule", "strouhal_share": math.nan,
+                "strouhal_resolution": math.nan}
+    spectral = r.get("strouhal_spectrum", math.nan)  # NaN unless the peak is shedding
+    return {"strouhal": spectral, "strouhal_from": "spectrum" if math.isfinite(spectral) else "",
+            "strouhal_share": r.get("strouhal_spectrum_share", math.nan),
+            "strouhal_resolution": r.get("strouhal_spectrum_resolution", math.nan)}
+
+
 def channel_frame(ds, df):
     """One row per channel run: Re, D/dx, Cd (steady answer), Cl, the pressure difference, the largest Cd and
     Cl, St, how it ended and its cost; and per Re the change of each benchmark quantity from the next coarser
@@ -54,7 +66,7 @@ def channel_frame(ds, df):
         w = window_values(ds, r.run)
         rows.append({"re": r.re, "resolution": int(r.resolution), "cd": r.cd, "cd_uncertainty": r.cd_uncertainty,
                      "cl": w["cl"], "dp": w["dp"], "cd_max": w["cd_max"], "cl_max": w["cl_max"],
-                     "strouhal": r.strouhal, "status": r.status, "ended": how_it_ended(r), "t_stop": r.t_stop,
+                     **strouhal_of(r), "status": r.status, "ended": how_it_ended(r), "t_stop": r.t_stop,
                      "wall_s": r.wall_s, "particle_steps": r.particle_steps})
     out = pd.DataFrame(rows).sort_values(["re", "resolution"]).reset_index(drop=True)
     for re_, keys in QUANTITIES.items():
@@ -81,7 +93,11 @@ def channel(ctx: ReportContext) -> list[Path]:
         frame = channel_frame(ds, df)
     note = (f"{ctx.fidelity} fidelity.  Cd, Cl on the mean inflow velocity U and D; dp = p(front) - p(back) of the "
             "cylinder over rho U^2 (probes at -0.5 D and +0.5 D from the centre); '_change_%' is the change from the "
-            "next coarser D/dx; '_reference' the midpoint of the interval of Schaefer & Turek (1996).")
+            "next coarser D/dx; '_reference' the midpoint of the interval of Schaefer & Turek (1996).  St from the "
+            "whole-period rule where it held, else ('spectrum') the largest peak of the lift's spectrum over the "
+            "second half of the record where it is shedding (at least half of the power below St 1 near it, noise "
+            "alone gives at most about a third, and at least 4 periods in the record), with that share and 1 / T, "
+            "the frequency resolution.")
     import pandas as pd
 
     paths = [write_table(frame if frame is not None else pd.DataFrame(), ctx.out / "channel",
