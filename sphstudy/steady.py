@@ -133,12 +133,16 @@ def _periodic_steady(t, cd, cl, cl_raw, cl_rec, amp, rule):
 def lift_spectrum_peak(t, cl, t_from: float, st_max: float = 1.0) -> dict:
     """The Strouhal number of the largest peak of the lift's power spectrum, for a wake whose lift is not
     regular enough for the whole-period rule: St = f D / U of the largest periodogram value (Hann window,
-    zero-padded 8 times) with 2 / T < f <= ``st_max`` over t* >= ``t_from`` (the record after the start-up);
-    ``share`` is the fraction of the power below ``st_max`` within one frequency bin 1 / T of the peak
-    (a regular shedding puts most of it there, particle noise little), and ``resolution`` is 1 / T, the
-    spacing of independent frequencies: the peak is known to about half of it.  NaN where fewer than 32
-    samples or 4 t* remain."""
-    nan = {"strouhal": float("nan"), "share": float("nan"), "resolution": float("nan")}
+    zero-padded 8 times) with 2 / T < f <= ``st_max`` over t* >= ``t_from`` (the record after the start-up).
+
+    ``share``: the fraction of the power below ``st_max`` within one frequency bin 1 / T of the peak.
+    ``p_noise``: Fisher's (1929) g test on the plain periodogram at the record's own frequencies k / T in the
+    same band, the chance that broad-band noise puts so large a part of the power into one ordinate,
+    N (1 - g)^(N - 1) for N ordinates and g the largest one's share; it accounts for the record's length,
+    which ``share`` alone does not (noise reaches a share of 0.7 over 11 t*, 0.3 over 40 t*).
+    ``resolution``: 1 / T, the spacing of independent frequencies; the peak is known to about half of it.
+    NaN where fewer than 32 samples or 4 t* remain."""
+    nan = {"strouhal": float("nan"), "share": float("nan"), "p_noise": float("nan"), "resolution": float("nan")}
     t = np.asarray(t, dtype=float)
     sel = t >= t_from
     if sel.sum() < 32:
@@ -148,25 +152,30 @@ def lift_spectrum_peak(t, cl, t_from: float, st_max: float = 1.0) -> dict:
     if span < 4.0 or not np.all(np.isfinite(y)):
         return nan
     dt = span / (len(ts) - 1)
-    y = (y - y.mean()) * np.hanning(len(y))
-    power = np.abs(np.fft.rfft(y, n=8 * len(y))) ** 2
+    y = y - y.mean()
+    power = np.abs(np.fft.rfft(y * np.hanning(len(y)), n=8 * len(y))) ** 2
     freq = np.fft.rfftfreq(8 * len(y), dt)
     band = (freq > 2.0 / span) & (freq <= st_max)
-    if not band.any() or power[band].sum() == 0.0:
+    plain = np.abs(np.fft.rfft(y)) ** 2
+    plain_freq = np.fft.rfftfreq(len(y), dt)
+    ordinates = plain[(plain_freq > 2.0 / span) & (plain_freq <= st_max)]
+    if not band.any() or power[band].sum() == 0.0 or ordinates.size < 2:
         return nan
     peak = freq[band][np.argmax(power[band])]
     near = band & (np.abs(freq - peak) <= 1.0 / span)
+    g = ordinates.max() / ordinates.sum()
+    count = ordinates.size
     return {"strouhal": float(peak), "share": float(power[near].sum() / power[band].sum()),
-            "resolution": float(1.0 / span)}
+            "p_noise": float(min(1.0, count * (1.0 - g) ** (count - 1))), "resolution": float(1.0 / span)}
 
 
-#: a spectral peak counts as shedding with at least this share of the power (broad-band noise over 40 t*
-#: reaches a third) and this many periods in the record (a slow wander of two periods also peaks)
-SPECTRUM_SHARE_MIN = 0.5
+#: a spectral peak counts as shedding where noise would make it less often than this (Fisher's g test) and
+#: where the record spans this many of its periods (a slow wander of two periods also stands out)
+SPECTRUM_P_NOISE_MAX = 0.01
 SPECTRUM_PERIODS_MIN = 4.0
 
 
 def spectral_shedding(found: dict) -> bool:
     """Whether a ``lift_spectrum_peak`` answer is a shedding frequency rather than noise or a slow wander."""
-    st, share, res = found.get("strouhal", np.nan), found.get("share", np.nan), found.get("resolution", np.nan)
-    return bool(np.isfinite(st) and share >= SPECTRUM_SHARE_MIN and st >= SPECTRUM_PERIODS_MIN * res)
+    st, p_noise, res = (found.get(k, np.nan) for k in ("strouhal", "p_noise", "resolution"))
+    return bool(np.isfinite(st) and p_noise <= SPECTRUM_P_NOISE_MAX and st >= SPECTRUM_PERIODS_MIN * res)

@@ -144,8 +144,9 @@ def test_steady_rule_irregular_lift_falls_back_to_mean():
 
 def test_lift_spectrum_finds_an_irregular_shedding_frequency_and_not_noise():
     """Shedding at St 0.3 whose amplitude wanders and whose phase jitters (so that the whole-period rule may
-    not hold) is found by the spectral peak within its half resolution, with most of the power near it;
-    broad-band noise of the same amplitude gives a small share; the start-up before t_from is left out."""
+    not hold) is found by the spectral peak within its half resolution, with most of the power near it and
+    far beyond what noise gives (Fisher's g test); broad-band noise of the same amplitude and a slow swing of
+    two periods are not shedding; the start-up before t_from is left out."""
     from sphstudy.steady import lift_spectrum_peak, spectral_shedding
 
     rng = np.random.default_rng(5)
@@ -157,15 +158,13 @@ def test_lift_spectrum_finds_an_irregular_shedding_frequency_and_not_noise():
     found = lift_spectrum_peak(t, cl, t_from=10.0)
     assert found["resolution"] == pytest.approx(1 / 39.95)
     assert abs(found["strouhal"] - 0.3) <= 0.5 * found["resolution"]
-    assert found["share"] > 0.8
-    # the lift's particle noise is broad-band (St ~ 4 at D/dx 12); over 40 t* its largest peak holds at most
-    # a third of the power (200 seeds), so a share of 0.8 tells shedding from noise
-    noise = 0.3 * rng.normal(size=t.size)
-    assert lift_spectrum_peak(t, noise, t_from=10.0)["share"] < 0.35
-    assert spectral_shedding(found) and not spectral_shedding(lift_spectrum_peak(t, noise, t_from=10.0))
-    # two periods of a slow swing over the record peak too, but are not shedding
+    assert found["share"] > 0.8 and found["p_noise"] < 1e-6 and spectral_shedding(found)
+    # the lift's particle noise is broad-band (St ~ 4 at D/dx 12): no shedding in it
+    noise = lift_spectrum_peak(t, 0.3 * rng.normal(size=t.size), t_from=10.0)
+    assert noise["share"] < 0.35 and noise["p_noise"] > 0.01 and not spectral_shedding(noise)
+    # two periods of a slow swing over the record stand out too, but are not shedding
     slow = lift_spectrum_peak(t, np.sin(2 * np.pi * 0.05 * t), t_from=10.0)
-    assert slow["share"] > 0.5 and not spectral_shedding(slow)
+    assert slow["p_noise"] < 0.01 and not spectral_shedding(slow)
     assert math.isnan(lift_spectrum_peak(t[:60], cl[:60], t_from=0.0)["strouhal"])
 
 

@@ -95,9 +95,9 @@ def channel(ctx: ReportContext) -> list[Path]:
             "cylinder over rho U^2 (probes at -0.5 D and +0.5 D from the centre); '_change_%' is the change from the "
             "next coarser D/dx; '_reference' the midpoint of the interval of Schaefer & Turek (1996).  St from the "
             "whole-period rule where it held, else ('spectrum') the largest peak of the lift's spectrum over the "
-            "second half of the record where it is shedding (at least half of the power below St 1 near it, noise "
-            "alone gives at most about a third, and at least 4 periods in the record), with that share and 1 / T, "
-            "the frequency resolution.")
+            "second half of the record where it is shedding (Fisher's g test: noise would give so large a peak less "
+            "than 1 % of the time; and at least 4 periods in the record), with the share of the power below St 1 "
+            "near the peak and 1 / T, the frequency resolution.")
     import pandas as pd
 
     paths = [write_table(frame if frame is not None else pd.DataFrame(), ctx.out / "channel",
