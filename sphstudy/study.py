@@ -172,6 +172,7 @@ def summary(ds):
         row["strouhal_spectrum"] = spectrum["strouhal"] if spectral_shedding(spectrum) else math.nan
         row["strouhal_spectrum_share"] = spectrum.get("share", math.nan)
         row["strouhal_spectrum_resolution"] = spectrum.get("resolution", math.nan)
+        row["strouhal_spectrum_p_noise"] = spectrum.get("p_noise", math.nan)
         # an unstable run is data too: its Cd over one window ending 1 t* before the failure (the
         # last t* is left out, where the instability already shows in the force)
         w = BEFORE_FAIL_WINDOW
