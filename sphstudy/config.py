@@ -33,6 +33,7 @@ BACKENDS = ("numba", "cuda")
 #: scheme options backend=cuda does not have: numerics key -> refused values (sphstudy.solver.cuda_backend)
 CUDA_REFUSES = {"shifting": ("fickian",)}
 OUTFLOW_DENSITY = ("frozen", "rho0")
+BUFFER_MASS = ("fixed", "volume")
 PRECISIONS = ("float64", "float32")
 
 
@@ -315,6 +316,12 @@ def validate(cfg) -> dict:
     if numerics["outflow_density"] not in OUTFLOW_DENSITY:
         raise ConfigError("numerics.outflow_density", numerics["outflow_density"],
                           f"one of {', '.join(OUTFLOW_DENSITY)}")
+    if numerics["buffer_mass"] not in BUFFER_MASS:
+        raise ConfigError("numerics.buffer_mass", numerics["buffer_mass"], f"one of {', '.join(BUFFER_MASS)}")
+    if numerics["buffer_mass"] != "fixed" and merged["open_boundary"] != "characteristic":
+        raise ConfigError("numerics.buffer_mass", numerics["buffer_mass"],
+                          f"open_boundary={merged['open_boundary']} sets no buffer density from the pressure; "
+                          "'volume' needs open_boundary=characteristic")
     for sub in SECTIONS:
         extra = sorted(set(merged[sub]) - set(defaults[sub]))
         if extra:

@@ -146,6 +146,7 @@ class StreamScene:
         self.outlet_rate = float(num["outlet_sigma"]) * case.cs * (1.0 - case.mach**2) / case.length
         self.eos_code = EOS.code(case.eos)
         self.outflow_rho = case.rho0 if num["outflow_density"] == "rho0" else -1.0
+        self.keep_volume = num["buffer_mass"] == "volume"
         self.mass_in = 0.0
         self.mass_out = 0.0
 
@@ -193,7 +194,7 @@ class StreamScene:
         u_in = self.set_inflow(backend, backend.time)
         m_in, m_out, removed = backend.update_buffers(
             sc.x_in, sc.x_out, sc.x_end, sc.buffer_width, u_in, c.rho0, self.outflow_rho, sc.profile_code,
-            sc.fluid_y0, sc.fluid_height)
+            sc.fluid_y0, sc.fluid_height, self.keep_volume)
         if m_in > 0.0:
             # particles that just entered the fluid have no right-hand side yet (buffer rows get none):
             # kick-drift-kick must not start their first step from a zero acceleration
@@ -201,7 +202,7 @@ class StreamScene:
         if self.characteristic:
             backend.characteristic_state(sc.x_in, sc.x_out, c.dx, sc.fluid_y0, sc.fluid_height, u_in, self.eos_code,
                                          c.rho0, c.cs, c.p0, self.outlet_rate * backend.dt, self.boundary_state,
-                                         sc.profile_code)
+                                         sc.profile_code, self.keep_volume)
         self.mass_in += m_in
         self.mass_out += m_out
         if removed and backend.dead_count() > 0.05 * backend.n:

@@ -77,6 +77,10 @@ class Numerics:
     # open_boundary=characteristic: the outlet's incoming characteristic relaxes toward P0 at the rate
     # K = sigma Cs (1 - M^2) / L (Poinsot & Lele 1992; Rudy & Strikwerda 1980 recommend sigma ~ 0.27)
     outlet_sigma: float = 0.25
+    # open_boundary=characteristic: what a buffer particle keeps when the buffer sets its density from the
+    # pressure: "fixed" keeps its mass, so its volume m / rho departs from the spacing it has; "volume" keeps
+    # its volume (dx^2 on the inlet's lattice, its own at the outlet) and its mass follows m = rho V
+    buffer_mass: str = "fixed"
     # storage of the particle arrays on backend=cuda: "float32" halves the memory traffic of the step (the
     # arithmetic stays float64 in registers); the numba backend is float64 only
     precision: str = "float64"

@@ -44,7 +44,7 @@ IMPLICIT_DEFAULTS = {("numerics", "body_density"): "continuity", ("numerics", "o
                      ("numerics", "surface_clearance"): 0.0, ("numerics", "force_sampling"): "instant",
                      (None, "wall"): "paper", (None, "open_boundary"): "paper", (None, "density"): "paper",
                      (None, "integrator"): "paper", (None, "start"): "impulsive", ("numerics", "delta_coef"): 0.1,
-                     ("numerics", "delta_form"): "molteni",
+                     ("numerics", "delta_form"): "molteni", ("numerics", "buffer_mass"): "fixed",
                      ("numerics", "ramp_time"): 1.0, ("numerics", "outlet_sigma"): 0.25,
                      ("steady", "lift_growth"): 1.1, ("numerics", "precision"): "float64",
                      (None, "scene"): "stream", (None, "probes"): []}

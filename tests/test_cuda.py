@@ -97,11 +97,14 @@ def histories(cfg: dict, t_end: float):
     return out
 
 
-@pytest.mark.parametrize("scheme", ["paper", "modern"])
+@pytest.mark.parametrize("scheme", ["paper", "modern", "modern, buffers keeping their volume"])
 def test_the_drag_history_of_a_cylinder_agrees_over_two_hundred_steps(scheme):
-    """Buffers, the summation filter (paper) or the Adami wall, characteristic buffers, delta-SPH, the ramp
-    and kick-drift-kick (modern): every piece of the step, over t* 1.4 (204 and 227 steps)."""
-    cpu, gpu = histories(MODERN if scheme == "modern" else {}, 1.4)
+    """Buffers, the summation filter (paper) or the Adami wall, characteristic buffers (with their mass fixed
+    or following their density), delta-SPH, the ramp and kick-drift-kick (modern): every piece of the step,
+    over t* 1.4 (204 and 227 steps)."""
+    cfg = {"paper": {}, "modern": MODERN}.get(
+        scheme, {**MODERN, "numerics": dict(MODERN["numerics"], buffer_mass="volume")})
+    cpu, gpu = histories(cfg, 1.4)
     assert cpu.steps > 200
     scale = np.max(np.abs(cpu.series["cd"]))
     for key in ("cd", "cd_pressure", "cd_viscous", "cl"):

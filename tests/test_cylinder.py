@@ -181,7 +181,7 @@ def test_outflow_threshold_freezes_or_imposes_density():
         vel_prev, rho_prev = vel.copy(), rho.copy()
         n, m_in, m_out, removed = update_buffers(pos, vel, rho, vel_prev, rho_prev, np.full(4, 0.01), kind,
                                                  np.zeros((4, 2)), np.zeros(4), np.zeros(4, dtype=bool), 2,
-                                                 0.5, 5.0, 5.5, 0.3, 1.0, 1.0, rho_out, 0, 0.0, 1.0)
+                                                 0.5, 5.0, 5.5, 0.3, 1.0, 1.0, rho_out, 0, 0.0, 1.0, False)
         assert n == 2 and m_in == 0.0 and m_out == pytest.approx(0.01) and removed == 0
         assert kind[0] == OUTFLOW and kind[1] == FLUID and rho[1] == 1.02
         assert np.array_equal(vel[0], [0.9, 0.1])

@@ -167,14 +167,17 @@ def test_an_option_at_its_implicit_default_keeps_the_hash_of_configs_without_it(
 
 
 def test_runs_from_before_the_boundary_options_keep_their_hash():
-    """body_density / outflow_density at the paper's values hash as configs without them did."""
+    """body_density / outflow_density / buffer_mass at their implicit values hash as configs without them."""
     cfg = validate(TINY)
     older = {k: (dict(v) if isinstance(v, dict) else v) for k, v in cfg.items()}
-    for key in ("body_density", "outflow_density"):
+    for key in ("body_density", "outflow_density", "buffer_mass"):
         del older["numerics"][key]
     assert store.config_hash(cfg) == store.config_hash(older)
     fixed = validate(dict(TINY, numerics={"body_density": "fluid_average", "outflow_density": "rho0"}))
     assert store.config_hash(fixed) != store.config_hash(cfg)
+    modern = dict(TINY, open_boundary="characteristic")
+    assert store.config_hash(validate(dict(modern, numerics={"buffer_mass": "volume"}))) != store.config_hash(
+        validate(modern))
 
 
 def test_run_file_and_config_record_the_physics_version(tiny_run):

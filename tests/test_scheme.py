@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from sphstudy.config import Numerics, derive
-from sphstudy.registry import BOUNDARY, DEAD, FLUID, OUTFLOW
+from sphstudy.registry import BOUNDARY, DEAD, FLUID, INFLOW, OUTFLOW
 from sphstudy.run import cylinder_run, lift_growing, run_case, steady_state
 from sphstudy.schemes import BUNDLES, scheme_group_text
 from sphstudy.solver.core import SolverSettings
@@ -208,6 +208,75 @@ def test_uniform_flow_through_an_empty_box_keeps_count_and_density():
 def test_uniform_flow_through_an_empty_box_paper_buffers():
     counts, means = empty_box(50.0)
     assert np.abs(counts / counts[0] - 1).max() <= 0.002 and np.abs(means - 1.0).max() <= 1e-3
+
+
+def box_density_error(buffer_mass: str, beta: float, t_end: float) -> float:
+    """The largest |rho - rho0| / rho0 of the fluid over a run of uniform flow through the empty 4 x 2 D box
+    (D/dx 10) under the modern scheme, stopping early once it passes 0.5."""
+    case = derive({"re": 60.0, "resolution": 10, "domain": "rectangle", "side": 4.0, "t_end": t_end, "beta": beta,
+                   **MODERN, "numerics": dict(BUNDLES["modern"]["numerics"], buffer_mass=buffer_mass)})
+    run = cylinder_run(case, body=False)
+    p, s = run.scene.particles, run.backend.solver
+    worst = 0.0
+    while s.time < t_end and worst < 0.5:
+        run.advance()
+        fluid = p.kind[: p.n] == FLUID
+        worst = max(worst, float(np.abs(p.rho[: p.n][fluid] / case.rho0 - 1.0).max()))
+    return worst
+
+
+def test_buffers_that_keep_their_volume_hold_a_high_background_pressure():
+    """beta 1.0 (P0 = 100 rho0 U^2): buffers whose mass follows the density they are given keep the box's
+    density within 3 % to t* 3 (measured 0.013 at most)."""
+    assert box_density_error("volume", 1.0, 3.0) < 0.03
+
+
+@pytest.mark.xfail(strict=True, reason="buffers of fixed mass take the density of the bins' pressure, not of "
+                                       "their spacing, and the volume error times P0 pushes the fluid beside "
+                                       "them: measured, the density error 0.18 by t* 1 and 0.93 by t* 2")
+def test_buffers_of_fixed_mass_hold_a_high_background_pressure():
+    assert box_density_error("fixed", 1.0, 3.0) < 0.03
+
+
+def test_buffer_particles_keep_their_volume_when_given_a_density():
+    """numerics.buffer_mass=volume: the buffers' density is set from the bins' pressure and their mass
+    follows it (m / rho unchanged); a new inflow particle has its parent's volume at rho_in."""
+    from sphstudy.solver.boundaries import characteristic_state, update_buffers
+
+    pos = np.array([[0.05, 0.5], [0.5, 0.5], [4.95, 0.5], [5.3, 0.5], [0.0, 0.0]])
+    vel = np.array([[1.0, 0.0], [1.0, 0.0], [1.0, 0.0], [1.0, 0.0], [0.0, 0.0]])
+    rho = np.array([1.0, 1.01, 1.02, 0.99, 0.0])
+    kind = np.array([INFLOW, FLUID, FLUID, OUTFLOW, DEAD], dtype=np.int8)
+    volume_before = np.array([0.01, 0.01, 0.01, 0.0101 / 0.99, 0.0])
+    for keep in (False, True):
+        r, m = rho.copy(), volume_before * rho
+        state = np.zeros((1, 6))
+        characteristic_state(pos, vel.copy(), r, kind, 4, 0.1, 5.0, 0.6, 0.0, 1.0, 1.0, 1, 1.0, 10.0, 7.0, 0.0,
+                             state, 0, m, keep)
+        buffers = (kind == INFLOW) | (kind == OUTFLOW)
+        assert not np.allclose(r[buffers], rho[buffers])  # the densities were set from the pressure
+        if keep:
+            np.testing.assert_allclose(m[buffers] / r[buffers], volume_before[buffers], rtol=1e-14)
+        else:
+            np.testing.assert_array_equal(m, volume_before * rho)
+    m = volume_before * rho
+    r = rho.copy()
+    r[0] = 1.004
+    m[0] = 0.01 * 1.004
+    pos[0, 0] = 0.15  # past x_in: it enters, and a new inflow particle is made upstream
+    n, *_ = update_buffers(pos, vel, r, vel.copy(), r.copy(), m, kind, np.zeros((5, 2)), np.zeros(5),
+                           np.zeros(5, dtype=bool), 4, 0.1, 5.0, 5.5, 0.3, 1.0, 1.0, -1.0, 0, 0.0, 1.0, True)
+    assert n == 5 and kind[4] == INFLOW and r[4] == 1.0
+    assert m[4] == pytest.approx(0.01 * 1.0, rel=1e-14)
+
+
+def test_buffer_mass_volume_needs_characteristic_buffers():
+    from sphstudy.config import ConfigError
+
+    with pytest.raises(ConfigError, match="numerics.buffer_mass.*open_boundary=characteristic"):
+        derive({"re": 60.0, "resolution": 8, "numerics": {"buffer_mass": "volume"}})
+    with pytest.raises(ConfigError, match="numerics.buffer_mass.*one of fixed, volume"):
+        derive({"re": 60.0, "resolution": 8, **MODERN, "numerics": {"buffer_mass": "mass"}})
 
 
 def pulse_run(open_boundary: str, side: float):

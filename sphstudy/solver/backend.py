@@ -61,12 +61,12 @@ class Backend(Protocol):
     def impose_inflow(self, kinds, u: float, profile_code: int, y0: float, height: float) -> None: ...
 
     def update_buffers(self, x_in: float, x_out: float, x_end: float, buffer_width: float, u_in: float,
-                       rho_in: float, rho_out: float, profile_code: int, y0: float,
-                       height: float) -> tuple[float, float, int]: ...  # (mass in, mass out, removed)
+                       rho_in: float, rho_out: float, profile_code: int, y0: float, height: float,
+                       keep_volume: bool = False) -> tuple[float, float, int]: ...  # (mass in, mass out, removed)
 
     def characteristic_state(self, x_in: float, x_out: float, strip: float, y_lo: float, width: float, u_in: float,
                              eos_code: int, rho0: float, cs: float, p0: float, relax_dt: float, state: np.ndarray,
-                             profile_code: int) -> None: ...
+                             profile_code: int, keep_volume: bool = False) -> None: ...
 
     def state(self) -> dict: ...
 
@@ -172,22 +172,23 @@ class NumbaBackend:
             else:
                 impose_profile(p.vel, p.pos, p.kind, p.n, which, u, profile_code, y0, height)
 
-    def update_buffers(self, x_in, x_out, x_end, buffer_width, u_in, rho_in, rho_out, profile_code, y0, height):
+    def update_buffers(self, x_in, x_out, x_end, buffer_width, u_in, rho_in, rho_out, profile_code, y0, height,
+                       keep_volume=False):
         """The buffers' role changes and new inflow rows (sphstudy.solver.boundaries.update_buffers); returns
         (mass that entered the fluid, mass that left it, rows removed)."""
         p, s = self.particles, self.solver
         n_new, m_in, m_out, removed = update_buffers(
             p.pos, p.vel, p.rho, s.vel_prev, s.rho_prev, p.mass, p.kind, p.normal, p.depth, p.body, p.n, x_in, x_out,
-            x_end, buffer_width, u_in, rho_in, rho_out, profile_code, y0, height)
+            x_end, buffer_width, u_in, rho_in, rho_out, profile_code, y0, height, keep_volume)
         p.n = int(n_new)
         return m_in, m_out, removed
 
     def characteristic_state(self, x_in, x_out, strip, y_lo, width, u_in, eos_code, rho0, cs, p0, relax_dt, state,
-                             profile_code) -> None:
+                             profile_code, keep_volume=False) -> None:
         """The non-reflecting buffers' state (sphstudy.solver.boundaries.characteristic_state), ``state`` in place."""
         p = self.particles
         characteristic_state(p.pos, p.vel, p.rho, p.kind, p.n, x_in, x_out, strip, y_lo, width, u_in, eos_code, rho0,
-                             cs, p0, relax_dt, state, profile_code)
+                             cs, p0, relax_dt, state, profile_code, p.mass, keep_volume)
 
     def state(self) -> dict:
         p, s = self.particles, self.solver

@@ -28,7 +28,7 @@ def inflow_factor(profile_code, y, y0, height):
 
 @nb.njit(cache=True)
 def update_buffers(pos, vel, rho, vel_prev, rho_prev, mass, kind, normal, depth, body, n, x_in, x_out, x_end,
-                   buffer_width, u_in, rho_in, rho_out, profile_code, y0, height):
+                   buffer_width, u_in, rho_in, rho_out, profile_code, y0, height, keep_volume):
     """Change particle roles at the thresholds, in place.
 
     An INFLOW particle that passes x_in becomes FLUID and a new INFLOW particle with velocity
@@ -41,7 +41,8 @@ def update_buffers(pos, vel, rho, vel_prev, rho_prev, mass, kind, normal, depth,
     OUTFLOW particle past x_end is removed (DEAD).
     New particles are appended at rows n, n+1, ...; the caller guarantees the capacity.  Every field of
     such a row is written, the wall ones (normal, depth, body flag) reset, since the row may have held a
-    boundary particle before a compaction.
+    boundary particle before a compaction.  The new particle takes its parent's mass, or with
+    ``keep_volume`` its parent's volume m / rho at the density rho_in (``numerics.buffer_mass=volume``).
     Returns (new n, mass that entered the fluid, mass that left the fluid, removed count).
     """
     n_new = n
@@ -65,7 +66,10 @@ def update_buffers(pos, vel, rho, vel_prev, rho_prev, mass, kind, normal, depth,
                 vel_prev[j, 1] = 0.0
                 rho[j] = rho_in
                 rho_prev[j] = rho_in
-                mass[j] = mass[i]
+                if keep_volume:
+                    mass[j] = mass[i] / rho[i] * rho_in
+                else:
+                    mass[j] = mass[i]
                 kind[j] = INFLOW
                 normal[j, 0] = 0.0
                 normal[j, 1] = 0.0
@@ -88,7 +92,7 @@ def update_buffers(pos, vel, rho, vel_prev, rho_prev, mass, kind, normal, depth,
 
 @nb.njit(cache=True)
 def characteristic_state(pos, vel, rho, kind, n, x_in, x_out, strip, y_lo, width, u_in, eos_code, rho0, cs, p0,
-                         relax_dt, state, profile_code):
+                         relax_dt, state, profile_code, mass, keep_volume):
     """Set the buffer particles' velocity and density for ``open_boundary=characteristic``, in place.
 
     The fluid in a strip of width ``strip`` beside each threshold is averaged per lateral bin (the bins of
@@ -107,8 +111,13 @@ def characteristic_state(pos, vel, rho, kind, n, x_in, x_out, strip, y_lo, width
     departure from u_in f(y) instead, and imposes u_in f(y) plus it.  The buffer holds one value per bin: continuing the
     strip's streamwise gradient into it reflected a pulse far more (84 % against 5 %), and so did the
     zero-gradient pressure (24 %).  ``relax_dt`` is K dt.
-    Densities follow from the inverse EOS.  ``state`` columns: outlet u, v, p, inlet p, the u_in when the bin
-    last had fluid, initialised (0/1); the first call initialises the outlet state from the fluid.
+    Densities follow from the inverse EOS.  A buffer particle keeps its mass, or with ``keep_volume``
+    (``numerics.buffer_mass=volume``) its volume m / rho, its mass following the density set here: the
+    pressure term of Eq. (2) weighs a neighbour by m_b / rho_b, its volume, and with the mass fixed a buffer
+    whose density comes from the pressure, not from its particles' spacing, puts a volume error times P0
+    into the fluid beside it (measured: the beta 1.0 runs, docs/schemes.md).  ``state`` columns: outlet u,
+    v, p, inlet p, the u_in when the bin last had fluid, initialised (0/1); the first call initialises the
+    outlet state from the fluid.
     """
     nbins = state.shape[0]
     # across a profile the outlet carries the fluid's departure from it (the bin's velocity would smear the
@@ -143,6 +152,18 @@ def characteristic_state(pos, vel, rho, kind, n, x_in, x_out, strip, y_lo, width
             sums[bin_, 4] += vel[i, 1]
             sums[bin_, 5] += p
     characteristic_update(sums, state, u_in, eos_code, rho0, cs, p0, relax_dt, profile_code)
+    apply_characteristic(pos, vel, rho, kind, n, y_lo, width, u_in, eos_code, rho0, cs, p0, state, profile_code,
+                         mass, keep_volume)
+
+
+@nb.njit(cache=True)
+def apply_characteristic(pos, vel, rho, kind, n, y_lo, width, u_in, eos_code, rho0, cs, p0, state, profile_code,
+                         mass, keep_volume):
+    """The buffer particles' velocity and density from the bins' state (the last pass of
+    ``characteristic_state``, whose docstring gives the rules), their mass scaled with the density where
+    ``keep_volume``."""
+    nbins = state.shape[0]
+    deviation = profile_code != 0
     for i in range(n):
         k_ = kind[i]
         if k_ != 2 and k_ != 3:
@@ -152,14 +173,17 @@ def characteristic_state(pos, vel, rho, kind, n, x_in, x_out, strip, y_lo, width
         if k_ == 2:
             vel[i, 0] = u_in * inflow_factor(profile_code, pos[i, 1], y_lo, width)
             vel[i, 1] = 0.0
-            rho[i] = inverse_pressure(eos_code, state[bin_, 3], rho0, cs, p0)
+            rho_new = inverse_pressure(eos_code, state[bin_, 3], rho0, cs, p0)
         else:
             if deviation:
                 vel[i, 0] = u_in * inflow_factor(profile_code, pos[i, 1], y_lo, width) + state[bin_, 0]
             else:
                 vel[i, 0] = state[bin_, 0]
             vel[i, 1] = state[bin_, 1]
-            rho[i] = inverse_pressure(eos_code, state[bin_, 2], rho0, cs, p0)
+            rho_new = inverse_pressure(eos_code, state[bin_, 2], rho0, cs, p0)
+        if keep_volume:
+            mass[i] = mass[i] / rho[i] * rho_new
+        rho[i] = rho_new
 
 
 @nb.njit(cache=True)

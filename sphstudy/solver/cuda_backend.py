@@ -384,7 +384,8 @@ class CudaBackend:
         impose_inflow_kernel[blocks(self.n), THREADS](d.vel, d.pos, d.kind, self.n, kinds[0], kinds[-1], u,
                                                       profile_code, y0, height)
 
-    def update_buffers(self, x_in, x_out, x_end, buffer_width, u_in, rho_in, rho_out, profile_code, y0, height):
+    def update_buffers(self, x_in, x_out, x_end, buffer_width, u_in, rho_in, rho_out, profile_code, y0, height,
+                       keep_volume=False):
         """The buffers' role changes and new inflow rows on the device (boundaries.update_buffers); the new rows
         are placed by a prefix sum, in the order the CPU's loop gives them."""
         d, n = self.d, self.n
@@ -394,7 +395,8 @@ class CudaBackend:
                            totals)
         self.row_scan(self.flags, n, self.index)
         buffer_append[grid](d.pos, d.vel, d.rho, d.vel_prev, d.rho_prev, d.mass, d.kind, d.normal, d.depth, d.body, n,
-                            self.flags, self.index, buffer_width, u_in, rho_in, profile_code, y0, height)
+                            self.flags, self.index, buffer_width, u_in, rho_in, profile_code, y0, height,
+                            keep_volume)
         m_in, m_out, removed = self._to_host(totals)
         added = int(self._to_host(self.index[n:n + 1])[0])
         self.n = n + added
@@ -402,7 +404,7 @@ class CudaBackend:
         return float(m_in), float(m_out), int(removed)
 
     def characteristic_state(self, x_in, x_out, strip, y_lo, width, u_in, eos_code, rho0, cs, p0, relax_dt, state,
-                             profile_code) -> None:
+                             profile_code, keep_volume=False) -> None:
         """The non-reflecting buffers (boundaries.characteristic_state): the strips summed per bin on the device,
         the bins' few numbers updated on the host (boundaries.characteristic_update), the buffers set on the device."""
         d, n = self.d, self.n
@@ -415,7 +417,7 @@ class CudaBackend:
         state_d = cuda.to_device(state)
         self.transfer_seconds += time.perf_counter() - t0
         characteristic_apply_kernel[grid](d.pos, d.vel, d.rho, d.kind, n, y_lo, width, u_in, eos_code, rho0, cs, p0,
-                                          state_d, profile_code)
+                                          state_d, profile_code, d.mass, keep_volume)
 
     # -- checkpoint state ------------------------------------------------------------------------------
     def state(self) -> dict:

@@ -251,9 +251,10 @@ def buffer_roles(pos, rho, rho_prev, mass, kind, n, x_in, x_out, x_end, rho_out,
 
 @cuda.jit
 def buffer_append(pos, vel, rho, vel_prev, rho_prev, mass, kind, normal, depth, body, n, entered, slot,
-                  buffer_width, u_in, rho_in, profile_code, y0, height):
+                  buffer_width, u_in, rho_in, profile_code, y0, height, keep_volume):
     """A new INFLOW particle buffer_width upstream of each particle that entered, in row n + slot[i] (the
-    exclusive prefix sum of ``entered``: the rows the CPU's serial loop gives), every field written."""
+    exclusive prefix sum of ``entered``: the rows the CPU's serial loop gives), every field written; its mass
+    the parent's, or with ``keep_volume`` the parent's volume at rho_in."""
     for i in range(cuda.grid(1), n, cuda.gridsize(1)):
         if entered[i] == 0:
             continue
@@ -267,7 +268,10 @@ def buffer_append(pos, vel, rho, vel_prev, rho_prev, mass, kind, normal, depth, 
         vel_prev[j, 1] = 0.0
         rho[j] = rho_in
         rho_prev[j] = rho_in
-        mass[j] = mass[i]
+        if keep_volume:
+            mass[j] = mass[i] / rho[i] * rho_in
+        else:
+            mass[j] = mass[i]
         kind[j] = INFLOW
         normal[j, 0] = 0.0
         normal[j, 1] = 0.0
@@ -318,9 +322,10 @@ def characteristic_sums_kernel(pos, vel, rho, kind, n, x_in, x_out, strip, y_lo,
 
 @cuda.jit
 def characteristic_apply_kernel(pos, vel, rho, kind, n, y_lo, width, u_in, eos_code, rho0, cs, p0, state,
-                                profile_code):
+                                profile_code, mass, keep_volume):
     """The buffer particles' velocity and density from the bins' state (the last pass of
-    sphstudy.solver.boundaries.characteristic_state)."""
+    sphstudy.solver.boundaries.characteristic_state), their mass scaled with the density where
+    ``keep_volume``."""
     for i in range(cuda.grid(1), n, cuda.gridsize(1)):
         k = kind[i]
         if k != INFLOW and k != OUTFLOW:
@@ -330,11 +335,14 @@ def characteristic_apply_kernel(pos, vel, rho, kind, n, y_lo, width, u_in, eos_c
         if k == INFLOW:
             vel[i, 0] = u_in * inflow_factor(profile_code, pos[i, 1], y_lo, width)
             vel[i, 1] = 0.0
-            rho[i] = inverse_pressure(eos_code, state[bin_, 3], rho0, cs, p0)
+            rho_new = inverse_pressure(eos_code, state[bin_, 3], rho0, cs, p0)
         else:
             if profile_code != 0:
                 vel[i, 0] = u_in * inflow_factor(profile_code, pos[i, 1], y_lo, width) + state[bin_, 0]
             else:
                 vel[i, 0] = state[bin_, 0]
             vel[i, 1] = state[bin_, 1]
-            rho[i] = inverse_pressure(eos_code, state[bin_, 2], rho0, cs, p0)
+            rho_new = inverse_pressure(eos_code, state[bin_, 2], rho0, cs, p0)
+        if keep_volume:
+            mass[i] = mass[i] / rho[i] * rho_new
+        rho[i] = rho_new
