@@ -195,8 +195,9 @@ def test_method_variant_names_the_options_away_from_the_paper():
     assert report.method_variant(dict(paper_row, shift_coef=16)) == "paper"  # 16 and 16.0 are one value
     modern = {"wall": "adami", "open_boundary": "characteristic", "density": "delta", "integrator": "kdk",
               "start": "ramp"}
-    assert report.method_variant(dict(paper_row, **modern)) == "modern"
-    assert report.method_variant(dict(paper_row, **dict(modern, wall="paper"))) == "modern-wall"
+    assert report.method_variant(dict(paper_row, **modern, delta_form="antuono")) == "modern"  # the bundle's own
+    assert report.method_variant(dict(paper_row, **modern)) == "modern, delta_form=molteni"
+    assert report.method_variant(dict(paper_row, **dict(modern, wall="paper"), delta_form="antuono")) == "modern-wall"
     assert report.method_variant(dict(paper_row, density="delta")) == "paper+density"
     assert report.method_variant(dict(paper_row, density="delta", surface_clearance=0.25)) == (
         "paper+density, surface_clearance=0.25")
@@ -312,6 +313,8 @@ def test_publish_writes_results_with_both_schemes_and_small_figures(ci_root, tmp
     assert "### Table 1" in text and "Cd paper scheme" in text and "Cd modern" in text
     links = re.findall(r"\]\((figures/[^)]+)\)", text)
     assert links and {"paper", "modern"} <= {link.split("/")[1].split("-")[0] for link in links}
+    # the ablation compares the schemes within itself: once, not once per scheme
+    assert [link for link in links if link.endswith("-ablation.png")] == ["figures/both-ablation.png"]
     for link in links:
         size = (out.parent / link).stat().st_size
         assert 0 < size <= MAX_PNG_BYTES, (link, size)

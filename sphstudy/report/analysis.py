@@ -62,20 +62,23 @@ def scheme_label_of(row) -> str:
 
 def method_variant(row) -> str:
     """'paper', or the scheme label (sphstudy.schemes.scheme_label) and the options this run sets away
-    from the paper's method, e.g. 'surface_clearance=0.25' or 'modern-wall'.
+    from its scheme, e.g. 'surface_clearance=0.25', 'modern-wall' or 'modern, delta_form=molteni'.
 
-    The paper's method is the default of each option of store.IMPLICIT_DEFAULTS (``config.Numerics``);
-    a row without an option (NaN, None, absent) is taken as at the default."""
+    An option's reference is the setting of the label's bundle (``scheme=modern`` sets delta_form=antuono),
+    else the paper's default of store.IMPLICIT_DEFAULTS (``config.Numerics``); a row without an option (NaN,
+    None, absent) is taken as at the paper's default."""
     from ..config import Numerics
+    from ..schemes import BUNDLES
     from ..store import IMPLICIT_DEFAULTS
 
     paper = Numerics()
     label = scheme_label_of(row)
     changed = [] if label == "paper" else [label]
+    bundle = BUNDLES["modern" if label.startswith("modern") else "paper"]["numerics"]
     for section, key in IMPLICIT_DEFAULTS:
         if section != "numerics":
             continue
-        default = getattr(paper, key)
+        default = bundle.get(key, getattr(paper, key))
         value = row.get(key, default)
         if value is None or (isinstance(value, float) and math.isnan(value)):
             continue

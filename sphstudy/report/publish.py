@@ -21,6 +21,10 @@ SCHEMES = {"paper": {}, "modern": parse_override("scheme=modern")}
 FIGURES = ("fig1", "fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "fig10", "fig11", "fig12", "pareto", "stability",
            "ablation", "channel")
 
+#: artefacts that compare the schemes within themselves (the ablation switches each piece of one scheme
+#: toward the other): built once, without a scheme's overrides, which would make every case the same run
+BOTH_SCHEMES = ("ablation",)
+
 #: a published PNG larger than this is saved again at a lower resolution
 MAX_PNG_BYTES = 300_000
 
@@ -163,7 +167,7 @@ def publish(root: Path, fidelity: str, docs: Path, run_missing: bool = False) ->
         frames[scheme] = df
         ladders[scheme] = ctx.ladders("reynolds")
         for name in FIGURES:
-            if name == "channel" and scheme != "modern":
+            if (name == "channel" and scheme != "modern") or (name in BOTH_SCHEMES and scheme != "paper"):
                 continue
             try:
                 paths = BUILDERS[name](ctx)
@@ -172,7 +176,8 @@ def publish(root: Path, fidelity: str, docs: Path, run_missing: bool = False) ->
                 continue
             for path in paths:
                 if path.suffix == ".png":
-                    images.append((scheme, name, _copy_png(path, figures / f"{scheme}-{path.name}")))
+                    label = "both" if name in BOTH_SCHEMES else scheme
+                    images.append((label, name, _copy_png(path, figures / f"{label}-{path.name}")))
         every = ctx.collected()
         if every is not None:
             runs = max(runs, int(every.sizes["run"]))
@@ -190,7 +195,8 @@ def publish(root: Path, fidelity: str, docs: Path, run_missing: bool = False) ->
     lines += paper_table1
     lines += ["## Figures", ""]
     for scheme, name, path in images:
-        lines += [f"### {name}, {scheme} scheme", "", f"![{name} ({scheme})](figures/{path.name})", ""]
+        title = f"{name}, both schemes" if scheme == "both" else f"{name}, {scheme} scheme"
+        lines += [f"### {title}", "", f"![{name} ({scheme})](figures/{path.name})", ""]
     out = docs / "results.md"
     out.write_text("\n".join(lines))
     return out
