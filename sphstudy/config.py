@@ -143,6 +143,7 @@ _RANGES = {
         "t_min": (float, 0.0, False, None), "window": (float, 0.0, True, None), "tol": (float, 0.0, True, 1.0),
         "periods": (int, 1, False, None), "cl_threshold": (float, 0.0, False, None),
         "smooth": (float, 0.0, False, None), "lift_growth": (float, 1.0, False, None),
+        "st_max": (float, 0.0, True, None),
     },
     "limits": {
         "max_density_error": (float, 0.0, True, None), "penetration": (float, 0.0, True, None),

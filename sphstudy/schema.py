@@ -103,6 +103,9 @@ class Steady:
     lift_growth: float = 1.1
     cl_threshold: float = 0.02  # Cl amplitude above which the wake counts as shedding
     smooth: float = 1.0  # t* width of the running mean applied to Cl before looking for shedding
+    # the highest St counted as vortex shedding: a lift period shorter than 1 / st_max is not the wake's (the
+    # 8 D box's acoustic modes put regular lift oscillations at St 1.3-2.5 through the 1 t* running mean)
+    st_max: float = 1.0
 
 
 @dataclass

@@ -45,7 +45,8 @@ def steady_state(t, cd, cl, rule: dict) -> dict | None:
     average over the ``periods`` before by less than ``tol``; the Strouhal number comes from the
     mean lift period.  Where the lift exceeds the threshold but is not (yet) periodic (irregular
     crossings, or fewer than 2 ``periods`` + 1 of them: at St ~ 0.14 that is ~60 t*), the mean rule
-    decides, and the rule text says the lift was irregular.  Without this fallback the paper's base
+    decides, and the rule text says the lift was irregular; so it does for a regular lift faster than
+    ``st_max``, which is not the wake's.  Without this fallback the paper's base
     case (D/dx 30, lift 0.1-0.19 with no regular period) never stopped although its Cd sat on a
     plateau from t* 14 to 30.  The uncertainty is the spread of the averages compared.
     """
@@ -117,6 +118,8 @@ def _periodic_steady(t, cd, cl, cl_raw, cl_rec, amp, rule):
     periods = np.diff(tc[-2 * k - 1:])
     if np.std(periods) > 0.25 * np.mean(periods):
         return None  # irregular lift (noise, or shedding still settling)
+    if 1.0 / np.mean(periods) > rule.get("st_max", np.inf):
+        return None  # too fast for the wake: an acoustic mode of the box, not shedding
     a, m, b = tc[-2 * k - 1], tc[-k - 1], tc[-1]
     first = cd[(t >= a) & (t < m)].mean()
     last = cd[(t >= m) & (t < b)].mean()

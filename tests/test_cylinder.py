@@ -127,6 +127,19 @@ def test_steady_rule_mean_and_periodic():
     assert found["cd"] == pytest.approx(1.4, abs=2e-3)
 
 
+def test_steady_rule_does_not_call_an_acoustic_lift_oscillation_shedding():
+    """A regular lift at St 2.5 (an acoustic mode of the 8 D box, amplitude 0.2, seen through the 1 t*
+    running mean at about 0.025) is not the wake's shedding: the mean rule decides and St stays empty."""
+    t = np.arange(0, 40, 0.05)
+    rule = dict(t_min=10.0, window=4.0, tol=0.005, periods=4, cl_threshold=0.02, smooth=1.0, st_max=1.0)
+    cl = 0.2 * np.sin(2 * np.pi * 2.5 * t + 0.3)
+    found = steady_state(t, 1.8 + 0.0 * t, cl, rule)
+    assert found is not None and found["rule"].startswith("mean") and math.isnan(found["strouhal"])
+    # without the bound the whole-period rule takes the oscillation for shedding
+    found = steady_state(t, 1.8 + 0.0 * t, cl, dict(rule, st_max=np.inf))
+    assert found["rule"].startswith("periodic") and found["strouhal"] > 2.0
+
+
 def test_steady_rule_irregular_lift_falls_back_to_mean():
     """A lift above the threshold with no regular period (as in the base case at D/dx 30) must not
     block the mean rule; a drifting Cd must still be rejected."""
