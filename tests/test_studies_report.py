@@ -125,6 +125,27 @@ def test_pareto_front_is_non_dominated():
     assert frame.set_index("resolution").loc[30].error == pytest.approx(0.3)
 
 
+def test_pareto_reference_needs_a_ladder_in_its_asymptotic_range():
+    """A ladder converged within its noise (changes of 0.5 %, alternating) is its own reference at its
+    finest rung; a ladder still climbing at a low order gives no reference, although Richardson would
+    extrapolate it far beyond its finest rung."""
+    def ladder(re, resolutions, values):
+        n = len(values)
+        return pd.DataFrame({"study": ["a"] * n, "kernel": ["quintic"] * n, "viscosity": ["takeda"] * n,
+                             "alpha": [1.1] * n, "beta": [0.07] * n, "lam": [10.0] * n, "domain": ["square"] * n,
+                             "side": [8.0] * n, "shift": [0.0] * n, "resolution": resolutions, "re": [re] * n,
+                             "cd": values, "status": ["ok"] * n})
+
+    noisy = ladder(60.0, [8, 12, 16, 20], [1.663, 1.828, 1.818, 1.825])
+    climbing = ladder(200.0, [8, 12, 16, 20], [0.995, 1.003, 1.139, 1.228])
+    refs = report.geometry_references(pd.concat([noisy, climbing]))
+    _, far = report.richardson([8, 12, 16, 20], [0.995, 1.003, 1.139, 1.228])
+    assert abs(far - 1.228) > 2 * (1.228 - 1.139)  # the extrapolation the reference must not take
+    assert (200.0, "square", 8.0, 0.0) not in refs
+    cd, source = refs[(60.0, "square", 8.0, 0.0)]
+    assert cd == 1.825 and source.startswith("D/dx 20 of quintic/takeda")
+
+
 def test_failure_classes():
     assert report.failure_class("ok", "steady") == "ok"
     assert report.failure_class("unstable", "clumping: smallest fluid pair distance 0.05 dx < 0.1") == "clumping"

@@ -276,12 +276,16 @@ def convergence_frame(df):
 
 
 # -- beyond the paper -------------------------------------------------------------------------------------
-def geometry_references(df, user=None) -> dict:
+def geometry_references(df, user=None, converged_tol: float = 0.01) -> dict:
     """{(re, domain, side, shift): (reference Cd, source)}: the user's table where it has the geometry, else
-    the observed-order Richardson limit (``richardson``) of that geometry's ladder (one method, three or
-    more resolutions of finished runs) that reaches the finest resolution.  A geometry with neither has no
-    reference: a periodic 8D box's converged Cd differs from the unbounded flow's by more than the errors
-    being ranked, so literature values of the unbounded flow are no reference for it."""
+    from that geometry's finest ladder (one method, three or more resolutions of finished runs): its
+    observed-order Richardson limit (``richardson``) where the extrapolation stays within twice the ladder's
+    last change (a larger one is not in the asymptotic range: a ladder still climbing at order 0.7 put its
+    "limit" 45 % above its finest rung), else its finest rung where the last two changes are both below
+    ``converged_tol`` (a ladder converged to within its own noise, which Richardson cannot extrapolate).
+    A geometry with neither has no reference: a periodic 8D box's converged Cd differs from the unbounded
+    flow's by more than the errors being ranked, so literature values of the unbounded flow are no reference
+    for it."""
     refs = {}
     if user is not None:
         for _, u in user.iterrows():
@@ -298,12 +302,23 @@ def geometry_references(df, user=None) -> dict:
             ladder = ladder.groupby("resolution").cd.mean()
             if len(ladder) < 3:
                 continue
-            _, limit = richardson(list(ladder.index), list(ladder.values))
-            if math.isfinite(limit) and (best is None or ladder.index.max() > best[0]):
-                labels = dict(zip(method_cols, method if isinstance(method, tuple) else (method,), strict=True))
-                name = f"{labels.get('kernel')}/{labels.get('viscosity')}/{scheme_label_of(labels)}"
-                rungs = ",".join(str(int(r)) for r in ladder.index)
-                best = (ladder.index.max(), limit, f"Richardson limit of {name} at D/dx {rungs}")
+            rungs = list(ladder.index)
+            values = list(ladder.values)
+            labels = dict(zip(method_cols, method if isinstance(method, tuple) else (method,), strict=True))
+            name = f"{labels.get('kernel')}/{labels.get('viscosity')}/{scheme_label_of(labels)}"
+            listed = ",".join(str(int(r)) for r in rungs)
+            last_change = abs(values[-1] - values[-2])
+            _, limit = richardson(rungs, values)
+            changes = [abs(values[k] - values[k - 1]) / abs(values[k]) for k in (-1, -2)]
+            if math.isfinite(limit) and abs(limit - values[-1]) <= 2.0 * last_change:
+                found = (limit, f"Richardson limit of {name} at D/dx {listed}")
+            elif max(changes) < converged_tol:
+                found = (values[-1], f"D/dx {int(rungs[-1])} of {name} (D/dx {listed}: the last two changes "
+                                     f"below {100 * converged_tol:g} %)")
+            else:
+                continue
+            if best is None or max(rungs) > best[0]:
+                best = (max(rungs), *found)
         if best is not None:
             refs[key] = (best[1], best[2])
     return refs

@@ -17,9 +17,10 @@ def table1_convergence(ctx: ReportContext, window=COMMON_WINDOW) -> list[Path]:
     return tables.table1_convergence(ctx, window) + figures.convergence_figure(ctx, window)
 
 
-def pareto(ctx: ReportContext, studies=None) -> list[Path]:
-    """Speed against accuracy: the chart (when some run has a reference), then the table."""
-    return figures.pareto_chart(ctx, studies) + tables.pareto(ctx, studies)
+def pareto(ctx: ReportContext, studies=None, also=()) -> list[Path]:
+    """Speed against accuracy: the chart (when some run has a reference), then the table; ``also``: the
+    contexts of other schemes whose runs join ``ctx``'s."""
+    return figures.pareto_chart(ctx, studies, also) + tables.pareto(ctx, studies, also)
 
 
 def stability(ctx: ReportContext) -> list[Path]:

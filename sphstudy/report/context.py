@@ -212,6 +212,18 @@ class ReportContext:
         return _Frame(ds, df, run, any_missing)
 
 
+def combined_frame(contexts, study_names: list[str]):
+    """The summary frames of ``study_names`` under several contexts (one per scheme) as one, each run once:
+    the Pareto chart ranks both schemes' runs against one reference per geometry."""
+    import pandas as pd
+
+    frames = [ctx.study_frame(study_names)[1] for ctx in contexts]
+    present = [f for f in frames if len(f)]
+    if len(present) < 2:
+        return present[0] if present else frames[0]
+    return pd.concat(present, ignore_index=True).drop_duplicates("run").reset_index(drop=True)
+
+
 def select_runs(ds, wanted: dict):
     """(the runs of ``ds`` named in ``wanted`` that are not stale, their summary DataFrame with a ``study``
     column from ``wanted`` {run hash: study name} and the ``threads`` each ran on)."""

@@ -17,7 +17,7 @@ from .analysis import (
     stability_frame,
     with_window_means,
 )
-from .context import ARTEFACT_STUDIES, FIGURE_STUDY, ReportContext, case_hash, with_overrides
+from .context import ARTEFACT_STUDIES, FIGURE_STUDY, ReportContext, case_hash, combined_frame, with_overrides
 from .paper import VISCOSITIES, reference_table
 
 #: the marker of each failure class on the stability map
@@ -218,27 +218,42 @@ def convergence_figure(ctx: ReportContext, window=COMMON_WINDOW) -> list[Path]:
     return [save_figure(plt, fig, ctx.out / "table1_convergence.png")]
 
 
-def pareto_chart(ctx: ReportContext, studies=None) -> list[Path]:
+def pareto_chart(ctx: ReportContext, studies=None, also=()) -> list[Path]:
     """Beyond the paper: cost against |Cd - reference| of every finished run with a reference, and the
-    Pareto front annotated with each point's method; no figure when no run has a reference."""
-    _, df = ctx.study_frame(studies or ARTEFACT_STUDIES["pareto"])
+    Pareto front numbered as in pareto.md; the runs of the contexts in ``also`` (the other scheme) join
+    ``ctx``'s, against the same references.  Colour: the study; marker: the scheme (and its variants).  No
+    figure when no run has a reference."""
+    df = combined_frame((ctx, *also), studies or ARTEFACT_STUDIES["pareto"])
     frame = pareto_frame(df, ctx.reference())
     if frame.empty:
         return []
+    from matplotlib.lines import Line2D
+
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(7, 5))
-    markers = {"paper": "o", "modern": "s"}
-    for (study, scheme), g in frame.groupby(["study", "scheme"]):
-        ax.scatter(g.core_s, g.error, s=18, marker=markers.get(scheme, "^"), label=f"{study} ({scheme} scheme)")
+    fig, ax = plt.subplots(figsize=(8.5, 5))
+    study_names = list(dict.fromkeys(frame.study))
+    colour = {name: f"C{k % 10}" for k, name in enumerate(study_names)}
+    base = ["modern" if str(v).startswith("modern") else "paper" for v in frame.scheme]
+    marker = {"paper": "o", "modern": "s"}
+    for (name, scheme), g in frame.assign(base=base).groupby(["study", "base"]):
+        ax.scatter(g.core_s, g.error, s=20, c=colour[name], marker=marker[scheme], alpha=0.85)
     f = frame[frame.pareto].reset_index(drop=True)
-    ax.plot(f.core_s, f.error, "k-", lw=1, label="Pareto front (numbered as in pareto.md)")
+    ax.plot(f.core_s, f.error, "k-", lw=1)
     # numbers, not the method text, at the points: the front's methods are listed in pareto.md
     for k, r in f.iterrows():
         ax.annotate(str(k + 1), (r.core_s, r.error), textcoords="offset points", xytext=(3, 3), fontsize=7)
+    handles = [Line2D([], [], ls="", marker="o", color=colour[name], label=name) for name in study_names]
+    handles += [Line2D([], [], ls="", marker=marker[s], color="0.35", label=f"{s} scheme and variants")
+                for s in ("paper", "modern") if s in base]
+    handles.append(Line2D([], [], color="k", lw=1, label="Pareto front (numbered as in pareto.md)"))
+    ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_xscale("log")
+    # errors span three decades (the quadratic kernel's 2 beside converged runs' 0.001); the reference rung
+    # itself sits at 0, on the linear part below 1e-3
+    ax.set_yscale("symlog", linthresh=1e-3)
+    ax.set_ylim(0.0, 2.0 * float(frame.error.max()))
     ax.set_xlabel("cost (core-seconds)")
-    ax.set_ylabel("|Cd - reference|")
-    ax.legend(fontsize=7)
+    ax.set_ylabel("|Cd - reference of the same geometry| (linear below 0.001)")
     ax.set_title(f"Speed against accuracy ({ctx.fidelity})")
     return [save_figure(plt, fig, ctx.out / "pareto.png", dpi=110)]
 

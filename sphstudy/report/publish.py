@@ -23,7 +23,9 @@ FIGURES = ("fig1", "fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "fig10", "fig
 
 #: artefacts that compare the schemes within themselves (the ablation switches each piece of one scheme
 #: toward the other): built once, without a scheme's overrides, which would make every case the same run
-BOTH_SCHEMES = ("ablation",)
+BOTH_SCHEMES = ("ablation", "pareto")
+#: of those, the artefacts built from both schemes' runs together (one reference per geometry for both)
+JOINT = ("pareto",)
 
 #: a published PNG larger than this is saved again at a lower resolution
 MAX_PNG_BYTES = 300_000
@@ -161,8 +163,9 @@ def publish(root: Path, fidelity: str, docs: Path, run_missing: bool = False) ->
     figures = docs / "figures"
     work = Path(tempfile.mkdtemp(prefix="sphstudy-publish-"))
     frames, ladders, images, runs, threads = {}, {}, [], 0, set()
-    for scheme, overrides in SCHEMES.items():
-        ctx = ReportContext(Path(root), fidelity, work / scheme, run_missing=run_missing, overrides=overrides)
+    contexts = {scheme: ReportContext(Path(root), fidelity, work / scheme, run_missing=run_missing,
+                                      overrides=overrides) for scheme, overrides in SCHEMES.items()}
+    for scheme, ctx in contexts.items():
         _, df = ctx.study_frame(["viscosity", "domain", "reynolds"])
         frames[scheme] = df
         ladders[scheme] = ctx.ladders("reynolds")
@@ -170,7 +173,8 @@ def publish(root: Path, fidelity: str, docs: Path, run_missing: bool = False) ->
             if (name == "channel" and scheme != "modern") or (name in BOTH_SCHEMES and scheme != "paper"):
                 continue
             try:
-                paths = BUILDERS[name](ctx)
+                others = tuple(c for s, c in contexts.items() if s != scheme)
+                paths = BUILDERS[name](ctx, also=others) if name in JOINT else BUILDERS[name](ctx)
             except Exception as exc:  # noqa: BLE001 - an artefact without runs is left out, and said so
                 print(f"sphstudy.report: publish: {scheme} {name} left out: {exc}", flush=True)
                 continue

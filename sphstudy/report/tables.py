@@ -17,7 +17,7 @@ from .analysis import (
     table3_frame,
     with_window_means,
 )
-from .context import ARTEFACT_STUDIES, ReportContext
+from .context import ARTEFACT_STUDIES, ReportContext, combined_frame
 from .paper import fidelity_note
 
 #: Markdown headers of the columns whose generic form (``human_header``) would not say what they are
@@ -103,9 +103,10 @@ def table1_convergence(ctx: ReportContext, window=COMMON_WINDOW) -> list[Path]:
                         " NaN where the three are not monotone or the order is outside 0.5-6.")]
 
 
-def pareto(ctx: ReportContext, studies=None) -> list[Path]:
-    """Beyond the paper: every finished run's cost against its Cd error, and whether it is on the front."""
-    _, df = ctx.study_frame(studies or ARTEFACT_STUDIES["pareto"])
+def pareto(ctx: ReportContext, studies=None, also=()) -> list[Path]:
+    """Beyond the paper: every finished run's cost against its Cd error, and whether it is on the front; the
+    runs of the contexts in ``also`` join ``ctx``'s (``figures.pareto_chart``)."""
+    df = combined_frame((ctx, *also), studies or ARTEFACT_STUDIES["pareto"])
     frame = pareto_frame(df, ctx.reference())
     title = f"Speed against accuracy ({ctx.fidelity})"
     if frame.empty:
@@ -117,9 +118,10 @@ def pareto(ctx: ReportContext, studies=None) -> list[Path]:
     frame.loc[front, "front_no"] = range(1, int(front.sum()) + 1)  # the numbers at the chart's front points
     return [write_table(frame, ctx.out / "pareto", title,
                         "Reference: the Cd of the run's own geometry (Re, domain, side, shift): a --reference table, "
-                        "else the Richardson limit of that geometry's finest ladder of three or more resolutions; runs "
-                        "of a geometry with neither are left out. Pareto: no other run is both cheaper and more "
-                        "accurate.")]
+                        "else from that geometry's finest ladder of three or more resolutions: its Richardson limit "
+                        "where the extrapolation stays within twice the last change, else its finest rung where the "
+                        "last two changes are below 1 %; runs of a geometry with neither are left out. Both schemes' "
+                        "runs where the chart shows both. Pareto: no other run is both cheaper and more accurate.")]
 
 
 def stability(ctx: ReportContext) -> list[Path]:
