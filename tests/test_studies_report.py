@@ -334,6 +334,10 @@ def test_publish_writes_results_with_both_schemes_and_small_figures(ci_root, tmp
     assert "### Table 1" in text and "Cd paper scheme" in text and "Cd modern" in text
     links = re.findall(r"\]\((figures/[^)]+)\)", text)
     assert links and {"paper", "modern"} <= {link.split("/")[1].split("-")[0] for link in links}
+    # a run that two studies share (at ci fidelity the viscosity study's first case is a domain case too)
+    # is a row of each study's table
+    table2 = text.split("### Table 2")[1].split("###")[0]
+    assert len([line for line in table2.splitlines() if line.startswith("| 60 ")]) == 2
     # the ablation compares the schemes within itself: once, not once per scheme
     assert [link for link in links if link.endswith("-ablation.png")] == ["figures/both-ablation.png"]
     for link in links:

@@ -10,6 +10,8 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
+import pandas as pd
+
 from ..runfile import provenance
 from .analysis import table1_frame, table2_frame, table3_frame
 from .context import ReportContext, parse_override
@@ -166,8 +168,10 @@ def publish(root: Path, fidelity: str, docs: Path, run_missing: bool = False) ->
     contexts = {scheme: ReportContext(Path(root), fidelity, work / scheme, run_missing=run_missing,
                                       overrides=overrides) for scheme, overrides in SCHEMES.items()}
     for scheme, ctx in contexts.items():
-        _, df = ctx.study_frame(["viscosity", "domain", "reynolds"])
-        frames[scheme] = df
+        # each table's study on its own: a run two studies share (the base case is in all three) must count
+        # in each, not only in the first that collected it
+        parts = [ctx.study_frame([name])[1] for name in ("viscosity", "domain", "reynolds")]
+        frames[scheme] = pd.concat([part for part in parts if len(part)] or parts[:1], ignore_index=True)
         ladders[scheme] = ctx.ladders("reynolds")
         for name in FIGURES:
             if (name == "channel" and scheme != "modern") or (name in BOTH_SCHEMES and scheme != "paper"):
