@@ -92,6 +92,10 @@ def test_table3_is_computed_from_the_ladder():
     assert table.loc[20.0, "resolution"] == 20  # |2.2 - 2.17| / 2.17 < 2 %
     assert math.isnan(table.loc[60.0, "resolution"])  # not converged on this ladder
     assert table.loc[20.0, "resolution_paper"] == 30
+    # a ladder that holds for one step and then moves again has not converged there
+    jumping = pd.DataFrame({"re": [200.0] * 4, "resolution": [8, 12, 16, 20], "cd": [0.995, 1.003, 1.139, 1.142],
+                            "status": ["ok"] * 4})
+    assert report.table3_frame(jumping, tol=0.02).set_index("re").loc[200.0, "resolution"] == 16
     # a failed rung is reported, not silently dropped; an Re with no finished rung still gets its row
     failing = pd.concat([frame, pd.DataFrame({"re": [60.0, 200.0], "resolution": [40, 10], "cd": [math.nan] * 2,
                                               "status": ["unstable"] * 2, "reason": ["clumping: x", "density: y"],

@@ -201,10 +201,11 @@ def table2_frame(df):
 
 
 def table3_frame(df, tol=0.02, ladders: dict | None = None):
-    """Paper Table 3, computed: for each Re the smallest D/dx on the ladder whose steady Cd differs
-    from the next finer one by less than ``tol`` (relative).  ``ladders`` {Re: the study's D/dx values}: two
-    rungs are compared only when they are neighbours on it (a failed or missing rung between them breaks the
-    ladder there); without it, neighbours among the finished rungs."""
+    """Paper Table 3, computed: for each Re the smallest D/dx on the ladder from which every step to the next
+    finer rung, up to the finest, changes the steady Cd by less than ``tol`` (relative): a ladder that holds
+    from 8 to 12 and then moves by 14 % (the modern scheme at Re 200) has not converged at 8.  ``ladders``
+    {Re: the study's D/dx values}: two rungs are compared only when they are neighbours on it (a failed or
+    missing rung between them breaks the ladder there); without it, neighbours among the finished rungs."""
     import pandas as pd
 
     paper = paper_table("table3").set_index("re")
@@ -216,11 +217,13 @@ def table3_frame(df, tol=0.02, ladders: dict | None = None):
         res, cds = g.resolution.to_numpy(), g.cd.to_numpy()
         chosen = math.nan
         full = sorted(float(v) for v in (ladders or {}).get(re, res))
+        holds = []
         for k in range(len(res) - 1):
-            if float(res[k]) in full and float(res[k + 1]) in full and (
-                    full.index(float(res[k + 1])) != full.index(float(res[k])) + 1):
-                continue  # not neighbours on the study's ladder
-            if abs(cds[k] - cds[k + 1]) < tol * abs(cds[k + 1]):
+            neighbours = not (float(res[k]) in full and float(res[k + 1]) in full and (
+                full.index(float(res[k + 1])) != full.index(float(res[k])) + 1))
+            holds.append(neighbours and abs(cds[k] - cds[k + 1]) < tol * abs(cds[k + 1]))
+        for k in range(len(holds)):
+            if all(holds[k:]):
                 chosen = res[k]
                 break
         rows.append({"re": re, "ladder": " ".join(str(int(v)) for v in res),

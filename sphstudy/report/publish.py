@@ -105,7 +105,7 @@ def side_by_side(frames: dict, ladders: dict | None = None) -> list[str]:
     t3 = {s: table3_frame(df[df.study == "reynolds"], ladders=ladders.get(s)).set_index("re")
           for s, df in frames.items() if "reynolds" in df.study.values}
     if t3:
-        lines += ["### Table 3: the D/dx at which Cd changes by less than 2 % to the next rung", ""]
+        lines += ["### Table 3: the D/dx from which every finer step changes Cd by less than 2 %", ""]
         rows = []
         for re in sorted(set().union(*(f.index for f in t3.values()))):
             first = next(f for f in t3.values() if re in f.index)
