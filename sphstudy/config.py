@@ -300,25 +300,15 @@ def validate(cfg) -> dict:
         _check_channel(merged["channel"], margin)
     _check_probes(merged["probes"])
     numerics = merged["numerics"]
-    if numerics["density_filter"] not in FILTERS:
-        raise ConfigError("numerics.density_filter", numerics["density_filter"], f"one of {', '.join(FILTERS)}")
-    if numerics["body_density"] not in BODY_DENSITY:
-        raise ConfigError("numerics.body_density", numerics["body_density"], f"one of {', '.join(BODY_DENSITY)}")
-    if numerics["shifting"] not in SHIFTS:
-        raise ConfigError("numerics.shifting", numerics["shifting"], f"one of {', '.join(SHIFTS)}")
-    if numerics["force_sampling"] not in FORCE_SAMPLING:
-        raise ConfigError("numerics.force_sampling", numerics["force_sampling"], f"one of {', '.join(FORCE_SAMPLING)}")
-    if numerics["precision"] not in PRECISIONS:
-        raise ConfigError("numerics.precision", numerics["precision"], f"one of {', '.join(PRECISIONS)}")
+    for key, allowed in (("density_filter", FILTERS), ("body_density", BODY_DENSITY), ("shifting", SHIFTS),
+                         ("force_sampling", FORCE_SAMPLING), ("precision", PRECISIONS),
+                         ("outflow_density", OUTFLOW_DENSITY), ("buffer_mass", BUFFER_MASS)):
+        if numerics[key] not in allowed:
+            raise ConfigError(f"numerics.{key}", numerics[key], f"one of {', '.join(allowed)}")
     if numerics["precision"] != "float64" and merged["backend"] != "cuda":
         raise ConfigError("numerics.precision", numerics["precision"],
                           f"backend={merged['backend']} computes in float64 only; float32 storage is a backend=cuda "
                           "option")
-    if numerics["outflow_density"] not in OUTFLOW_DENSITY:
-        raise ConfigError("numerics.outflow_density", numerics["outflow_density"],
-                          f"one of {', '.join(OUTFLOW_DENSITY)}")
-    if numerics["buffer_mass"] not in BUFFER_MASS:
-        raise ConfigError("numerics.buffer_mass", numerics["buffer_mass"], f"one of {', '.join(BUFFER_MASS)}")
     if numerics["buffer_mass"] != "fixed" and merged["open_boundary"] != "characteristic":
         raise ConfigError("numerics.buffer_mass", numerics["buffer_mass"],
                           f"open_boundary={merged['open_boundary']} sets no buffer density from the pressure; "
