@@ -332,7 +332,13 @@ def test_publish_writes_results_with_both_schemes_and_small_figures(ci_root, tmp
     and both schemes side by side, and every figure it links under 300 kB."""
     from sphstudy.report.publish import MAX_PNG_BYTES, publish
 
+    stale = tmp_path / "docs" / "figures" / "modern-fig3.png"  # a figure the build does not write
+    own = tmp_path / "docs" / "figures" / "sketch.png"  # not a name the build owns
+    stale.parent.mkdir(parents=True)
+    stale.write_bytes(b"old")
+    own.write_bytes(b"mine")
     out = publish(ci_root, "ci", tmp_path / "docs", run_missing=True)
+    assert not stale.exists() and own.exists()
     text = out.read_text()
     assert "commit" in text and "cores" in text and "Numba thread" in text and " UTC" in text
     assert "### Table 1" in text and "Cd paper scheme" in text and "Cd modern" in text

@@ -190,6 +190,12 @@ def publish(root: Path, fidelity: str, docs: Path, run_missing: bool = False) ->
         if every is not None:
             runs = max(runs, int(every.sizes["run"]))
             threads |= {int(t) for t in every["threads"].values if math.isfinite(t)}
+    # a published figure this build no longer writes (an artefact renamed, or left out for want of runs) would
+    # stay beside the new ones and read as current: only the <scheme>-<artefact>.png names publish owns go
+    written = {path.name for _, _, path in images}
+    for stale in sorted(figures.glob("*-*.png")) if figures.is_dir() else []:
+        if stale.name.split("-", 1)[0] in (*SCHEMES, "both") and stale.name not in written:
+            stale.unlink()
     paper_table1 = paper_fidelity_table1(Path(root), work) if fidelity != "paper" else []
     shutil.rmtree(work, ignore_errors=True)
     dirty = " (with local changes)" if prov["git_dirty"] == "true" else ""
