@@ -26,6 +26,61 @@ def inflow_factor(profile_code, y, y0, height):
     return 6.0 * s * (1.0 - s)
 
 
+def inflow_row(i, j, pos, vel, rho, vel_prev, rho_prev, mass, kind, normal, depth, body, buffer_width, u_in,
+               rho_in, profile_code, y0, height, keep_volume):
+    """Row j: the new INFLOW particle buffer_width upstream of particle i, which entered the fluid
+    (``update_buffers``, whose docstring gives the rule), every field written.  Plain Python, compiled for the
+    CPU (``nb.njit``) and the GPU (``cuda.jit(device=True)``, sphstudy.solver.cuda_update)."""
+    pos[j, 0] = pos[i, 0] - buffer_width
+    pos[j, 1] = pos[i, 1]
+    u_new = u_in * inflow_factor(profile_code, pos[i, 1], y0, height)
+    vel[j, 0] = u_new
+    vel[j, 1] = 0.0
+    vel_prev[j, 0] = u_new
+    vel_prev[j, 1] = 0.0
+    rho[j] = rho_in
+    rho_prev[j] = rho_in
+    if keep_volume:
+        mass[j] = mass[i] / rho[i] * rho_in
+    else:
+        mass[j] = mass[i]
+    kind[j] = INFLOW
+    normal[j, 0] = 0.0
+    normal[j, 1] = 0.0
+    depth[j] = 0.0
+    body[j] = False
+
+
+_inflow_row_cpu = nb.njit(cache=True)(inflow_row)
+
+
+def characteristic_row(i, pos, vel, rho, kind, y_lo, width, u_in, eos_code, rho0, cs, p0, state, profile_code, mass,
+                       keep_volume):
+    """Buffer particle i's velocity and density from the bins' state (the last pass of
+    ``characteristic_state``, whose docstring gives the rules), its mass scaled with the density where
+    ``keep_volume``.  Plain Python, compiled for the CPU (``nb.njit``) and the GPU (``cuda.jit(device=True)``,
+    sphstudy.solver.cuda_update)."""
+    nbins = state.shape[0]
+    bin_ = min(max(int((pos[i, 1] - y_lo) / width * nbins), 0), nbins - 1)
+    if kind[i] == INFLOW:
+        vel[i, 0] = u_in * inflow_factor(profile_code, pos[i, 1], y_lo, width)
+        vel[i, 1] = 0.0
+        rho_new = inverse_pressure(eos_code, state[bin_, 3], rho0, cs, p0)
+    else:
+        if profile_code != 0:
+            vel[i, 0] = u_in * inflow_factor(profile_code, pos[i, 1], y_lo, width) + state[bin_, 0]
+        else:
+            vel[i, 0] = state[bin_, 0]
+        vel[i, 1] = state[bin_, 1]
+        rho_new = inverse_pressure(eos_code, state[bin_, 2], rho0, cs, p0)
+    if keep_volume:
+        mass[i] = mass[i] / rho[i] * rho_new
+    rho[i] = rho_new
+
+
+_characteristic_row_cpu = nb.njit(cache=True)(characteristic_row)
+
+
 @nb.njit(cache=True)
 def update_buffers(pos, vel, rho, vel_prev, rho_prev, mass, kind, normal, depth, body, n, x_in, x_out, x_end,
                    buffer_width, u_in, rho_in, rho_out, profile_code, y0, height, keep_volume):
@@ -55,26 +110,9 @@ def update_buffers(pos, vel, rho, vel_prev, rho_prev, mass, kind, normal, depth,
             if pos[i, 0] >= x_in:
                 kind[i] = FLUID
                 mass_in += mass[i]
-                j = n_new
+                _inflow_row_cpu(i, n_new, pos, vel, rho, vel_prev, rho_prev, mass, kind, normal, depth, body,
+                                buffer_width, u_in, rho_in, profile_code, y0, height, keep_volume)
                 n_new += 1
-                pos[j, 0] = pos[i, 0] - buffer_width
-                pos[j, 1] = pos[i, 1]
-                u_new = u_in * inflow_factor(profile_code, pos[i, 1], y0, height)
-                vel[j, 0] = u_new
-                vel[j, 1] = 0.0
-                vel_prev[j, 0] = u_new
-                vel_prev[j, 1] = 0.0
-                rho[j] = rho_in
-                rho_prev[j] = rho_in
-                if keep_volume:
-                    mass[j] = mass[i] / rho[i] * rho_in
-                else:
-                    mass[j] = mass[i]
-                kind[j] = INFLOW
-                normal[j, 0] = 0.0
-                normal[j, 1] = 0.0
-                depth[j] = 0.0
-                body[j] = False
         elif k == FLUID:
             if pos[i, 0] >= x_out:
                 kind[i] = OUTFLOW
@@ -159,31 +197,12 @@ def characteristic_state(pos, vel, rho, kind, n, x_in, x_out, strip, y_lo, width
 @nb.njit(cache=True)
 def apply_characteristic(pos, vel, rho, kind, n, y_lo, width, u_in, eos_code, rho0, cs, p0, state, profile_code,
                          mass, keep_volume):
-    """The buffer particles' velocity and density from the bins' state (the last pass of
-    ``characteristic_state``, whose docstring gives the rules), their mass scaled with the density where
-    ``keep_volume``."""
-    nbins = state.shape[0]
-    deviation = profile_code != 0
+    """The buffer particles' velocity and density from the bins' state (``characteristic_row`` on each)."""
     for i in range(n):
         k_ = kind[i]
-        if k_ != 2 and k_ != 3:
-            continue
-        bin_ = int((pos[i, 1] - y_lo) / width * nbins)
-        bin_ = min(max(bin_, 0), nbins - 1)
-        if k_ == 2:
-            vel[i, 0] = u_in * inflow_factor(profile_code, pos[i, 1], y_lo, width)
-            vel[i, 1] = 0.0
-            rho_new = inverse_pressure(eos_code, state[bin_, 3], rho0, cs, p0)
-        else:
-            if deviation:
-                vel[i, 0] = u_in * inflow_factor(profile_code, pos[i, 1], y_lo, width) + state[bin_, 0]
-            else:
-                vel[i, 0] = state[bin_, 0]
-            vel[i, 1] = state[bin_, 1]
-            rho_new = inverse_pressure(eos_code, state[bin_, 2], rho0, cs, p0)
-        if keep_volume:
-            mass[i] = mass[i] / rho[i] * rho_new
-        rho[i] = rho_new
+        if k_ == INFLOW or k_ == OUTFLOW:
+            _characteristic_row_cpu(i, pos, vel, rho, kind, y_lo, width, u_in, eos_code, rho0, cs, p0, state,
+                                    profile_code, mass, keep_volume)
 
 
 @nb.njit(cache=True)

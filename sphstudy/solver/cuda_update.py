@@ -12,11 +12,10 @@ import math
 
 from numba import cuda, float64
 
-from .boundaries import inflow_factor
+from .boundaries import characteristic_row, inflow_factor, inflow_row
 from .integrator import wrapped
 from .kernels import SIGMA, shape
 from .physics import pressure
-from .walls import inverse_pressure
 
 FLUID, BOUNDARY, INFLOW, OUTFLOW, DEAD = 0, 1, 2, 3, 4
 
@@ -223,6 +222,10 @@ def impose_inflow_kernel(vel, pos, kind, n, which_a, which_b, u, profile_code, y
             vel[i, 1] = 0.0
 
 
+_inflow_row = cuda.jit(device=True)(inflow_row)
+_characteristic_row = cuda.jit(device=True)(characteristic_row)
+
+
 @cuda.jit
 def buffer_roles(pos, rho, rho_prev, mass, kind, n, x_in, x_out, x_end, rho_out, entered, totals):
     """The role changes of sphstudy.solver.boundaries.update_buffers: INFLOW past x_in becomes FLUID
@@ -256,27 +259,9 @@ def buffer_append(pos, vel, rho, vel_prev, rho_prev, mass, kind, normal, depth, 
     exclusive prefix sum of ``entered``: the rows the CPU's serial loop gives), every field written; its mass
     the parent's, or with ``keep_volume`` the parent's volume at rho_in."""
     for i in range(cuda.grid(1), n, cuda.gridsize(1)):
-        if entered[i] == 0:
-            continue
-        j = n + slot[i]
-        pos[j, 0] = pos[i, 0] - buffer_width
-        pos[j, 1] = pos[i, 1]
-        u_new = u_in * inflow_factor(profile_code, pos[i, 1], y0, height)
-        vel[j, 0] = u_new
-        vel[j, 1] = 0.0
-        vel_prev[j, 0] = u_new
-        vel_prev[j, 1] = 0.0
-        rho[j] = rho_in
-        rho_prev[j] = rho_in
-        if keep_volume:
-            mass[j] = mass[i] / rho[i] * rho_in
-        else:
-            mass[j] = mass[i]
-        kind[j] = INFLOW
-        normal[j, 0] = 0.0
-        normal[j, 1] = 0.0
-        depth[j] = 0.0
-        body[j] = False
+        if entered[i] != 0:
+            _inflow_row(i, n + slot[i], pos, vel, rho, vel_prev, rho_prev, mass, kind, normal, depth, body,
+                        buffer_width, u_in, rho_in, profile_code, y0, height, keep_volume)
 
 
 @cuda.jit(device=True)
@@ -328,21 +313,6 @@ def characteristic_apply_kernel(pos, vel, rho, kind, n, y_lo, width, u_in, eos_c
     ``keep_volume``."""
     for i in range(cuda.grid(1), n, cuda.gridsize(1)):
         k = kind[i]
-        if k != INFLOW and k != OUTFLOW:
-            continue
-        nbins = state.shape[0]
-        bin_ = min(max(int((pos[i, 1] - y_lo) / width * nbins), 0), nbins - 1)
-        if k == INFLOW:
-            vel[i, 0] = u_in * inflow_factor(profile_code, pos[i, 1], y_lo, width)
-            vel[i, 1] = 0.0
-            rho_new = inverse_pressure(eos_code, state[bin_, 3], rho0, cs, p0)
-        else:
-            if profile_code != 0:
-                vel[i, 0] = u_in * inflow_factor(profile_code, pos[i, 1], y_lo, width) + state[bin_, 0]
-            else:
-                vel[i, 0] = state[bin_, 0]
-            vel[i, 1] = state[bin_, 1]
-            rho_new = inverse_pressure(eos_code, state[bin_, 2], rho0, cs, p0)
-        if keep_volume:
-            mass[i] = mass[i] / rho[i] * rho_new
-        rho[i] = rho_new
+        if k == INFLOW or k == OUTFLOW:
+            _characteristic_row(i, pos, vel, rho, kind, y_lo, width, u_in, eos_code, rho0, cs, p0, state,
+                                profile_code, mass, keep_volume)
