@@ -53,10 +53,11 @@ import time
 DEFAULT_KERNELS = ("quintic", "wendland")
 DEFAULT_SIZES = (60000, 250000)
 DEFAULT_THREADS = (1, 2)
-DEFAULT_SCHEMES = ("paper", "modern")
-#: the SolverSettings of each scheme's step in the box
-SCHEME_SETTINGS = {"paper": {}, "modern": {"density": "delta", "integrator": "kdk", "c_visc": 0.125,
-                                            "delta_form": "antuono"}}
+DEFAULT_SCHEMES = ("paper", "modern", "modern_one_search")
+#: the SolverSettings of each scheme's step in the box; modern_one_search is the modern bundle with
+#: integrator=kdk_one_search (one neighbour search per step)
+_MODERN = {"density": "delta", "integrator": "kdk", "c_visc": 0.125, "delta_form": "antuono"}
+SCHEME_SETTINGS = {"paper": {}, "modern": _MODERN, "modern_one_search": {**_MODERN, "integrator": "kdk_one_search"}}
 
 
 def make_solver(kernel: str, n_target: int, seed: int = 0, scheme: str = "paper"):
@@ -182,7 +183,7 @@ def time_passes(kernel: str, n_target: int, repeat: int, calls: int = 5) -> list
                        sol.codes[0], sol.codes[1], s.h, s.support, s.mu, s.beta_max, sol.wall_code,
                        sol.delta_hc if delta else 0.0, density_only, grad if density_only else sol._no_grad,
                        scratch["grad_rho"], renormalise, order, scratch["acc_p"], scratch["acc_v"], scratch["drho"],
-                       scratch["min_r2"])
+                       scratch["min_r2"], 0, *sol._no_lists)
 
     best = {name: np.inf for name in PASSES}
     for flags in PASSES.values():
@@ -278,9 +279,10 @@ def scene_case(scene: str, n_target: int, scheme: str, kernel: str):
         cfg["side"] = max(round((n_target ** 0.5) / resolution, 2), 5.0)
     else:
         cfg["channel"] = {"length": max(round(n_target / (4.5 * resolution**2), 2), 5.0), "height": 4.1}
-    if scheme == "modern":
+    if scheme.startswith("modern"):
         cfg.update({k: v for k, v in BUNDLES["modern"].items() if k != "numerics"})
         cfg["numerics"] = dict(BUNDLES["modern"]["numerics"])
+        cfg["integrator"] = SCHEME_SETTINGS[scheme]["integrator"]
     return derive(cfg)
 
 
@@ -304,7 +306,7 @@ def time_scene(scene: str, n_target: int, scheme: str, kernel: str, steps: int, 
 
 
 def _format(rows: list[dict]) -> str:
-    head = f"{'kernel':<10} {'scheme':<7} {'N':>8} {'thr':>3} {'rate [M/s]':>10} {'median':>7} {'neigh':>6} " \
+    head = f"{'kernel':<10} {'scheme':<17} {'N':>8} {'thr':>3} {'rate [M/s]':>10} {'median':>7} {'neigh':>6} " \
            f"{'mem [B/p]':>9} {'compile [s]':>11} {'cached [s]':>10}"
     lines = [head, "-" * len(head)]
     for r in rows:
@@ -312,7 +314,7 @@ def _format(rows: list[dict]) -> str:
         comp = r.get("compile_s")
         cached = r.get("cached_start_s")
         lines.append(
-            f"{r['kernel']:<10} {r.get('scheme', 'paper'):<7} {r['N']:>8d} {r['threads']:>3d} "
+            f"{r['kernel']:<10} {r.get('scheme', 'paper'):<17} {r['N']:>8d} {r['threads']:>3d} "
             f"{r['rate'] / 1e6:>10.2f} {r['rate_median'] / 1e6:>7.2f} "
             f"{100 * r['neigh_share']:>5.1f}% "
             f"{(f'{mem:.0f}' if mem is not None else '-'):>9} "
@@ -355,13 +357,13 @@ def main(argv: list[str] | None = None) -> int:
                               args.precisions, args.steps, args.repeat, args.json)
     args.sizes = args.sizes or list(DEFAULT_SIZES)
     if args.scenes:
-        print(f"{'scene':<8} {'scheme':<7} {'kernel':<9} {'N':>8} {'thr':>3} {'rate [M/s]':>10} {'median':>7}")
+        print(f"{'scene':<8} {'scheme':<17} {'kernel':<9} {'N':>8} {'thr':>3} {'rate [M/s]':>10} {'median':>7}")
         for size in args.sizes:
             for scheme in args.schemes:
                 for scene in args.scenes:
                     r = time_scene(scene, size, scheme, args.kernels[0], args.steps, args.repeat)
                     print(json.dumps(r) if args.json else
-                          f"{r['scene']:<8} {r['scheme']:<7} {r['kernel']:<9} {r['N']:>8d} {r['threads']:>3d} "
+                          f"{r['scene']:<8} {r['scheme']:<17} {r['kernel']:<9} {r['N']:>8d} {r['threads']:>3d} "
                           f"{r['rate'] / 1e6:>10.2f} {r['rate_median'] / 1e6:>7.2f}", flush=True)
         return 0
 

@@ -30,9 +30,12 @@ from .solver.shifting import SHIFTS
 
 DOMAINS = ("square", "rectangle")
 BACKENDS = ("numba", "cuda")
-#: scheme options backend=cuda does not have: numerics key -> refused values (sphstudy.solver.cuda_backend)
-CUDA_REFUSES = {"shifting": ("fickian",)}
+#: scheme options backend=cuda does not have: setting -> refused values (sphstudy.solver.cuda_backend); the
+#: numerics keys among them are checked in the numerics section, the integrator in its slot
+CUDA_REFUSES = {"shifting": ("fickian",), "integrator": ("kdk_one_search",)}
 OUTFLOW_DENSITY = ("frozen", "rho0")
+#: the kick-drift-kick integrators, whose density pass gives the renormalised delta-SPH its gradients
+KDK_INTEGRATORS = ("kdk", "kdk_one_search")
 BUFFER_MASS = ("fixed", "volume")
 PRECISIONS = ("float64", "float32")
 
@@ -256,9 +259,9 @@ def validate(cfg) -> dict:
     delta_form = merged["numerics"].get("delta_form", "molteni")
     if delta_form not in DELTA_FORMS:
         raise ConfigError("numerics.delta_form", delta_form, f"one of {', '.join(DELTA_FORMS)}")
-    if delta_form == "antuono" and merged["integrator"] != "kdk":
+    if delta_form == "antuono" and merged["integrator"] not in KDK_INTEGRATORS:
         raise ConfigError("numerics.delta_form", delta_form, "antuono takes its gradients from the density pass of "
-                          "integrator=kdk; use molteni with integrator=paper")
+                          "integrator=kdk or kdk_one_search; use molteni with integrator=paper")
     if merged["domain"] not in DOMAINS:
         raise ConfigError("domain", merged["domain"], f"one of {', '.join(DOMAINS)}")
     if merged["backend"] not in BACKENDS:
@@ -269,6 +272,9 @@ def validate(cfg) -> dict:
                 raise ConfigError(f"numerics.{key}", merged["numerics"][key],
                                   "is not available with backend=cuda (the device step has no particle shift); "
                                   "use none, or backend=numba")
+        if merged["integrator"] == "kdk_one_search":
+            raise ConfigError("integrator", merged["integrator"], "is not available with backend=cuda (the device "
+                              "step searches once per sum); use kdk or paper, or backend=numba")
     alpha = _number(merged, "alpha")
     if alpha <= 0:
         raise ConfigError("alpha", alpha, "h/dx must be > 0")

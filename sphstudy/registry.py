@@ -111,12 +111,15 @@ DENSITIES = Registry(
 
 INTEGRATORS = Registry(
     "integrator",
-    {"paper": 0, "kdk": 1},
+    {"paper": 0, "kdk": 1, "kdk_one_search": 2},
     {
         "paper": "modified Verlet with an Euler step every numerics.euler_period steps (Monaghan 1994), "
                  "CFL on Cs, paper Eqs. (14)-(16)",
         "kdk": "kick-drift-kick leapfrog, one right-hand side per step (symplectic; stable for viscous damping "
                "up to lambda dt = 4), CFL on Cs + |u|max",
+        "kdk_one_search": "kick-drift-kick with the density rate at the end-of-step positions: the density and the "
+                          "acceleration share one neighbour search per step (Stormer-Verlet in density and "
+                          "velocity, as kdk); CFL on Cs + |u|max; backend=numba",
     },
 )
 

@@ -70,7 +70,7 @@ class Numerics:
     # (Molteni & Colagrossi 2009; 0.1 is the value of Antuono et al. 2010 and Fourtakas et al. 2019)
     delta_coef: float = 0.1
     # delta-SPH form: "molteni" (Molteni & Colagrossi 2009), or "antuono", its renormalised form (Antuono et al.
-    # 2010), which vanishes for a linear density field (integrator=kdk only)
+    # 2010), which vanishes for a linear density field (integrator=kdk or kdk_one_search)
     delta_form: str = "molteni"
     # t* over which start=ramp brings the inflow from 0 to U
     ramp_time: float = 1.0

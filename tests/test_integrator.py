@@ -76,3 +76,12 @@ def test_kick_drift_kick_is_second_order():
     got = ratios([1, 1, 1], integrator="kdk")
     for name, ratio in got.items():
         assert 3.0 <= ratio <= 5.0, f"{name}: error ratio {ratio:.3f} on halving dt (expected ~4): {got}"
+
+
+def test_kick_drift_kick_with_one_search_is_first_order():
+    """integrator=kdk_one_search takes the density rate at x^n+1 instead of the midpoint: first order in time
+    (in the velocity and the density it is kick-drift-kick's Stormer-Verlet, so it stays as stable; the error
+    comes from the positions the rate is evaluated at).  Measured 2.0, 2.25, 1.95."""
+    got = ratios([1, 1, 1], integrator="kdk_one_search")
+    for name, ratio in got.items():
+        assert 1.5 <= ratio <= 2.8, f"{name}: error ratio {ratio:.3f} on halving dt (expected ~2): {got}"

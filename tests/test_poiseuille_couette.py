@@ -140,8 +140,10 @@ ADAMI = {"wall": "adami", "density": "delta", "delta_form": "antuono", "integrat
          "euler_period": 10}
 
 
+@pytest.mark.parametrize("integrator", ["kdk", "kdk_one_search"])
 @pytest.mark.parametrize("case", ["poiseuille", "couette"])
-def test_start_up_profiles_20_across_adami_wall(case):
+def test_start_up_profiles_20_across_adami_wall(case, integrator):
     """The Adami et al. (2012) wall (wall velocity 2 u_wall - the fluid's average, pressure from the
-    fluid) with kick-drift-kick and delta-SPH: no cap to tune, within 1 % at steady state."""
-    check(profile_errors(case, 20, **ADAMI))
+    fluid) with kick-drift-kick and delta-SPH: no cap to tune, within 1 % at steady state; the same with the
+    step that shares one neighbour search between its two sums."""
+    check(profile_errors(case, 20, **(ADAMI | {"integrator": integrator})))

@@ -144,9 +144,10 @@ def test_plain_decay_rate_until_amplitude_halves_100x100():
 MODERN = {"integrator": "kdk", "density": "delta", "delta_form": "antuono", "c_visc": 0.125, "euler_period": 1}
 
 
-def test_modern_scheme_with_shifting_decay_rate_until_amplitude_halves_50x50():
-    """Measured 0.998-1.000 of the analytic rate at 50 x 50."""
-    check(decay_rates(50, T_HALF, shifting="fickian", **MODERN), tol=0.01)
+@pytest.mark.parametrize("integrator", ["kdk", "kdk_one_search"])
+def test_modern_scheme_with_shifting_decay_rate_until_amplitude_halves_50x50(integrator):
+    """Measured 0.998-1.000 of the analytic rate at 50 x 50, with either kick-drift-kick step."""
+    check(decay_rates(50, T_HALF, shifting="fickian", **(MODERN | {"integrator": integrator})), tol=0.01)
 
 
 @pytest.mark.xfail(strict=True, reason="kick-drift-kick and delta-SPH do not keep the lattice at the stagnation "

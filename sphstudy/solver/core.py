@@ -1,4 +1,5 @@
-"""The Numba backend's Python face: particle arrays, settings, and the time step sequence."""
+"""The Numba backend's Python face: settings and the time step sequence (the particle arrays, Particles and
+Box, are in sphstudy.solver.particles and imported here too)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -12,9 +13,10 @@ from .filters import BODY_DENSITY, FILTERS, boundary_fluid_average, kernel_sum_d
 from .forces import body_force_sums, uniform_pressure_accel
 from .integrator import kdk_density, kdk_drift, kdk_kick, max_fluid_norm, time_step, verlet_update
 from .kernels import SUPPORT
+from .particles import Box, Particles  # noqa: F401 - re-exported: callers import them from core
 from .physics import pressure
 from .shifting import R_CLUMP, SHIFTS, apply_shift, fickian_shift
-from .step import pair_sums
+from .step import BLOCK, pair_sums
 from .walls import adami_wall_state
 
 #: the numerical defaults of a run (sphstudy.config.Numerics), the one source of them
@@ -89,85 +91,6 @@ class SolverSettings:
         return self.rho0 * self.nu
 
 
-@dataclass(frozen=True)
-class Box:
-    """Rectangular region [lo, lo + length]; periodic axes wrap with period ``length``."""
-
-    lo: tuple[float, float]
-    length: tuple[float, float]
-    periodic: tuple[bool, bool]
-
-
-@dataclass
-class Particles:
-    """Structure of arrays with spare capacity; rows >= n are unused."""
-
-    pos: np.ndarray
-    vel: np.ndarray
-    rho: np.ndarray
-    mass: np.ndarray
-    kind: np.ndarray
-    normal: np.ndarray = None  # outward surface normal of BOUNDARY particles
-    depth: np.ndarray = None  # depth of BOUNDARY particles below the surface
-    body: np.ndarray = None  # True for particles whose force is reported (the cylinder)
-    n: int = -1
-
-    def __post_init__(self):
-        cap = self.pos.shape[0]
-        if self.n < 0:
-            self.n = cap
-        if self.normal is None:
-            self.normal = np.zeros((cap, 2))
-        if self.depth is None:
-            self.depth = np.zeros(cap)
-        if self.body is None:
-            self.body = np.zeros(cap, dtype=bool)
-        self.kind = self.kind.astype(np.int8)
-
-    @classmethod
-    def concat(cls, *parts: Particles, spare: float = 0.0) -> Particles:
-        n = sum(p.n for p in parts)
-        cap = n + int(spare * n)
-        names = cls.FIELDS
-        arrays = {}
-        for name in names:
-            first = getattr(parts[0], name)
-            out = np.zeros((cap,) + first.shape[1:], dtype=first.dtype)
-            if name == "kind":
-                out[:] = DEAD
-            out[:n] = np.concatenate([getattr(p, name)[: p.n] for p in parts])
-            arrays[name] = out
-        return cls(n=n, **arrays)
-
-    def ensure_capacity(self, extra: int) -> None:
-        cap = self.pos.shape[0]
-        if self.n + extra <= cap:
-            return
-        new_cap = int((self.n + extra) * 1.25) + 16
-        for name in self.FIELDS:
-            old = getattr(self, name)
-            new = np.zeros((new_cap,) + old.shape[1:], dtype=old.dtype)
-            if name == "kind":
-                new[:] = DEAD
-            new[:cap] = old
-            setattr(self, name, new)
-
-    FIELDS = ("pos", "vel", "rho", "mass", "kind", "normal", "depth", "body")
-
-    def compact(self, keep: np.ndarray) -> None:
-        """Drop the rows where ``keep`` (over the first n rows) is False; every field of a freed row is
-        reset (kind DEAD, no wall normal, depth or body flag), so nothing stale is read if it is reused."""
-        n, m = self.n, int(np.count_nonzero(keep))
-        for name in self.FIELDS:
-            arr = getattr(self, name)
-            arr[:m] = arr[:n][keep]
-            arr[m:n] = DEAD if name == "kind" else 0
-        self.n = m
-
-    def count(self, kind: int) -> int:
-        return int(np.count_nonzero(self.kind[: self.n] == kind))
-
-
 class Solver:
     """Weakly-compressible SPH (paper Section 2) on a 2D particle set.
 
@@ -195,7 +118,9 @@ class Solver:
         self.p = particles
         self.codes = (KERNELS.code(settings.kernel), VISCOSITIES.code(settings.viscosity), EOS.code(settings.eos))
         self.wall_code = WALLS.code(settings.wall)
-        self.kdk = settings.integrator == "kdk"
+        # both kick-drift-kick steps: the CFL on Cs + |u|max and the renormalised delta-SPH's gradients
+        self.kdk = settings.integrator in ("kdk", "kdk_one_search")
+        self.one_search = settings.integrator == "kdk_one_search"
         self.delta_hc = settings.delta_coef * settings.h * settings.cs if settings.density == "delta" else 0.0
         self.antuono = settings.density == "delta" and settings.delta_form == "antuono" and self.kdk
         self.filtering = settings.density == "paper" and settings.density_filter != "none"
@@ -224,6 +149,11 @@ class Solver:
         self.acc_uniform = np.zeros((cap, 2))  # the rest pressure's part of acc_p on BOUNDARY particles
         self.grad_rho = np.zeros((cap, 2))  # renormalised density gradient of delta_form="antuono", particle order
         self._no_grad = np.zeros((0, 2))  # the full pass reads no gradients
+        # the neighbour lists of pair_sums's list_mode: none, and those kdk_one_search keeps
+        self._no_lists = (np.zeros((0, 0), dtype=np.uint32), np.zeros((0, 0)), np.zeros((0, 0)),
+                          np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
+        self._lists = None
+        self._list_room = 0
         self._shift = None  # shift_particles allocates it: the default run needs no such array
         self.rhs_current = False  # acc / drho hold the right-hand side of the present state
         self.time = 0.0
@@ -251,21 +181,28 @@ class Solver:
             arr[:m] = arr[:n][keep]
             arr[m:n] = fill
 
-    def compute_rhs(self) -> None:
+    def compute_rhs(self, cells=None, lists=None) -> None:
         """Evaluate Eqs. (1)-(2) at the current state into acc_p, acc_v, acc, drho (and, with the
-        Adami wall, the wall particles' density)."""
+        Adami wall, the wall particles' density).  ``cells`` and ``lists``: the cell list and the neighbour
+        lists a density pass at these same positions kept (``continuity(keep_lists=True)``); the pair sums
+        then read the lists instead of searching, and drho is Eq. (1) alone (that step's density rate came
+        from the density pass)."""
         s, p = self.settings, self.p
         k_code, v_code, e_code = self.codes
-        order, cell_start, cell_sorted, _ = build_cells(p.pos, p.kind, p.n, self._lo, self._ncell, self._cell_size)
+        if cells is None:
+            cells = build_cells(p.pos, p.kind, p.n, self._lo, self._ncell, self._cell_size)
+        order, cell_start, cell_sorted, _ = cells
         sorted_fields = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
                                       e_code, s.rho0, s.cs, s.p0)
         if self.wall_code == 1:
             adami_wall_state(*sorted_fields, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic,
                              self._len, k_code, s.h, s.support, e_code, s.rho0, s.cs, s.p0,
                              float(self.body_accel[0]), float(self.body_accel[1]), order, p.rho)
+        list_mode = 0 if lists is None else 2
         pair_sums(*sorted_fields, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic,
-                  self._len, k_code, v_code, s.h, s.support, s.mu, s.beta_max, self.wall_code, self.delta_hc,
-                  False, self._no_grad, self.grad_rho, False, order, self.acc_p, self.acc_v, self.drho, self.min_r2)
+                  self._len, k_code, v_code, s.h, s.support, s.mu, s.beta_max, self.wall_code,
+                  self.delta_hc if lists is None else 0.0, False, self._no_grad, self.grad_rho, False, order,
+                  self.acc_p, self.acc_v, self.drho, self.min_r2, list_mode, *(lists or self._no_lists))
         uniform_pressure_accel(sorted_fields[0], sorted_fields[1], cell_start, cell_sorted, self._ncell, CELL_REACH,
                                self._periodic, self._len, k_code, s.h, s.support, order,
                                pressure(e_code, s.rho0, s.rho0, s.cs, s.p0), self.acc_uniform)
@@ -284,19 +221,58 @@ class Solver:
             self.acc[: p.n][fluid] += self.body_accel
         self.rhs_current = True
 
-    def continuity(self) -> None:
+    def continuity(self, keep_lists: bool = False):
         """Evaluate d rho / dt alone (Eq. (1), with delta-SPH if set) at the current state into drho
-        (sphstudy.solver.step.pair_sums with density_only)."""
+        (sphstudy.solver.step.pair_sums with density_only).  With ``keep_lists`` the pass also keeps each
+        particle's neighbours and kernel gradients and returns (cells, lists) for ``compute_rhs`` at the
+        same positions."""
         s, p = self.settings, self.p
-        order, cell_start, cell_sorted, _ = build_cells(p.pos, p.kind, p.n, self._lo, self._ncell, self._cell_size)
+        cells = build_cells(p.pos, p.kind, p.n, self._lo, self._ncell, self._cell_size)
+        order, cell_start, cell_sorted, _ = cells
         sorted_fields = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
                                       self.codes[2], s.rho0, s.cs, s.p0)
         grad = self.grad_rho[order] if self.antuono else np.zeros((order.shape[0], 2))
-        pair_sums(*sorted_fields, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic, self._len,
-                  self.codes[0], self.codes[1], s.h, s.support, s.mu, s.beta_max, self.wall_code, self.delta_hc,
-                  True, grad, self.grad_rho, self.antuono, order, self.acc_p, self.acc_v, self.drho, self.min_r2)
+        lists = None
+        if not keep_lists:
+            pair_sums(*sorted_fields, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic, self._len,
+                      self.codes[0], self.codes[1], s.h, s.support, s.mu, s.beta_max, self.wall_code, self.delta_hc,
+                      True, grad, self.grad_rho, self.antuono, order, self.acc_p, self.acc_v, self.drho, self.min_r2,
+                      0, *self._no_lists)
+        else:
+            # a block whose row overflows repeats the pass with more room (rare: the room is 1.3 times the
+            # mean neighbour count of a uniform lattice)
+            while True:
+                lists = self._neighbour_lists(order.shape[0])
+                lists[-1][:] = 0
+                pair_sums(*sorted_fields, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic,
+                          self._len, self.codes[0], self.codes[1], s.h, s.support, s.mu, s.beta_max,
+                          self.wall_code, self.delta_hc, True, grad, self.grad_rho, self.antuono, order, self.acc_p,
+                          self.acc_v, self.drho, self.min_r2, 1, *lists)
+                if not lists[-1].any():
+                    break
+                self._list_room = int(self._list_room * 1.5) + 1
         if self.wall_code == 1 or s.body_density == "fluid_average":
             self.drho[: p.n][p.kind[: p.n] == BOUNDARY] = 0.0
+        return (cells, lists) if keep_lists else None
+
+    def _neighbour_lists(self, n_sorted: int):
+        """The arrays of ``pair_sums``'s list_mode (sphstudy.solver.step): (index, F, d2W/dr2, start, count,
+        overflow), room for ``_list_room`` neighbours a particle on average in each block; kept from one step
+        to the next (fresh pages would cost a fault each)."""
+        nblock = (n_sorted + BLOCK - 1) // BLOCK
+        if self._list_room == 0:
+            live = self.p.kind[: self.p.n] != DEAD
+            dx2 = float(np.mean(self.p.mass[: self.p.n][live] / self.p.rho[: self.p.n][live]))
+            self._list_room = int(1.3 * np.pi * self.settings.support ** 2 / dx2) + 8
+        row = BLOCK * self._list_room
+        cached = self._lists
+        if cached is None or cached[0].shape[0] < nblock or cached[0].shape[1] != row or cached[3].shape[0] < n_sorted:
+            d2_row = row if self.codes[1] >= 2 else 0
+            cached = (np.empty((nblock + 4, row), dtype=np.uint32), np.empty((nblock + 4, row)),
+                      np.empty((nblock + 4, d2_row)), np.empty(n_sorted + 4 * BLOCK, dtype=np.int64),
+                      np.empty(n_sorted + 4 * BLOCK, dtype=np.int64), np.zeros(nblock + 4, dtype=np.int64))
+            self._lists = cached
+        return cached
 
     def choose_dt(self) -> None:
         """dt from paper Eqs. (14)-(16); kick-drift-kick takes the CFL criterion on Cs + |u|max."""
@@ -312,7 +288,26 @@ class Solver:
         """Advance one step: modified Verlet (the first step and every ``euler_period``-th are Euler) or
         kick-drift-kick.  With ``shifting`` the FLUID particles are then shifted (positions only)."""
         p = self.p
-        if self.kdk:
+        if self.one_search:
+            # kick-drift-kick with the density rate at the end positions: v += dt/2 a^n; x += dt v;
+            # rho += dt D(x^n+1, v^n+1/2); a^n+1 from the new x and rho; v += dt/2 a^n+1.  In the density and
+            # velocity this is the same Stormer-Verlet as kdk's (for the acoustic waves D is linear in v and
+            # does not depend on x), so it is as stable; D at x^n+1 instead of x^n+1/2 differs at second
+            # order in the perturbations.  Both sums at x^n+1 share one neighbour search: the density pass
+            # keeps its lists and the full pass reads them.
+            if not self.rhs_current:
+                self.compute_rhs()
+            self.choose_dt()
+            kdk_kick(p.vel, self.acc, p.kind, p.n, 0.5 * self.dt)
+            kdk_drift(p.pos, p.vel, p.kind, p.n, self.dt, self._lo, self._len, self._periodic)
+            cells, lists = self.continuity(keep_lists=True)
+            kdk_density(p.rho, self.drho, p.kind, p.n, self.dt)
+            half = p.vel[: p.n].copy()
+            kdk_kick(p.vel, self.acc, p.kind, p.n, 0.5 * self.dt)
+            self.compute_rhs(cells, lists)
+            p.vel[: p.n] = half
+            kdk_kick(p.vel, self.acc, p.kind, p.n, 0.5 * self.dt)
+        elif self.kdk:
             # kick-drift-kick: v += dt/2 a^n; x += dt/2 v; rho += dt D(x^n+1/2, v^n+1/2); x += dt/2 v; a^n+1
             # from the new x and rho; v += dt/2 a^n+1.  The density advances from the half-step state before
             # the pressure is evaluated (sphstudy.solver.step.pair_sums, density_only, says why), at the midpoint so

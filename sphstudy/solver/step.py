@@ -19,6 +19,7 @@ import numpy as np
 
 from .cells import MASS, P_RHO2, RHO, VOL, VX, VY, X, Y
 from .kernels import SIGMA, grad_factor, shape
+from .neighbours import cell_segments, read_list
 from .physics import viscous_pair
 
 FLUID, BOUNDARY, INFLOW, OUTFLOW, DEAD = 0, 1, 2, 3, 4
@@ -33,8 +34,14 @@ BLOCK = 512
 @nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, reach, periodic, box_len,
                 kernel_code, visc_code, h, support, mu, beta_max, wall_code, delta_hc, density_only, grad_sorted,
-                grad_out, renormalise, order, acc_p, acc_v, drho, min_r2):
+                grad_out, renormalise, order, acc_p, acc_v, drho, min_r2, list_mode, lst_b, lst_fg, lst_d2,
+                lst_start, lst_count, overflow):
     """Eqs. (1) and (2) for the sorted particles a0 <= a < a1 (one parallel work item).
+
+    ``list_mode`` 1 also stores each particle's neighbours (sorted index, F_ab and, for Eqs. (8)-(9),
+    d2W/dr2) in its block's row of ``lst_b``, ``lst_fg``, ``lst_d2``: ``lst_count[a]`` of them from
+    ``lst_start[a]``; a block whose row is full sets ``overflow[block]`` and stores no more.  ``list_mode`` 2
+    reads those lists instead of searching the cells: a second sum at the same positions (``pair_sums``).
 
     Everything that touches arrays is written out in this one function on purpose: a call to
     another compiled function that takes arrays increments and decrements their reference counts
@@ -53,7 +60,10 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
     norm_f = sigma * inv_h * inv_h
     norm_d2 = sigma * inv_h * inv_h
     support2 = support * support
-    need_d2 = visc_code >= 2 and not density_only
+    # a stored list carries d2W/dr2 for the full pass that will read it
+    need_d2 = visc_code >= 2 and (not density_only or list_mode == 1)
+    ublk = np.uint64(a0 // BLOCK)
+    fill = 0
     nseg_max = 2 * (2 * reach + 1)
     # unsigned, so that the particle indices they bound need no negative-index wraparound
     seg_lo = np.empty(nseg_max, dtype=np.uint64)
@@ -96,121 +106,99 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
                     acc_v[i, 1] = 0.0
                     min_r2[i] = np.inf
                 continue
-            c = cell_sorted[a]
-            if c != cur:
-                # Candidate ranges of the (2 reach + 1)^2 cells around c.  The cells of one row are
-                # contiguous in cell order, so a row is one range, or two where it wraps around a
-                # periodic x axis; ranges come row by row, the unwrapped one first (the order of a
-                # plain loop over the cells, so the sums add up in that order).
-                ccy = c // nx
-                ccx = c - ccy * nx
-                ns = 0
-                for oy in range(-reach, reach + 1):
-                    jy = ccy + oy
-                    shift_y = 0.0
-                    if jy < 0:
-                        if not per_y:
-                            continue
-                        jy += ny
-                        shift_y = -ly
-                    elif jy >= ny:
-                        if not per_y:
-                            continue
-                        jy -= ny
-                        shift_y = ly
-                    row = jy * nx
-                    lo1 = ccx - reach
-                    hi1 = ccx + reach
-                    wrap = False
-                    lo2 = 0
-                    hi2 = -1
-                    sh2 = 0.0
-                    if per_x:
-                        if lo1 < 0:
-                            wrap = True
-                            lo2, hi2, sh2 = lo1 + nx, nx - 1, -lx
-                            lo1 = 0
-                        elif hi1 >= nx:
-                            wrap = True
-                            lo2, hi2, sh2 = 0, hi1 - nx, lx
-                            hi1 = nx - 1
-                    else:
-                        lo1 = max(lo1, 0)
-                        hi1 = min(hi1, nx - 1)
-                    seg_lo[ns] = cell_start[row + lo1]
-                    seg_hi[ns] = cell_start[row + hi1 + 1]
-                    seg_sx[ns] = 0.0
-                    seg_sy[ns] = shift_y
-                    ns += 1
-                    if wrap:
-                        seg_lo[ns] = cell_start[row + lo2]
-                        seg_hi[ns] = cell_start[row + hi2 + 1]
-                        seg_sx[ns] = sh2
-                        seg_sy[ns] = shift_y
-                        ns += 1
-                ncand = 0
-                for s in range(ns):
-                    ncand += seg_hi[s] - seg_lo[s]
-                if ncand > cap:
+            if list_mode == 2:
+                m = lst_count[a]
+                if m > cap:
                     resume = a
                     break
-                cur = c
-                k = np.uint64(0)
-                kinds_or = 0
-                for s in range(ns):
-                    shx = seg_sx[s]
-                    shy = seg_sy[s]
-                    for b in range(seg_lo[s], seg_hi[s]):
-                        # x_b + shift, the same rounding as x_a - (x_b + shift) in one expression
-                        cx[k] = fields[b, X] + shx
-                        cy[k] = fields[b, Y] + shy
-                        cb[k] = b
-                        kinds_or |= skind[b]
-                        k += np.uint64(1)
+                is_fluid_a = kind_a == FLUID
+                xa = fields[a, X]
+                ya = fields[a, Y]
+                kinds_or = kind_a | read_list(a, ublk, xa, ya, fields, skind, lst_b, lst_fg, lst_d2, lst_start, m,
+                                              need_d2, per_x, per_y, lx, ly, cx, cy, cb, nbr, nr2, fg, d2)
                 all_fluid = kinds_or == FLUID
-            is_fluid_a = kind_a == FLUID
-            xa = fields[a, X]
-            ya = fields[a, Y]
-
-            # pass 1: neighbours, 0 < r^2 < support^2 (r = 0 is the particle itself), appended
-            # without a branch; a BOUNDARY particle sees only the fluid
-            m = 0
-            if is_fluid_a:
-                for k in range(np.uint64(ncand)):
-                    rx = xa - cx[k]
-                    ry = ya - cy[k]
-                    r2 = rx * rx + ry * ry
-                    nbr[m] = k
-                    nr2[m] = r2
-                    m += (r2 < support2) & (r2 != 0.0)
+                cur = -1
             else:
-                for k in range(np.uint64(ncand)):
-                    rx = xa - cx[k]
-                    ry = ya - cy[k]
-                    r2 = rx * rx + ry * ry
-                    nbr[m] = k
-                    nr2[m] = r2
-                    m += (r2 < support2) & (r2 != 0.0) & (skind[cb[k]] == FLUID)
+                c = cell_sorted[a]
+                if c != cur:
+                    ns = cell_segments(c, nx, ny, reach, per_x, per_y, lx, ly, cell_start, seg_lo, seg_hi, seg_sx,
+                                       seg_sy)
+                    ncand = 0
+                    for s in range(ns):
+                        ncand += seg_hi[s] - seg_lo[s]
+                    if ncand > cap:
+                        resume = a
+                        break
+                    cur = c
+                    k = np.uint64(0)
+                    kinds_or = 0
+                    for s in range(ns):
+                        shx = seg_sx[s]
+                        shy = seg_sy[s]
+                        for b in range(seg_lo[s], seg_hi[s]):
+                            # x_b + shift, the same rounding as x_a - (x_b + shift) in one expression
+                            cx[k] = fields[b, X] + shx
+                            cy[k] = fields[b, Y] + shy
+                            cb[k] = b
+                            kinds_or |= skind[b]
+                            k += np.uint64(1)
+                    all_fluid = kinds_or == FLUID
+                is_fluid_a = kind_a == FLUID
+                xa = fields[a, X]
+                ya = fields[a, Y]
 
-            # pass 2: F = (1/r) dW/dr and, for Eqs. (8)-(9), d2W/dr2; one loop per kernel
-            # (paper Eqs. (10)-(13)).  Inside each branch LLVM knows the value of kernel_code and
-            # folds the other kernels out of the inlined grad_factor, so each loop is branch-free
-            # and vectorises; passing literals instead would compile grad_factor once per kernel.
-            if kernel_code == 3:
-                for j in range(m):
-                    fg[j] = norm_f * grad_factor(kernel_code, np.sqrt(nr2[j]) * inv_h)
-            elif kernel_code == 2:
-                for j in range(m):
-                    fg[j] = norm_f * grad_factor(kernel_code, np.sqrt(nr2[j]) * inv_h)
-            elif kernel_code == 1:
-                for j in range(m):
-                    fg[j] = norm_f * grad_factor(kernel_code, np.sqrt(nr2[j]) * inv_h)
-            else:
-                for j in range(m):
-                    fg[j] = norm_f * grad_factor(kernel_code, np.sqrt(nr2[j]) * inv_h)
-            if need_d2:
-                for j in range(m):
-                    d2[j] = norm_d2 * shape(kernel_code, np.sqrt(nr2[j]) * inv_h)[2]
+                # pass 1: neighbours, 0 < r^2 < support^2 (r = 0 is the particle itself), appended
+                # without a branch; a BOUNDARY particle sees only the fluid
+                m = 0
+                if is_fluid_a:
+                    for k in range(np.uint64(ncand)):
+                        rx = xa - cx[k]
+                        ry = ya - cy[k]
+                        r2 = rx * rx + ry * ry
+                        nbr[m] = k
+                        nr2[m] = r2
+                        m += (r2 < support2) & (r2 != 0.0)
+                else:
+                    for k in range(np.uint64(ncand)):
+                        rx = xa - cx[k]
+                        ry = ya - cy[k]
+                        r2 = rx * rx + ry * ry
+                        nbr[m] = k
+                        nr2[m] = r2
+                        m += (r2 < support2) & (r2 != 0.0) & (skind[cb[k]] == FLUID)
+
+                # pass 2: F = (1/r) dW/dr and, for Eqs. (8)-(9), d2W/dr2; one loop per kernel
+                # (paper Eqs. (10)-(13)).  Inside each branch LLVM knows the value of kernel_code and
+                # folds the other kernels out of the inlined grad_factor, so each loop is branch-free
+                # and vectorises; passing literals instead would compile grad_factor once per kernel.
+                if kernel_code == 3:
+                    for j in range(m):
+                        fg[j] = norm_f * grad_factor(kernel_code, np.sqrt(nr2[j]) * inv_h)
+                elif kernel_code == 2:
+                    for j in range(m):
+                        fg[j] = norm_f * grad_factor(kernel_code, np.sqrt(nr2[j]) * inv_h)
+                elif kernel_code == 1:
+                    for j in range(m):
+                        fg[j] = norm_f * grad_factor(kernel_code, np.sqrt(nr2[j]) * inv_h)
+                else:
+                    for j in range(m):
+                        fg[j] = norm_f * grad_factor(kernel_code, np.sqrt(nr2[j]) * inv_h)
+                if need_d2:
+                    for j in range(m):
+                        d2[j] = norm_d2 * shape(kernel_code, np.sqrt(nr2[j]) * inv_h)[2]
+                if list_mode == 1:
+                    if fill + m <= lst_b.shape[1]:
+                        lst_start[a] = fill
+                        lst_count[a] = m
+                        for j in range(m):
+                            lst_b[ublk, fill + j] = cb[nbr[j]]
+                            lst_fg[ublk, fill + j] = fg[j]
+                        if need_d2:
+                            for j in range(m):
+                                lst_d2[ublk, fill + j] = d2[j]
+                        fill += m
+                    else:
+                        overflow[ublk] = 1
 
             # pass 3: Eq. (1) and Eq. (2)
             vxa = fields[a, VX]
@@ -390,7 +378,8 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
 @nb.njit(cache=True, parallel=True)
 def pair_sums(fields, skind, wall, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code,
               visc_code, h, support, mu, beta_max, wall_code, delta_hc, density_only, grad_sorted, grad_out,
-              renormalise, order, acc_p, acc_v, drho, min_r2):
+              renormalise, order, acc_p, acc_v, drho, min_r2, list_mode, lst_b, lst_fg, lst_d2, lst_start, lst_count,
+              overflow):
     """Continuity, paper Eq. (1), and momentum, paper Eq. (2), for every live particle.
 
     The leading arguments are the cell-ordered fields from ``gather_sorted``; ``order`` is the
@@ -424,6 +413,14 @@ def pair_sums(fields, skind, wall, cell_start, cell_sorted, ncell, reach, period
     field: ``grad_sorted`` holds the gradients (cell order; zeros give the Molteni-Colagrossi form) and,
     with ``renormalise``, the pass writes the new ones to ``grad_out`` (particle order).
 
+    ``list_mode`` 1 keeps what the neighbour search and the kernel found, per block of ``BLOCK`` sorted
+    particles: ``lst_b`` (sorted index), ``lst_fg`` (F_ab), ``lst_d2`` (d2W/dr2 where the viscosity needs it),
+    each of shape (blocks, capacity), and ``lst_start``, ``lst_count`` per sorted particle; a block that runs
+    out of room sets its ``overflow`` entry (the caller grows the capacity and repeats the pass).
+    ``list_mode`` 2 sums over those lists, on fields gathered again in the same order: the second sum of a
+    step that evaluates the density rate and then the acceleration at the same positions
+    (``integrator=kdk_one_search``, sphstudy.solver.core).  ``list_mode`` 0 takes empty lists.
+
     The parallel loop runs over blocks of particles and only calls ``_pair_block``: the loop
     body the parallel compiler must analyse stays tiny, which keeps the first compile short.
     Writing the results straight to particle order saves a scatter pass (and its compile).
@@ -434,6 +431,6 @@ def pair_sums(fields, skind, wall, cell_start, cell_sorted, ncell, reach, period
         _pair_block(blk * BLOCK, min(n, (blk + 1) * BLOCK), fields, skind, wall, cell_start, cell_sorted, ncell,
                     reach, periodic, box_len, kernel_code, visc_code, h, support, mu, beta_max, wall_code,
                     delta_hc, density_only, grad_sorted, grad_out, renormalise, order, acc_p, acc_v, drho,
-                    min_r2)
+                    min_r2, list_mode, lst_b, lst_fg, lst_d2, lst_start, lst_count, overflow)
 
 

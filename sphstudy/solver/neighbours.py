@@ -1,0 +1,106 @@
+"""Where the pair loop (sphstudy.solver.step) finds a particle's neighbours: the candidate ranges of the cells
+around it, or the neighbour list a pass at the same positions kept (``pair_sums``'s ``list_mode`` 2, of
+``integrator=kdk_one_search``).
+
+Both are inlined into the loop (``inline="always"``, at Numba's IR level), where a call to a compiled function
+that takes arrays would update their reference counts at every call.  Writing the lists stays written out in
+the loop: inlined, the same code ran 20 % slower (60k particles, one thread)."""
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from .cells import X, Y
+
+
+@nb.njit(inline="always")
+def read_list(a, blk, xa, ya, fields, skind, lst_b, lst_fg, lst_d2, lst_start, m, need_d2, per_x, per_y, lx, ly,
+              cx, cy, cb, nbr, nr2, fg, d2):
+    """Fill the pair loop's per-particle arrays (shifted neighbour positions cx, cy, index cb, nbr, r^2, F_ab
+    and d2W/dr2) with the m kept neighbours of sorted particle a at (xa, ya); x_ab is the minimum image
+    across a periodic axis (a periodic length exceeds two supports, so that is the pair's own image).
+    Returns the OR of the neighbours' kinds."""
+    base = np.uint64(lst_start[a])
+    kinds_or = 0
+    for j in range(m):
+        q = base + np.uint64(j)
+        b = np.uint64(lst_b[blk, q])
+        rx = xa - fields[b, X]
+        ry = ya - fields[b, Y]
+        if per_x:
+            if rx > 0.5 * lx:
+                rx -= lx
+            elif rx < -0.5 * lx:
+                rx += lx
+        if per_y:
+            if ry > 0.5 * ly:
+                ry -= ly
+            elif ry < -0.5 * ly:
+                ry += ly
+        cx[j] = xa - rx
+        cy[j] = ya - ry
+        cb[j] = b
+        nbr[j] = j
+        nr2[j] = rx * rx + ry * ry
+        fg[j] = lst_fg[blk, q]
+        kinds_or |= skind[b]
+    if need_d2:
+        for j in range(m):
+            d2[j] = lst_d2[blk, base + np.uint64(j)]
+    return kinds_or
+
+
+@nb.njit(inline="always")
+def cell_segments(c, nx, ny, reach, per_x, per_y, lx, ly, cell_start, seg_lo, seg_hi, seg_sx, seg_sy):
+    """The candidate ranges of sorted particles in the (2 reach + 1)^2 cells around cell c of an nx x ny grid,
+    into seg_lo, seg_hi (sorted-index bounds) and seg_sx, seg_sy (the shift added to a candidate's position
+    across a periodic edge); returns their number.  The cells of one row are contiguous in cell order, so a
+    row is one range, or two where it wraps around a periodic x axis; ranges come row by row, the unwrapped
+    one first (the order of a plain loop over the cells, so the sums add up in that order)."""
+    ccy = c // nx
+    ccx = c - ccy * nx
+    ns = 0
+    for oy in range(-reach, reach + 1):
+        jy = ccy + oy
+        shift_y = 0.0
+        if jy < 0:
+            if not per_y:
+                continue
+            jy += ny
+            shift_y = -ly
+        elif jy >= ny:
+            if not per_y:
+                continue
+            jy -= ny
+            shift_y = ly
+        row = jy * nx
+        lo1 = ccx - reach
+        hi1 = ccx + reach
+        wrap = False
+        lo2 = 0
+        hi2 = -1
+        sh2 = 0.0
+        if per_x:
+            if lo1 < 0:
+                wrap = True
+                lo2, hi2, sh2 = lo1 + nx, nx - 1, -lx
+                lo1 = 0
+            elif hi1 >= nx:
+                wrap = True
+                lo2, hi2, sh2 = 0, hi1 - nx, lx
+                hi1 = nx - 1
+        else:
+            lo1 = max(lo1, 0)
+            hi1 = min(hi1, nx - 1)
+        seg_lo[ns] = cell_start[row + lo1]
+        seg_hi[ns] = cell_start[row + hi1 + 1]
+        seg_sx[ns] = 0.0
+        seg_sy[ns] = shift_y
+        ns += 1
+        if wrap:
+            seg_lo[ns] = cell_start[row + lo2]
+            seg_hi[ns] = cell_start[row + hi2 + 1]
+            seg_sx[ns] = sh2
+            seg_sy[ns] = shift_y
+            ns += 1
+    return ns
