@@ -31,8 +31,9 @@ kernel); they are measured once per kernel.
 with the host-device transfer share).
 
 ``--passes`` times the pair passes of the two steps instead, on one cell list of the modern box: the paper's
-full pass, the modern full pass, the modern density pass and a bare density pass (the neighbour search and
-the kernel alone), in ms per call and against the paper's pass, interleaved so that load slows them alike.
+full pass, the modern full pass, the modern density pass, a bare density pass (the neighbour search and
+the kernel alone), and integrator=kdk_one_search's two (the density pass keeping its neighbour lists, the full
+pass reading them), in ms per call and against the paper's pass, interleaved so that load slows them alike.
 
 ``--scenes stream channel`` times whole run steps instead (``sphstudy.loop.Run.advance``: the solver step,
 the force recorder and the scene's boundary updates) of a cylinder case of about each size in each scene,
@@ -155,10 +156,14 @@ def time_kernel_size(kernel: str, n_target: int, threads: list[int], steps: int,
     return rows
 
 
-#: the pair passes ``--passes`` times: (density_only, with delta-SPH, renormalised) on the modern box's state
-PASSES = {"full, paper (Eqs. 1-2)": (False, False, False), "full, modern (Eqs. 1-2 + delta-SPH)": (False, True, False),
-          "density only, modern (renormalised delta-SPH)": (True, True, True),
-          "density only, bare (Eq. 1, neighbour search and kernel)": (True, False, False)}
+#: the pair passes ``--passes`` times on the modern box's state: (density_only, with delta-SPH, renormalised,
+#: list_mode); list_mode 1 keeps the neighbour lists and 2 reads them (integrator=kdk_one_search's two passes)
+PASSES = {"full, paper (Eqs. 1-2)": (False, False, False, 0),
+          "full, modern (Eqs. 1-2 + delta-SPH)": (False, True, False, 0),
+          "density only, modern (renormalised delta-SPH)": (True, True, True, 0),
+          "density only, bare (Eq. 1, neighbour search and kernel)": (True, False, False, 0),
+          "density only, modern, keeping the lists": (True, True, True, 1),
+          "full, reading the kept lists (Eqs. 1-2)": (False, False, False, 2)}
 
 
 def time_passes(kernel: str, n_target: int, repeat: int, calls: int = 5) -> list[dict]:
@@ -177,17 +182,19 @@ def time_passes(kernel: str, n_target: int, repeat: int, calls: int = 5) -> list
                                 s.rho0, s.cs, s.p0)
     grad = sol.grad_rho[order]
     scratch = {name: np.zeros_like(getattr(sol, name)) for name in ("acc_p", "acc_v", "drho", "min_r2", "grad_rho")}
+    lists = sol._neighbour_lists(order.shape[0])
 
-    def call(density_only, delta, renormalise):
+    def call(density_only, delta, renormalise, list_mode):
         core.pair_sums(*fields, cell_start, cell_sorted, sol._ncell, core.CELL_REACH, sol._periodic, sol._len,
                        sol.codes[0], sol.codes[1], s.h, s.support, s.mu, s.beta_max, sol.wall_code,
                        sol.delta_hc if delta else 0.0, density_only, grad if density_only else sol._no_grad,
                        scratch["grad_rho"], renormalise, order, scratch["acc_p"], scratch["acc_v"], scratch["drho"],
-                       scratch["min_r2"], 0, *sol._no_lists)
+                       scratch["min_r2"], list_mode, *(lists if list_mode else sol._no_lists))
 
     best = {name: np.inf for name in PASSES}
-    for flags in PASSES.values():
+    for flags in PASSES.values():  # in order: the list-keeping pass fills the lists the last one reads
         call(*flags)
+    assert not lists[-1].any(), "the neighbour lists overflowed"
     for _ in range(repeat):
         for name, flags in PASSES.items():
             t0 = time.perf_counter()

@@ -36,12 +36,8 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
                 kernel_code, visc_code, h, support, mu, beta_max, wall_code, delta_hc, density_only, grad_sorted,
                 grad_out, renormalise, order, acc_p, acc_v, drho, min_r2, list_mode, lst_b, lst_fg, lst_d2,
                 lst_start, lst_count, overflow):
-    """Eqs. (1) and (2) for the sorted particles a0 <= a < a1 (one parallel work item).
-
-    ``list_mode`` 1 also stores each particle's neighbours (sorted index, F_ab and, for Eqs. (8)-(9),
-    d2W/dr2) in its block's row of ``lst_b``, ``lst_fg``, ``lst_d2``: ``lst_count[a]`` of them from
-    ``lst_start[a]``; a block whose row is full sets ``overflow[block]`` and stores no more.  ``list_mode`` 2
-    reads those lists instead of searching the cells: a second sum at the same positions (``pair_sums``).
+    """Eqs. (1) and (2) for the sorted particles a0 <= a < a1 (one parallel work item); ``list_mode`` and the
+    kept neighbour lists ``lst_*``: see ``pair_sums``.
 
     Everything that touches arrays is written out in this one function on purpose: a call to
     another compiled function that takes arrays increments and decrements their reference counts
@@ -224,6 +220,26 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
                 m11 = 0.0
                 g0 = 0.0
                 g1 = 0.0
+                if list_mode == 1 and is_fluid_a and all_fluid:
+                    # no wall near: no tests of kind, 13 % off the pass (kdk's keeps its loop and last bits)
+                    for j in range(m):
+                        k = nbr[j]
+                        b = cb[k]
+                        f_grad = fg[j]
+                        vol_b = fields[b, VOL]
+                        rx = xa - cx[k]
+                        ry = ya - cy[k]
+                        sum_div += vol_b * f_grad * ((vxa - fields[b, VX]) * rx + (vya - fields[b, VY]) * ry)
+                        d_rho = fields[b, RHO] - rho_a
+                        sum_diff += vol_b * (d_rho + 0.5 * ((gax + grad_sorted[b, 0]) * rx
+                                                            + (gay + grad_sorted[b, 1]) * ry)) * f_grad
+                        c = vol_b * f_grad
+                        m00 -= c * rx * rx
+                        m01 -= c * rx * ry
+                        m11 -= c * ry * ry
+                        g0 += c * d_rho * rx
+                        g1 += c * d_rho * ry
+                    m = 0
                 for j in range(m):
                     k = nbr[j]
                     b = cb[k]
@@ -413,13 +429,11 @@ def pair_sums(fields, skind, wall, cell_start, cell_sorted, ncell, reach, period
     field: ``grad_sorted`` holds the gradients (cell order; zeros give the Molteni-Colagrossi form) and,
     with ``renormalise``, the pass writes the new ones to ``grad_out`` (particle order).
 
-    ``list_mode`` 1 keeps what the neighbour search and the kernel found, per block of ``BLOCK`` sorted
-    particles: ``lst_b`` (sorted index), ``lst_fg`` (F_ab), ``lst_d2`` (d2W/dr2 where the viscosity needs it),
-    each of shape (blocks, capacity), and ``lst_start``, ``lst_count`` per sorted particle; a block that runs
-    out of room sets its ``overflow`` entry (the caller grows the capacity and repeats the pass).
-    ``list_mode`` 2 sums over those lists, on fields gathered again in the same order: the second sum of a
-    step that evaluates the density rate and then the acceleration at the same positions
-    (``integrator=kdk_one_search``, sphstudy.solver.core).  ``list_mode`` 0 takes empty lists.
+    ``list_mode`` 1 keeps what the search and the kernel found, per block of ``BLOCK`` sorted particles:
+    ``lst_b`` (sorted index), ``lst_fg`` (F_ab), ``lst_d2`` (d2W/dr2 where the viscosity needs it), each of
+    shape (blocks, capacity), ``lst_start``, ``lst_count`` per sorted particle; a full block sets its
+    ``overflow`` entry (the caller grows the room and repeats).  ``list_mode`` 2 sums over those lists, the
+    fields gathered again in the same order (``integrator=kdk_one_search``); 0 takes empty lists.
 
     The parallel loop runs over blocks of particles and only calls ``_pair_block``: the loop
     body the parallel compiler must analyse stays tiny, which keeps the first compile short.
