@@ -387,3 +387,25 @@ def test_table3_does_not_compare_across_a_missing_rung():
     frame = pd.DataFrame({"re": [60.0] * 2, "resolution": [8, 16], "cd": [1.598, 1.613], "status": ["ok"] * 2})
     assert math.isnan(report.table3_frame(frame, ladders={60.0: [8, 12, 16]}).resolution.iloc[0])
     assert report.table3_frame(frame, ladders={60.0: [8, 16]}).resolution.iloc[0] == 8
+
+
+def test_channel_frame_compares_each_rung_within_its_ladder(monkeypatch):
+    """The channel table's change column compares a rung with the next coarser one of the same Re and h/dx:
+    two h/dx ladders at Re 20 interleaved in D/dx must not be compared across."""
+    from sphstudy.report import channel as channel_report
+
+    cd = {("a", 10): 5.0, ("a", 20): 5.5, ("b", 10): 4.0, ("b", 15): 4.4, ("b", 20): 4.84}
+    rows = [{"run": f"{ladder}{res}", "re": 20.0, "alpha": 1.1 if ladder == "a" else 1.3, "resolution": res,
+             "cd": value, "cd_uncertainty": 0.01, "strouhal": math.nan, "status": "ok", "stop_rule": "mean: x",
+             "t_stop": 20.0, "t_fail": math.nan, "reason": "", "wall_s": 1.0, "particle_steps": 1}
+            for (ladder, res), value in cd.items()]
+    monkeypatch.setattr(channel_report, "window_values",
+                        lambda ds, run: {"cd_mean": math.nan, "cl": 0.0, "dp": 3.0, "cd_max": math.nan,
+                                         "cl_max": math.nan})
+    frame = channel_report.channel_frame(None, pd.DataFrame(rows)).set_index(["alpha", "resolution"])
+    assert math.isnan(frame.loc[(1.1, 10), "cd_change_%"]) and math.isnan(frame.loc[(1.3, 10), "cd_change_%"])
+    assert frame.loc[(1.1, 20), "cd_change_%"] == pytest.approx(100 * 0.5 / 5.5)
+    assert frame.loc[(1.3, 15), "cd_change_%"] == pytest.approx(100 * 0.4 / 4.4)
+    assert frame.loc[(1.3, 20), "cd_change_%"] == pytest.approx(100 * 0.44 / 4.84)
+    assert frame.loc[(1.3, 20), "dp_change_%"] == 0.0
+    assert frame["cd_reference"].eq(5.58).all()

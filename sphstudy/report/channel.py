@@ -55,29 +55,31 @@ def strouhal_of(r) -> dict:
 
 
 def channel_frame(ds, df):
-    """One row per channel run: Re, D/dx, Cd (steady answer), Cl, the pressure difference, the largest Cd and
-    Cl, St, how it ended and its cost; and per Re the change of each benchmark quantity from the next coarser
-    D/dx, in percent, and the reference interval's midpoint."""
+    """One row per channel run: Re, h/dx, D/dx, Cd (steady answer), Cl, the pressure difference, the largest Cd
+    and Cl, St, how it ended and its cost; and per ladder (Re and h/dx) the change of each benchmark quantity
+    from the next coarser D/dx, in percent, and the reference interval's midpoint."""
     import pandas as pd
 
     ref = channel_reference()
     rows = []
     for _, r in df.iterrows():
         w = window_values(ds, r.run)
-        rows.append({"re": r.re, "resolution": int(r.resolution), "cd": r.cd, "cd_uncertainty": r.cd_uncertainty,
+        rows.append({"re": r.re, "alpha": r.alpha, "resolution": int(r.resolution), "cd": r.cd,
+                     "cd_uncertainty": r.cd_uncertainty,
                      "cl": w["cl"], "dp": w["dp"], "cd_max": w["cd_max"], "cl_max": w["cl_max"],
                      **strouhal_of(r), "status": r.status, "ended": how_it_ended(r), "t_stop": r.t_stop,
                      "wall_s": r.wall_s, "particle_steps": r.particle_steps})
-    out = pd.DataFrame(rows).sort_values(["re", "resolution"]).reset_index(drop=True)
+    out = pd.DataFrame(rows).sort_values(["re", "alpha", "resolution"]).reset_index(drop=True)
     for re_, keys in QUANTITIES.items():
-        rows_re = out.re == re_
+        for alpha in out.alpha[out.re == re_].unique():
+            ladder = (out.re == re_) & (out.alpha == alpha)
+            for key in keys:
+                values = out.loc[ladder, key].to_numpy(dtype=float)
+                out.loc[ladder, f"{key}_change_%"] = np.r_[np.nan, 100.0 * np.diff(values) / values[1:]]
         for key in keys:
-            values = out.loc[rows_re, key].to_numpy(dtype=float)
-            change = np.r_[np.nan, 100.0 * np.diff(values) / values[1:]] if len(values) else values
-            out.loc[rows_re, f"{key}_change_%"] = change
             band = ref[(ref.re == re_) & (ref.quantity == key)]
             if len(band):
-                out.loc[rows_re, f"{key}_reference"] = float(0.5 * (band.low.iloc[0] + band.high.iloc[0]))
+                out.loc[out.re == re_, f"{key}_reference"] = float(0.5 * (band.low.iloc[0] + band.high.iloc[0]))
     return out
 
 
@@ -113,8 +115,9 @@ def channel(ctx: ReportContext) -> list[Path]:
         if len(band):
             ax.axhspan(band.low.iloc[0], band.high.iloc[0], color="tab:green", alpha=0.3, label="Schaefer & Turek")
         if frame is not None:
-            sel = frame[(frame.re == re_) & (frame.status == "ok")]
-            ax.plot(sel.resolution, sel[key], "o-", color="k", label="sphstudy (modern)")
+            ok = frame[(frame.re == re_) & (frame.status == "ok")]
+            for (alpha, sel), style in zip(ok.groupby("alpha"), ("o-k", "s--C0", "^:C1"), strict=False):
+                ax.plot(sel.resolution, sel[key], style, label=f"sphstudy (modern), h/dx {alpha:g}")
         ax.set_title(title, fontsize=9)
         ax.set_xlabel("D / dx")
         ax.grid(alpha=0.3)
