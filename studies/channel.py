@@ -5,7 +5,7 @@ inlet and 0.05 D below the centre line; Re = U D / nu on the mean inflow velocit
 2D-1 (drag, lift, and the pressure difference between the front and back points of the cylinder, probes at
 (-0.5 D, 0) and (+0.5 D, 0) from the centre), at h/dx 1.1 and 1.3; Re 100 their periodic case 2D-2 (St, the
 drag's and lift's amplitudes). The modern scheme (Adami walls, characteristic open boundaries, delta-SPH,
-kick-drift- kick): the paper's buffers and fixed-particle walls did not hold plane Poiseuille flow in this
+kick-drift-kick): the paper's buffers and fixed-particle walls did not hold plane Poiseuille flow in this
 channel (density error past 1 by t* 10, tests/test_channel.py). A ladder of D/dx for each Re; reference values
 in sphstudy/data/channel_reference.csv.
 quick: D/dx 10, 15, 20, t_end 40 (Re 20) and 60 (Re 100, no steady stop before t* 30).  paper fidelity: D/dx 20, 30, 40.
