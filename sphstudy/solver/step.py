@@ -220,26 +220,9 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
                 m11 = 0.0
                 g0 = 0.0
                 g1 = 0.0
-                if list_mode == 1 and is_fluid_a and all_fluid:
-                    # no wall near: no tests of kind, 13 % off the pass (kdk's keeps its loop and last bits)
-                    for j in range(m):
-                        k = nbr[j]
-                        b = cb[k]
-                        f_grad = fg[j]
-                        vol_b = fields[b, VOL]
-                        rx = xa - cx[k]
-                        ry = ya - cy[k]
-                        sum_div += vol_b * f_grad * ((vxa - fields[b, VX]) * rx + (vya - fields[b, VY]) * ry)
-                        d_rho = fields[b, RHO] - rho_a
-                        sum_diff += vol_b * (d_rho + 0.5 * ((gax + grad_sorted[b, 0]) * rx
-                                                            + (gay + grad_sorted[b, 1]) * ry)) * f_grad
-                        c = vol_b * f_grad
-                        m00 -= c * rx * rx
-                        m01 -= c * rx * ry
-                        m11 -= c * ry * ry
-                        g0 += c * d_rho * rx
-                        g1 += c * d_rho * ry
-                    m = 0
+                # no wall near (all_near_fluid, invariant in the loop): the compiler drops the tests of kind, 5-10 %
+                # off the list-keeping pass; kdk's density pass keeps its loop, and its last bits
+                all_near_fluid = list_mode == 1 and is_fluid_a and all_fluid
                 for j in range(m):
                     k = nbr[j]
                     b = cb[k]
@@ -248,7 +231,7 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
                     rx = xa - cx[k]
                     ry = ya - cy[k]
                     sum_div += vol_b * f_grad * ((vxa - fields[b, VX]) * rx + (vya - fields[b, VY]) * ry)
-                    if is_fluid_a and skind[b] != BOUNDARY:
+                    if all_near_fluid or (is_fluid_a and skind[b] != BOUNDARY):
                         d_rho = fields[b, RHO] - rho_a
                         sum_diff += vol_b * (d_rho + 0.5 * ((gax + grad_sorted[b, 0]) * rx
                                                             + (gay + grad_sorted[b, 1]) * ry)) * f_grad
