@@ -1,12 +1,12 @@
 """The CUDA backend's neighbour sums (numba-cuda kernels, one thread per cell-ordered particle).
 
-Each kernel is the device form of a CPU function and calls the same scalar physics, compiled for the device
-from the one source: the kernel shapes of paper Eqs. (10)-(13) (sphstudy.solver.kernels.shape, grad_factor),
-the equations of state, Eqs. (3)-(5), and the viscous terms, Eqs. (6)-(9) (sphstudy.solver.physics), the
-inverse EOS of the Adami wall (sphstudy.solver.walls) and the periodic cell walk (sphstudy.solver.cells).  A
-kernel written once serves both backends.  Neighbours are visited in the CPU's order: cell rows from bottom
-to top, and within a row the unwrapped range first, then the part that wraps around a periodic x axis.
-"""
+Each kernel is the device form of a CPU function and calls the same scalar physics, compiled for the device from
+the one source: the kernel shapes of paper Eqs. (10)-(13) (sphstudy.solver.kernels.shape, grad_factor), the
+equations of state, Eqs. (3)-(5), and the viscous terms, Eqs. (6)-(9) (sphstudy.solver.physics), the inverse EOS
+of the Adami wall (sphstudy.solver.walls), the periodic cell walk (sphstudy.solver.cells) and the pair loop's
+cell rows (sphstudy.solver.neighbours.cell_row). A kernel written once serves both backends. Neighbours are
+visited in the CPU's order: cell rows from bottom to top, and within a row the unwrapped range first, then the
+part that wraps around a periodic x axis."""
 from __future__ import annotations
 
 import math
@@ -17,10 +17,13 @@ from .cells import MASS, P_RHO2, RHO, VOL, VX, VY, X, Y
 from .filters import kernel_sum_density_row
 from .forces import uniform_pressure_row
 from .kernels import SIGMA, grad_factor, shape
+from .neighbours import cell_row
 from .physics import viscous_pair
 from .walls import adami_wall_row
 
 FLUID, BOUNDARY, INFLOW, OUTFLOW, DEAD = 0, 1, 2, 3, 4
+
+_cell_row = cuda.jit(device=True)(cell_row)
 
 
 @cuda.jit(device=True)
@@ -72,51 +75,20 @@ def _pair_sums_one(a, fields, skind, wall, cell_start, cell_sorted, nx, ny, reac
     ccy = c // nx
     ccx = c - ccy * nx
     for oy in range(-reach, reach + 1):
-        jy = ccy + oy
-        shift_y = 0.0
-        if jy < 0:
-            if not per_y:
-                continue
-            jy += ny
-            shift_y = -ly
-        elif jy >= ny:
-            if not per_y:
-                continue
-            jy -= ny
-            shift_y = ly
-        row = jy * nx
-        lo1 = ccx - reach
-        hi1 = ccx + reach
-        wrap = False
-        lo2 = 0
-        hi2 = -1
-        sh2 = 0.0
-        if per_x:
-            if lo1 < 0:
-                wrap = True
-                lo2 = lo1 + nx
-                hi2 = nx - 1
-                sh2 = -lx
-                lo1 = 0
-            elif hi1 >= nx:
-                wrap = True
-                lo2 = 0
-                hi2 = hi1 - nx
-                sh2 = lx
-                hi1 = nx - 1
-        else:
-            lo1 = max(lo1, 0)
-            hi1 = min(hi1, nx - 1)
+        usable, lo1, hi1, wrap, lo2, hi2, sh2, shift_y = _cell_row(ccx, ccy, oy, nx, ny, reach, per_x, per_y, lx, ly,
+                                                                 cell_start)
+        if not usable:
+            continue
         for seg in range(2):
             if seg == 0:
-                b_lo = cell_start[row + lo1]
-                b_hi = cell_start[row + hi1 + 1]
+                b_lo = lo1
+                b_hi = hi1
                 shx = 0.0
             else:
                 if not wrap:
                     continue
-                b_lo = cell_start[row + lo2]
-                b_hi = cell_start[row + hi2 + 1]
+                b_lo = lo2
+                b_hi = hi2
                 shx = sh2
             for b in range(b_lo, b_hi):
                 rx = xa - (fields[b, X] + shx)

@@ -1,10 +1,11 @@
-"""Where the pair loop (sphstudy.solver.step) finds a particle's neighbours: the candidate ranges of the cells
-around it, or the neighbour list a pass at the same positions kept (``pair_sums``'s ``list_mode`` 2, of
-``integrator=kdk_one_search``).
+"""Where the pair loops (sphstudy.solver.step, and cuda_sph on the GPU) find a particle's neighbours: the candidate
+ranges of the cells around it, or the neighbour list a pass at the same positions kept (``pair_sums``'s
+``list_mode`` 2, of ``integrator=kdk_one_search``).
 
-Both are inlined into the loop (``inline="always"``, at Numba's IR level), where a call to a compiled function
-that takes arrays would update their reference counts at every call.  Writing the lists stays written out in
-the loop: inlined, the same code ran 20 % slower (60k particles, one thread)."""
+On the CPU they are inlined into the loop (``inline="always"``, at Numba's IR level), where a call to a compiled
+function
+that takes arrays would update their reference counts at every call. Writing the lists stays written out in the
+loop: inlined, the same code ran 20 % slower (60k particles, one thread)."""
 from __future__ import annotations
 
 import numba as nb
@@ -50,56 +51,81 @@ def read_list(a, blk, xa, ya, fields, skind, lst_b, lst_fg, lst_d2, lst_start, m
     return kinds_or
 
 
+def cell_row(ccx, ccy, oy, nx, ny, reach, per_x, per_y, lx, ly, cell_start):
+    """The candidates in row ccy + oy of the 2 reach + 1 cells around cell (ccx, ccy) of an nx x ny grid, as
+    sorted-index ranges: (usable, lo, hi, wrap, lo2, hi2, shift_x2, shift_y).  The cells of one row are
+    contiguous in cell order, so the row is one range [lo, hi), or two where it wraps around a periodic x
+    axis (the second, [lo2, hi2), shifted by shift_x2); shift_y is added to the candidates' y across a
+    periodic y edge; a row off a closed edge is not usable.  Plain Python, compiled for the CPU's pair loop
+    (``cell_segments``) and the GPU's (sphstudy.solver.cuda_sph)."""
+    jy = ccy + oy
+    shift_y = 0.0
+    if jy < 0:
+        if not per_y:
+            return False, 0, 0, False, 0, 0, 0.0, 0.0
+        jy += ny
+        shift_y = -ly
+    elif jy >= ny:
+        if not per_y:
+            return False, 0, 0, False, 0, 0, 0.0, 0.0
+        jy -= ny
+        shift_y = ly
+    row = jy * nx
+    lo1 = ccx - reach
+    hi1 = ccx + reach
+    wrap = False
+    lo2 = 0
+    hi2 = -1
+    sh2 = 0.0
+    if per_x:
+        if lo1 < 0:
+            wrap = True
+            lo2 = lo1 + nx
+            hi2 = nx - 1
+            sh2 = -lx
+            lo1 = 0
+        elif hi1 >= nx:
+            wrap = True
+            lo2 = 0
+            hi2 = hi1 - nx
+            sh2 = lx
+            hi1 = nx - 1
+    else:
+        lo1 = max(lo1, 0)
+        hi1 = min(hi1, nx - 1)
+    b_lo2 = 0
+    b_hi2 = 0
+    if wrap:
+        b_lo2 = cell_start[row + lo2]
+        b_hi2 = cell_start[row + hi2 + 1]
+    return True, cell_start[row + lo1], cell_start[row + hi1 + 1], wrap, b_lo2, b_hi2, sh2, shift_y
+
+
+_cell_row = nb.njit(inline="always")(cell_row)
+
+
 @nb.njit(inline="always")
 def cell_segments(c, nx, ny, reach, per_x, per_y, lx, ly, cell_start, seg_lo, seg_hi, seg_sx, seg_sy):
-    """The candidate ranges of sorted particles in the (2 reach + 1)^2 cells around cell c of an nx x ny grid,
-    into seg_lo, seg_hi (sorted-index bounds) and seg_sx, seg_sy (the shift added to a candidate's position
-    across a periodic edge); returns their number.  The cells of one row are contiguous in cell order, so a
-    row is one range, or two where it wraps around a periodic x axis; ranges come row by row, the unwrapped
-    one first (the order of a plain loop over the cells, so the sums add up in that order)."""
+    """The candidate ranges of sorted particles in the (2 reach + 1)^2 cells around cell c, row by row
+    (``cell_row``), into seg_lo, seg_hi (sorted-index bounds) and seg_sx, seg_sy (the shift added to a
+    candidate's position across a periodic edge); returns their number.  Ranges come row by row, the
+    unwrapped one first: the order of a plain loop over the cells, so the sums add up in that order."""
     ccy = c // nx
     ccx = c - ccy * nx
     ns = 0
     for oy in range(-reach, reach + 1):
-        jy = ccy + oy
-        shift_y = 0.0
-        if jy < 0:
-            if not per_y:
-                continue
-            jy += ny
-            shift_y = -ly
-        elif jy >= ny:
-            if not per_y:
-                continue
-            jy -= ny
-            shift_y = ly
-        row = jy * nx
-        lo1 = ccx - reach
-        hi1 = ccx + reach
-        wrap = False
-        lo2 = 0
-        hi2 = -1
-        sh2 = 0.0
-        if per_x:
-            if lo1 < 0:
-                wrap = True
-                lo2, hi2, sh2 = lo1 + nx, nx - 1, -lx
-                lo1 = 0
-            elif hi1 >= nx:
-                wrap = True
-                lo2, hi2, sh2 = 0, hi1 - nx, lx
-                hi1 = nx - 1
-        else:
-            lo1 = max(lo1, 0)
-            hi1 = min(hi1, nx - 1)
-        seg_lo[ns] = cell_start[row + lo1]
-        seg_hi[ns] = cell_start[row + hi1 + 1]
+        usable, lo, hi, wrap, lo2, hi2, sh2, shift_y = _cell_row(ccx, ccy, oy, nx, ny, reach, per_x, per_y, lx, ly,
+                                                               cell_start)
+        if not usable:
+            continue
+        seg_lo[ns] = lo
+        seg_hi[ns] = hi
         seg_sx[ns] = 0.0
         seg_sy[ns] = shift_y
         ns += 1
         if wrap:
-            seg_lo[ns] = cell_start[row + lo2]
-            seg_hi[ns] = cell_start[row + hi2 + 1]
+            seg_lo[ns] = lo2
+            seg_hi[ns] = hi2
             seg_sx[ns] = sh2
             seg_sy[ns] = shift_y
             ns += 1
