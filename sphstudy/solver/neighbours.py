@@ -3,9 +3,8 @@ ranges of the cells around it, or the neighbour list a pass at the same position
 ``list_mode`` 2, of ``integrator=kdk_one_search``).
 
 On the CPU they are inlined into the loop (``inline="always"``, at Numba's IR level), where a call to a compiled
-function
-that takes arrays would update their reference counts at every call. Writing the lists stays written out in the
-loop: inlined, the same code ran 20 % slower (60k particles, one thread)."""
+function that takes arrays would update their reference counts at every call. Writing the lists stays written
+out in the loop: inlined, the same code ran 20 % slower (60k particles, one thread)."""
 from __future__ import annotations
 
 import numba as nb
