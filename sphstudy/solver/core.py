@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import Numerics
+from ..config import KDK_INTEGRATORS, Numerics
 from ..registry import BOUNDARY, DEAD, DENSITIES, EOS, FLUID, INTEGRATORS, KERNELS, VISCOSITIES, WALLS
 from .cells import build_cells, gather_sorted
 from .filters import BODY_DENSITY, FILTERS, boundary_fluid_average, kernel_sum_density
@@ -119,7 +119,7 @@ class Solver:
         self.codes = (KERNELS.code(settings.kernel), VISCOSITIES.code(settings.viscosity), EOS.code(settings.eos))
         self.wall_code = WALLS.code(settings.wall)
         # both kick-drift-kick steps: the CFL on Cs + |u|max and the renormalised delta-SPH's gradients
-        self.kdk = settings.integrator in ("kdk", "kdk_one_search")
+        self.kdk = settings.integrator in KDK_INTEGRATORS
         self.one_search = settings.integrator == "kdk_one_search"
         self.delta_hc = settings.delta_coef * settings.h * settings.cs if settings.density == "delta" else 0.0
         self.antuono = settings.density == "delta" and settings.delta_form == "antuono" and self.kdk
