@@ -343,11 +343,12 @@ def test_outflow_particles_follow_the_fluid_under_the_characteristic_outlet():
     assert out.any() and np.isfinite(p.vel[: p.n][out]).all() and (p.rho[: p.n][out] > 0).all()
 
 
-def test_modern_run_resumes_bit_for_bit_from_a_checkpoint(tmp_path):
+@pytest.mark.parametrize("integrator", ["kdk", "kdk_one_search"])
+def test_modern_run_resumes_bit_for_bit_from_a_checkpoint(tmp_path, integrator):
     """Kick-drift-kick carries the last right-hand side into the next step and the characteristic buffers
     carry their state: a run stopped at a checkpoint, during the ramp, and resumed ends where the
-    uninterrupted run ends, bit for bit."""
-    cfg = dict(MODERN, re=60.0, resolution=8, side=6.0, t_end=0.6, steady={"enabled": False},
+    uninterrupted run ends, bit for bit (the kept neighbour lists of kdk_one_search live within a step)."""
+    cfg = dict(MODERN, re=60.0, resolution=8, side=6.0, t_end=0.6, steady={"enabled": False}, integrator=integrator,
                numerics=dict(BUNDLES["modern"]["numerics"], final_snapshot=True))
     case = derive(cfg)
     whole = run_case(case)
