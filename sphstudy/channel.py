@@ -48,14 +48,14 @@ def channel_layout(case: Case, spare: float = 0.25, body: bool = True) -> Cylind
     dx, u, rho0 = case.dx, case.velocity, case.rho0
     height = case.width
     b = case.buffer_width
-    lattice, kind, hole_area = fluid_lattice(case, body)
+    lattice, kind, mass, hole_area = fluid_lattice(case, body)
     profile = PROFILES[ch["profile"]]
     s = lattice[:, 1] / height
     factor = 6.0 * s * (1.0 - s) if profile == PROFILES["parabolic"] else np.ones(len(lattice))
     u0 = 0.0 if case.config.get("start", "impulsive") == "ramp" else u
     vel = np.column_stack([u0 * factor, np.zeros(len(lattice))])
     flow = Particles(pos=lattice, vel=vel, rho=np.full(len(lattice), rho0),
-                     mass=np.full(len(lattice), case.particle_mass), kind=kind)
+                     mass=mass, kind=kind)
     walls = wall_rows(case.length, height, dx, case.buffer_layers, rho0)
     bpos, bnormal, bdepth, bmass = cylinder_rings(case.center, case.radius, dx, case.body_layers, rho0)
     if not body:

@@ -37,6 +37,7 @@ OUTFLOW_DENSITY = ("frozen", "rho0")
 #: the kick-drift-kick integrators, whose density pass gives the renormalised delta-SPH its gradients
 KDK_INTEGRATORS = ("kdk", "kdk_one_search")
 BUFFER_MASS = ("fixed", "volume")
+FLUID_STARTS = ("lattice", "rings")
 PRECISIONS = ("float64", "float32")
 
 
@@ -308,7 +309,8 @@ def validate(cfg) -> dict:
     numerics = merged["numerics"]
     for key, allowed in (("density_filter", FILTERS), ("body_density", BODY_DENSITY), ("shifting", SHIFTS),
                          ("force_sampling", FORCE_SAMPLING), ("precision", PRECISIONS),
-                         ("outflow_density", OUTFLOW_DENSITY), ("buffer_mass", BUFFER_MASS)):
+                         ("outflow_density", OUTFLOW_DENSITY), ("buffer_mass", BUFFER_MASS),
+                         ("fluid_start", FLUID_STARTS)):
         if numerics[key] not in allowed:
             raise ConfigError(f"numerics.{key}", numerics[key], f"one of {', '.join(allowed)}")
     if numerics["precision"] != "float64" and merged["backend"] != "cuda":

@@ -12,6 +12,10 @@ annulus area exactly and the outer edge of the discrete body lies at R.  Fluid l
 closer than R to the centre are removed, so the fluid represents the region r >= R on average;
 ``numerics.surface_clearance`` (in dx, default 0) removes those closer than R + clearance dx too,
 so that no fluid point starts almost on the surface, half a spacing from the outer ring.
+``numerics.fluid_start=rings`` starts the fluid next to the body on ``body_layers`` rings of its own, at
+radii R + (k + 1/2) dx (staggered against the body's), and the lattice beyond R + body_layers dx: the fluid
+around the body then starts the same at every D/dx, where the lattice's points fall differently on the
+surface from one D/dx to the next.
 """
 from __future__ import annotations
 
@@ -47,6 +51,14 @@ class CylinderScene:
     bin_supports: float = 4.0  # width of a characteristic buffer bin, in kernel supports
 
 
+def ring(center, r, dx, stagger, rho0):
+    """One ring of round(2 pi r / dx) equally spaced particles at radius r (turned by ``stagger`` of a spacing),
+    each with the mass of its share of the annulus [r - dx/2, r + dx/2]: (cos, sin, mass per particle)."""
+    count = max(int(round(2.0 * math.pi * r / dx)), 3)
+    theta = 2.0 * math.pi * (np.arange(count) + stagger) / count
+    return np.cos(theta), np.sin(theta), rho0 * 2.0 * math.pi * r * dx / count
+
+
 def cylinder_rings(center, radius, dx, layers, rho0):
     """Concentric rings of boundary particles filling the annulus [R - layers dx, R]."""
     pos, normal, depth, mass = [], [], [], []
@@ -59,20 +71,31 @@ def cylinder_rings(center, radius, dx, layers, rho0):
             inner = max(r_k + 0.5 * dx, 0.0)
             mass.append(rho0 * math.pi * inner * inner)
             break
-        count = max(int(round(2.0 * math.pi * r_k / dx)), 3)
-        theta = 2.0 * math.pi * (np.arange(count) + 0.5 * (k % 2)) / count
-        c, s = np.cos(theta), np.sin(theta)
+        c, s, m = ring(center, r_k, dx, 0.5 * (k % 2), rho0)
         pos.extend(zip(center[0] + r_k * c, center[1] + r_k * s, strict=True))
         normal.extend(zip(c, s, strict=True))
-        depth.extend([radius - r_k] * count)
-        mass.extend([rho0 * 2.0 * math.pi * r_k * dx / count] * count)
+        depth.extend([radius - r_k] * len(c))
+        mass.extend([m] * len(c))
     return np.array(pos), np.array(normal), np.array(depth), np.array(mass)
+
+
+def fluid_rings(center, radius, dx, layers, rho0):
+    """Concentric rings of fluid filling the annulus [R, R + layers dx] (``numerics.fluid_start=rings``), each
+    staggered by half a spacing against the ring inside it: (positions, masses)."""
+    pos, mass = [], []
+    for k in range(layers):
+        r_k = radius + (k + 0.5) * dx
+        c, s, m = ring(center, r_k, dx, 0.5 * ((k + 1) % 2), rho0)
+        pos.extend(zip(center[0] + r_k * c, center[1] + r_k * s, strict=True))
+        mass.extend([m] * len(c))
+    return np.array(pos).reshape(-1, 2), np.array(mass)
 
 
 def fluid_lattice(case: Case, body: bool):
     """The fluid's points: the centres of the nx x ny cells of spacing dx, less those closer to the cylinder's
-    centre than R (plus ``numerics.surface_clearance`` dx) when there is a body; their kinds by the buffer
-    thresholds (INFLOW before x = b, OUTFLOW from L - b); and the area removed for the body."""
+    centre than R (plus ``numerics.surface_clearance`` dx) when there is a body, or with ``numerics.fluid_start``
+    rings the body's fluid rings (``fluid_rings``) and the lattice beyond them; their kinds by the buffer
+    thresholds (INFLOW before x = b, OUTFLOW from L - b); their masses; and the area removed for the body."""
     dx = case.dx
     xs = (np.arange(case.nx) + 0.5) * dx
     ys = (np.arange(case.ny) + 0.5) * dx
@@ -80,14 +103,23 @@ def fluid_lattice(case: Case, body: bool):
     lattice = np.column_stack([gx.ravel(), gy.ravel()])
     cx, cy = case.center
     clearance = float(case.numerics.get("surface_clearance", 0.0)) * dx
+    rings = body and case.numerics.get("fluid_start", "lattice") == "rings"
+    if rings:
+        clearance = case.body_layers * dx
     outside = np.hypot(lattice[:, 0] - cx, lattice[:, 1] - cy) >= (case.radius + clearance if body else -1.0)
     hole_area = (len(lattice) - np.count_nonzero(outside)) * dx * dx
     lattice = lattice[outside]
+    mass = np.full(len(lattice), case.particle_mass)
+    if rings:
+        ring_pos, ring_mass = fluid_rings(case.center, case.radius, dx, case.body_layers, case.rho0)
+        lattice = np.concatenate([lattice, ring_pos])
+        mass = np.concatenate([mass, ring_mass])
+        hole_area -= float(ring_mass.sum()) / case.rho0
     b = case.buffer_width
     kind = np.full(len(lattice), FLUID, dtype=np.int8)
     kind[lattice[:, 0] < b] = INFLOW
     kind[lattice[:, 0] >= case.length - b] = OUTFLOW
-    return lattice, kind, hole_area
+    return lattice, kind, mass, hole_area
 
 
 def cylinder_scene(case: Case, spare: float = 0.25, body: bool = True) -> CylinderScene:
@@ -95,13 +127,13 @@ def cylinder_scene(case: Case, spare: float = 0.25, body: bool = True) -> Cylind
     (start=ramp).  ``body=False`` leaves the cylinder out: the same stream through an empty box (the
     open-boundary tests)."""
     dx, u, rho0 = case.dx, case.velocity, case.rho0
-    lattice, kind, hole_area = fluid_lattice(case, body)
+    lattice, kind, mass, hole_area = fluid_lattice(case, body)
     b = case.buffer_width
     nf = len(lattice)
     # start=ramp: the fluid starts at rest and the run brings it to U (StreamScene.set_inflow)
     u0 = 0.0 if case.config.get("start", "impulsive") == "ramp" else u
     flow = Particles(pos=lattice, vel=np.tile([u0, 0.0], (nf, 1)), rho=np.full(nf, rho0),
-                     mass=np.full(nf, case.particle_mass), kind=kind)
+                     mass=mass, kind=kind)
     bpos, bnormal, bdepth, bmass = cylinder_rings(case.center, case.radius, dx, case.body_layers if body else 0,
                                                   rho0)
     nb_ = len(bpos)

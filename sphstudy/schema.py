@@ -59,6 +59,10 @@ class Numerics:
     # 8 points within 0.01 dx of it at D/dx 45, where Takeda and incompressible ended on the density bound
     # at t* 3.0 and 3.5, the worst particles being those points pushed 0.35 dx into the body
     surface_clearance: float = 0.0
+    # how the fluid starts around the body: "lattice" (the square lattice up to the surface, less the points
+    # inside it) or "rings" (body_layers rings concentric with the body's, then the lattice; sphstudy.scene):
+    # with the lattice the points next to the surface fall differently at each D/dx (docs/channel.md)
+    fluid_start: str = "lattice"
     # how a sample of the force history is taken: "interval_mean" averages the force over the steps since
     # the last sample (weighted by dt); "instant" takes the force of the last step.  The
     # force oscillates with the inflow's column period dx/U, and at D/dx 20 that period equals

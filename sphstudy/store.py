@@ -42,6 +42,7 @@ NON_PHYSICS = {("numerics", "checkpoint_every_s")}
 IMPLICIT_DEFAULTS = {("numerics", "body_density"): "continuity", ("numerics", "outflow_density"): "frozen",
                      ("numerics", "shifting"): "none", ("numerics", "shift_coef"): 16.0,
                      ("numerics", "surface_clearance"): 0.0, ("numerics", "force_sampling"): "instant",
+                     ("numerics", "fluid_start"): "lattice",
                      (None, "wall"): "paper", (None, "open_boundary"): "paper", (None, "density"): "paper",
                      (None, "integrator"): "paper", (None, "start"): "impulsive", ("numerics", "delta_coef"): 0.1,
                      ("numerics", "delta_form"): "molteni", ("numerics", "buffer_mass"): "fixed",

@@ -136,3 +136,30 @@ def test_plane_poiseuille_flow_holds_along_the_whole_channel():
     assert flux_in == pytest.approx(flux_out, rel=0.005)
     assert flux_in == pytest.approx(case.rho0 * case.velocity * case.width, rel=0.01)
     assert abs(s["n_fluid"][-1] / s["n_fluid"][1] - 1) < 0.005
+
+
+def test_fluid_rings_start_the_fluid_the_same_next_to_the_body_at_every_resolution():
+    """numerics.fluid_start=rings: the fluid's nearest points to the rear surface point sit at the same distance,
+    in spacings, at an odd and an even D/dx, where on the lattice they do not (0.5 dx at D/dx 11, 0.71 dx at
+    12: the lattice puts a column on the surface point at odd D/dx); no fluid starts within 0.5 dx of the
+    surface; the rings hold the mass of their annulus."""
+    from sphstudy.channel import channel_layout
+    from sphstudy.scene import fluid_rings
+
+    def nearest_to_rear(res, start):
+        case = derive({"scene": "channel", "resolution": res, "alpha": 1.3, "numerics": {"fluid_start": start}})
+        p = channel_layout(case).particles
+        pos = p.pos[: p.n][p.kind[: p.n] == FLUID]
+        cx, cy = case.center
+        gap = (np.hypot(pos[:, 0] - cx, pos[:, 1] - cy) - case.radius).min() / case.dx
+        return np.hypot(pos[:, 0] - cx - case.radius, pos[:, 1] - cy).min() / case.dx, gap
+
+    lattice = [nearest_to_rear(res, "lattice")[0] for res in (11, 12)]
+    assert abs(lattice[0] - lattice[1]) > 0.15
+    (odd, gap_odd), (even, gap_even) = nearest_to_rear(11, "rings"), nearest_to_rear(12, "rings")
+    assert abs(odd - even) < 0.02
+    assert min(gap_odd, gap_even) == pytest.approx(0.5)
+    case = derive({"scene": "channel", "resolution": 12, "alpha": 1.3})
+    _, mass = fluid_rings(case.center, case.radius, case.dx, case.body_layers, case.rho0)
+    outer = case.radius + case.body_layers * case.dx
+    assert mass.sum() == pytest.approx(case.rho0 * np.pi * (outer**2 - case.radius**2), rel=1e-12)
