@@ -37,7 +37,7 @@ OUTFLOW_DENSITY = ("frozen", "rho0")
 #: the kick-drift-kick integrators, whose density pass gives the renormalised delta-SPH its gradients
 KDK_INTEGRATORS = ("kdk", "kdk_one_search")
 BUFFER_MASS = ("fixed", "volume")
-FLUID_STARTS = ("lattice", "rings")
+FLUID_STARTS = ("lattice", "rings", "relaxed")
 PRECISIONS = ("float64", "float32")
 
 
@@ -142,6 +142,7 @@ _RANGES = {
         "checkpoint_every_s": (float, 0.0, True, None), "shift_coef": (float, 0.0, False, None),
         "surface_clearance": (float, 0.0, False, 1.0), "delta_coef": (float, 0.0, False, 1.0),
         "ramp_time": (float, 0.0, True, None), "outlet_sigma": (float, 0.0, False, None),
+        "relax_sweeps": (int, 1, False, None), "relax_radius": (float, 0.0, True, None),
     },
     "steady": {
         "t_min": (float, 0.0, False, None), "window": (float, 0.0, True, None), "tol": (float, 0.0, True, 1.0),

@@ -15,7 +15,10 @@ so that no fluid point starts almost on the surface, half a spacing from the out
 ``numerics.fluid_start=rings`` starts the fluid next to the body on ``body_layers`` rings of its own, at
 radii R + (k + 1/2) dx (staggered against the body's), and the lattice beyond R + body_layers dx: the fluid
 around the body then starts the same at every D/dx, where the lattice's points fall differently on the
-surface from one D/dx to the next.
+surface from one D/dx to the next.  ``numerics.fluid_start=relaxed`` starts from the lattice and packs the
+fluid within ``numerics.relax_radius`` D of the surface against the fixed body and walls before the run
+(``relaxed_start``, sphstudy.solver.packing), so that the arrangement next to the surface follows the
+geometry, not the lattice, over a region as large as the recirculation bubble.
 """
 from __future__ import annotations
 
@@ -25,9 +28,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import Case
-from .registry import BOUNDARY, EOS, FLUID, INFLOW, OUTFLOW
+from .registry import BOUNDARY, EOS, FLUID, INFLOW, KERNELS, OUTFLOW
 from .solver.boundaries import ramp_velocity
 from .solver.core import Box, Particles
+from .solver.packing import relax_fluid
 
 
 @dataclass
@@ -156,6 +160,20 @@ def cylinder_scene(case: Case, spare: float = 0.25, body: bool = True) -> Cylind
     )
 
 
+def relaxed_start(case: Case, layout: CylinderScene) -> dict:
+    """With ``numerics.fluid_start=relaxed`` and a body: pack the layout's fluid within ``numerics.relax_radius``
+    D of the surface (sphstudy.solver.packing.relax_fluid, in place); returns the sweeps taken and the largest
+    shift of the last sweep in dx, for the run's summary (empty otherwise)."""
+    num = case.numerics
+    if not layout.has_body or num.get("fluid_start", "lattice") != "relaxed":
+        return {}
+    sweeps, residual = relax_fluid(layout.particles, layout.box, KERNELS.code(case.kernel), case.h, case.support,
+                                   case.rho0, case.dx, layout.center,
+                                   layout.radius + float(num["relax_radius"]) * case.diameter,
+                                   max_sweeps=int(num["relax_sweeps"]))
+    return {"relax_sweeps": sweeps, "relax_residual": residual}
+
+
 class StreamScene:
     """The paper's scene as a run sees it: the particles of :func:`cylinder_scene` and, after every step,
     its boundary updates (paper Section 4.1): the inflow velocity (rising over ``numerics.ramp_time`` with
@@ -166,6 +184,7 @@ class StreamScene:
     def __init__(self, case: Case, body: bool = True):
         self.case = case
         self.layout = self.build_layout(case, body)
+        self.relaxation = relaxed_start(case, self.layout)
         num = case.numerics
         self.characteristic = case.config["open_boundary"] == "characteristic"
         self.ramp_time = float(num["ramp_time"]) * case.diameter / case.velocity if (
@@ -198,7 +217,7 @@ class StreamScene:
     def summary(self) -> dict:
         sc = self.layout
         return {"n_body": sc.n_body, "body_area_error": sc.body_area_error, "hole_area_error": sc.hole_area_error,
-                "n_initial": int(sc.particles.n)}
+                "n_initial": int(sc.particles.n), **self.relaxation}
 
     def start(self, backend) -> None:
         if self.ramp_time > 0:

@@ -60,9 +60,14 @@ class Numerics:
     # at t* 3.0 and 3.5, the worst particles being those points pushed 0.35 dx into the body
     surface_clearance: float = 0.0
     # how the fluid starts around the body: "lattice" (the square lattice up to the surface, less the points
-    # inside it) or "rings" (body_layers rings concentric with the body's, then the lattice; sphstudy.scene):
+    # inside it), "rings" (body_layers rings concentric with the body's, then the lattice; sphstudy.scene) or
+    # "relaxed" (the lattice packed against the body before the run; sphstudy.solver.packing):
     # with the lattice the points next to the surface fall differently at each D/dx (docs/channel.md)
     fluid_start: str = "lattice"
+    # fluid_start=relaxed: the lattice, then at most relax_sweeps packing sweeps of the fluid within relax_radius D
+    # of the body's surface, the rest of the fluid held still (sphstudy.solver.packing)
+    relax_sweeps: int = 3000
+    relax_radius: float = 1.0
     # how a sample of the force history is taken: "interval_mean" averages the force over the steps since
     # the last sample (weighted by dt); "instant" takes the force of the last step.  The
     # force oscillates with the inflow's column period dx/U, and at D/dx 20 that period equals
