@@ -38,7 +38,11 @@ def relax_fluid(particles, box, kernel_code: int, h: float, support: float, rho0
     n = particles.n
     kind = particles.kind
     saved = kind[:n].copy()
-    far = (saved == FLUID) & (np.hypot(particles.pos[:n, 0] - center[0], particles.pos[:n, 1] - center[1]) > radius)
+    offset = particles.pos[:n] - np.asarray(center, dtype=float)
+    for d in range(2):
+        if box.periodic[d]:  # the nearest image of the centre
+            offset[:, d] -= box.length[d] * np.round(offset[:, d] / box.length[d])
+    far = (saved == FLUID) & (np.hypot(offset[:, 0], offset[:, 1]) > radius)
     kind[:n][far] = BOUNDARY
     try:
         return _sweeps(particles, box, kernel_code, h, support, rho0, dx, strength, tolerance, max_sweeps)
