@@ -329,7 +329,8 @@ def validate(cfg) -> dict:
                               f"unknown parameter; allowed: {', '.join(defaults[sub])}")
         for key, (kind, lo, lo_open, hi) in _RANGES[sub].items():
             _check_range(merged[sub], sub, key, kind, lo, lo_open, hi)
-    for sub, key in (("numerics", "final_snapshot"), ("steady", "enabled"), ("channel", "cylinder")):
+    for sub, key in (("numerics", "final_snapshot"), ("steady", "enabled"), ("steady", "dp_probes"),
+                     ("channel", "cylinder")):
         if not isinstance(merged[sub][key], bool):
             raise ConfigError(f"{sub}.{key}", merged[sub][key], "must be true or false")
     times = numerics["snapshot_times"]

@@ -200,7 +200,8 @@ class SteadyStop:
         self.rule = rule
 
     def on_sample(self, run):
-        found = steady_state(run.series["t"], run.series["cd"], run.series["cl"], self.rule)
+        found = steady_state(run.series["t"], run.series["cd"], run.series["cl"], self.rule,
+                             dp=run.series.get("dp_probes"))
         return None if found is None else Stop("ok", "steady", steady=found)
 
 

@@ -115,6 +115,9 @@ class Steady:
     # the highest St counted as vortex shedding: a lift period shorter than 1 / st_max is not the wake's (the
     # 8 D box's acoustic modes put regular lift oscillations at St 1.3-2.5 through the 1 t* running mean)
     st_max: float = 1.0
+    # with probes: the mean rule also waits for the means of dp_probes (p_probe0 - p_probe1) over its three
+    # windows to agree within tol (relative to max(|dp|, rho0 U^2)); the channel's Re 20 benchmark uses it
+    dp_probes: bool = False
 
 
 @dataclass

@@ -35,7 +35,7 @@ def upward_crossings(y, hysteresis: float):
     return np.asarray(out, dtype=np.int64)
 
 
-def steady_state(t, cd, cl, rule: dict) -> dict | None:
+def steady_state(t, cd, cl, rule: dict, dp=None) -> dict | None:
     """Decide whether Cd(t) is steady and return its mean and uncertainty, else None.
 
     Non-shedding wake: the means of Cd over the last three windows of ``window`` t* lie within
@@ -49,6 +49,11 @@ def steady_state(t, cd, cl, rule: dict) -> dict | None:
     ``st_max``, which is not the wake's.  Without this fallback the paper's base
     case (D/dx 30, lift 0.1-0.19 with no regular period) never stopped although its Cd sat on a
     plateau from t* 14 to 30.  The uncertainty is the spread of the averages compared.
+
+    ``dp``: the probes' pressure difference (in rho0 U^2), when the rule's ``dp_probes`` is on; the mean rule then
+    also waits until its means over the same three windows lie within ``tol`` of each other, relative to
+    max(|dp|, 1): where the answer includes dp, as in the channel's steady benchmark, a Cd that has settled
+    is not enough (at D/dx 15 the channel's Cd held to 0.3 % over t* 10-22 while dp fell by 5 %).
     """
     t = np.asarray(t)
     if len(t) < 8 or t[-1] < rule["t_min"]:
@@ -81,7 +86,15 @@ def steady_state(t, cd, cl, rule: dict) -> dict | None:
     spread = max(means) - min(means)
     if spread > rule["tol"] * abs(last):
         return None
-    return {"rule": f"mean: running mean of Cd over {w:g} t* changed < {rule['tol']:g} across 3 windows{lift_note}",
+    dp_note = ""
+    if dp is not None and rule.get("dp_probes", False):
+        dp = np.asarray(dp)
+        dp_means = [dp[(t > t[-1] - (k + 1) * w) & (t <= t[-1] - k * w)].mean() for k in range(3)]
+        if max(dp_means) - min(dp_means) > rule["tol"] * max(abs(dp_means[0]), 1.0):
+            return None
+        dp_note = ", and so did the probes' pressure difference"
+    return {"rule": f"mean: running mean of Cd over {w:g} t* changed < {rule['tol']:g} across 3 windows{lift_note}"
+                    f"{dp_note}",
             "cd": float(last), "cd_uncertainty": float(spread), "strouhal": float("nan"),
             "cl_amplitude": float(amp), "window": (float(t[-1] - w), float(t[-1]))}
 

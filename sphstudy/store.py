@@ -48,7 +48,8 @@ IMPLICIT_DEFAULTS = {("numerics", "body_density"): "continuity", ("numerics", "o
                      (None, "integrator"): "paper", (None, "start"): "impulsive", ("numerics", "delta_coef"): 0.1,
                      ("numerics", "delta_form"): "molteni", ("numerics", "buffer_mass"): "fixed",
                      ("numerics", "ramp_time"): 1.0, ("numerics", "outlet_sigma"): 0.25,
-                     ("steady", "lift_growth"): 1.1, ("steady", "st_max"): 1.0, ("numerics", "precision"): "float64",
+                     ("steady", "lift_growth"): 1.1, ("steady", "dp_probes"): False,
+                     ("steady", "st_max"): 1.0, ("numerics", "precision"): "float64",
                      (None, "scene"): "stream", (None, "probes"): []}
 
 #: the parameters of one scene that another scene does not read: left out of the hash of the other's runs

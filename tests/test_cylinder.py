@@ -109,6 +109,21 @@ def test_unstable_run_is_recorded_not_raised():
     assert len(result.series["t"]) >= 2 and result.series["t"][-1] == pytest.approx(result.t_fail)
 
 
+def test_steady_rule_waits_for_the_probes_pressure_difference_when_asked():
+    """With steady.dp_probes a settled Cd is not enough while dp still drifts (1 % per 4 t*); a settled dp lets
+    the run stop; without the option dp is not looked at."""
+    t = np.arange(0, 40, 0.05)
+    rule = dict(t_min=10.0, window=4.0, tol=0.005, periods=4, cl_threshold=0.02, dp_probes=True)
+    cd = np.full_like(t, 5.8)
+    drifting = 3.5 * (1 - 0.0025 * t)
+    assert steady_state(t, cd, np.zeros_like(t), rule, dp=drifting) is None
+    assert steady_state(t, cd, np.zeros_like(t), dict(rule, dp_probes=False), dp=drifting) is not None
+    found = steady_state(t, cd, np.zeros_like(t), rule, dp=np.full_like(t, 3.5))
+    assert found is not None and "pressure difference" in found["rule"]
+    # near dp = 0 the tolerance is taken on rho0 U^2: a noise of 0.001 around zero counts as steady
+    assert steady_state(t, cd, np.zeros_like(t), rule, dp=0.001 * np.sin(t)) is not None
+
+
 def test_steady_rule_mean_and_periodic():
     t = np.arange(0, 60, 0.05)
     rule = dict(t_min=10.0, window=4.0, tol=0.005, periods=4, cl_threshold=0.02)
