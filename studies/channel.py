@@ -9,7 +9,7 @@ amplitudes). The modern scheme (Adami walls, characteristic open boundaries, del
 paper's buffers and fixed-particle walls did not hold plane Poiseuille flow in this channel (density error past
 1 by t* 10, tests/test_channel.py). A ladder of D/dx for each Re; reference values in
 sphstudy/data/channel_reference.csv.
-quick: D/dx 10, 15, 20, t_end 40 (Re 20) and 60 (Re 100, no steady stop before t* 30).  paper fidelity: D/dx 20, 30, 40.
+quick: D/dx 10, 15, 20, t_end 80 (Re 20) and 60 (Re 100, no steady stop before t* 30).  paper fidelity: D/dx 20, 30, 40.
 """
 from sphstudy.schemes import BUNDLES
 from sphstudy.studies import Study
@@ -23,9 +23,10 @@ BASE = dict(scene="channel", kernel="quintic", alpha=1.1, viscosity="morris", eo
 # difference does not settle along the ladder (docs/channel.md)
 # Re 20 starts packed (numerics.fluid_start=relaxed): on the lattice the particles next to the rear point start
 # differently at odd and even D/dx and stay in the recirculation bubble, and the pressure difference follows
-# the parity of D/dx (docs/channel.md); and dp is part of its answer, so the steady rule waits for it too
+# the parity of D/dx (docs/channel.md); and dp is part of its answer, so the steady rule waits for it too: it
+# settles 20-30 t* after Cd does (D/dx 15, h/dx 1.3: 3.73, 3.54, 3.28, 3.12 over t* 10-14, 18-22, 26-30, 34-38)
 PACKED = dict(numerics=dict(BASE["numerics"], fluid_start="relaxed"), steady=dict(dp_probes=True))
-CASES = [dict(re=20.0, t_end=40.0, **PACKED), dict(re=20.0, t_end=40.0, alpha=1.3, **PACKED),
+CASES = [dict(re=20.0, t_end=80.0, **PACKED), dict(re=20.0, t_end=80.0, alpha=1.3, **PACKED),
          dict(re=100.0, t_end=60.0, steady=dict(t_min=30.0))]
 
 STUDY = Study(
