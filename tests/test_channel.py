@@ -143,16 +143,9 @@ def test_fluid_rings_start_the_fluid_the_same_next_to_the_body_at_every_resoluti
     in spacings, at an odd and an even D/dx, where on the lattice they do not (0.5 dx at D/dx 11, 0.71 dx at
     12: the lattice puts a column on the surface point at odd D/dx); no fluid starts within 0.5 dx of the
     surface; the rings hold the mass of their annulus."""
-    from sphstudy.channel import channel_layout
-    from sphstudy.scene import fluid_rings
+    from _start import nearest_to_rear
 
-    def nearest_to_rear(res, start):
-        case = derive({"scene": "channel", "resolution": res, "alpha": 1.3, "numerics": {"fluid_start": start}})
-        p = channel_layout(case).particles
-        pos = p.pos[: p.n][p.kind[: p.n] == FLUID]
-        cx, cy = case.center
-        gap = (np.hypot(pos[:, 0] - cx, pos[:, 1] - cy) - case.radius).min() / case.dx
-        return np.hypot(pos[:, 0] - cx - case.radius, pos[:, 1] - cy).min() / case.dx, gap
+    from sphstudy.scene import fluid_rings
 
     lattice = [nearest_to_rear(res, "lattice")[0] for res in (11, 12)]
     assert abs(lattice[0] - lattice[1]) > 0.15

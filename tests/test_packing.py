@@ -3,6 +3,7 @@ body, makes that arrangement the same at an odd and an even D/dx where the latti
 outside its region, and its parameters are checked before any compute."""
 import numpy as np
 import pytest
+from _start import nearest_to_rear
 
 from sphstudy.channel import channel_layout
 from sphstudy.config import ConfigError, derive
@@ -66,14 +67,6 @@ def test_packing_starts_the_rear_of_the_body_alike_at_odd_and_even_resolution():
     """The lattice puts a column on the rear surface point at odd D/dx and half a spacing off at even D/dx (nearest
     fluid 0.5 dx against 0.71 dx from it); after packing the nearest fluid sits at the same distance in spacings at
     D/dx 11 and 12, and no fluid is left closer than 0.3 dx to the surface."""
-    def nearest_to_rear(res, start):
-        case, layout, _, _ = packed(res, start)
-        p = layout.particles
-        pos = p.pos[: p.n][p.kind[: p.n] == FLUID]
-        cx, cy = case.center
-        gap = (np.hypot(pos[:, 0] - cx, pos[:, 1] - cy) - case.radius).min() / case.dx
-        return np.hypot(pos[:, 0] - cx - case.radius, pos[:, 1] - cy).min() / case.dx, gap
-
     lattice = [nearest_to_rear(res, "lattice")[0] for res in (11, 12)]
     assert abs(lattice[0] - lattice[1]) > 0.15
     (odd, gap_odd), (even, gap_even) = nearest_to_rear(11, "relaxed"), nearest_to_rear(12, "relaxed")
