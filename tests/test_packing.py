@@ -10,7 +10,7 @@ from sphstudy.config import ConfigError, derive
 from sphstudy.registry import FLUID, KERNELS
 from sphstudy.scene import relaxed_start
 from sphstudy.solver.cells import build_cells, gather_sorted
-from sphstudy.solver.core import CELL_REACH
+from sphstudy.solver.core import CELL_REACH, cell_grid
 from sphstudy.solver.shifting import R_CLUMP, fickian_shift
 
 SWEEPS = 1500
@@ -30,7 +30,7 @@ def imbalance(case, layout) -> np.ndarray:
     from the shift kernel with D = 1 (the anti-clumping term included: packing balances that sum)."""
     p, box = layout.particles, layout.box
     length = np.asarray(box.length, float)
-    ncell = np.maximum(np.floor(length * CELL_REACH / case.support).astype(np.int64), 1)
+    ncell = cell_grid(length, box.periodic, case.support)
     order, start, cell, _ = build_cells(p.pos, p.kind, p.n, np.asarray(box.lo, float), ncell, length / ncell)
     fields, skind, _ = gather_sorted(order, p.pos, p.vel, np.full(p.rho.shape, case.rho0), p.mass, p.kind, p.normal,
                                      p.depth, 0, case.rho0, 1.0, 0.0)

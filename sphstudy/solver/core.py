@@ -26,6 +26,18 @@ _NUM = Numerics()
 CELL_REACH = 2
 
 
+def cell_grid(length, periodic, support: float) -> np.ndarray:
+    """Cells per axis of a box of ``length``: as many as fit support / CELL_REACH wide (at least one); a
+    periodic axis must hold 2 CELL_REACH + 1 of them, so that no cell sees itself twice."""
+    length = np.asarray(length, dtype=float)
+    ncell = np.maximum(np.floor(length * CELL_REACH / support).astype(np.int64), 1)
+    for d in range(2):
+        if periodic[d] and ncell[d] < 2 * CELL_REACH + 1:
+            raise ValueError(f"periodic axis {d} of length {length[d]} is shorter than"
+                             f" {(2 * CELL_REACH + 1) / CELL_REACH} kernel supports ({support})")
+    return ncell
+
+
 @dataclass(frozen=True)
 class SolverSettings:
     """Physical and numerical values a run needs; names are the registries' public names.  The numerical
@@ -128,14 +140,7 @@ class Solver:
         self._lo = np.asarray(box.lo, dtype=float)
         self._len = np.asarray(box.length, dtype=float)
         self._periodic = np.asarray(box.periodic, dtype=np.bool_)
-        support = settings.support
-        ncell = np.maximum(np.floor(self._len * CELL_REACH / support).astype(np.int64), 1)
-        for d in range(2):
-            if self._periodic[d] and ncell[d] < 2 * CELL_REACH + 1:
-                raise ValueError(
-                    f"periodic axis {d} of length {self._len[d]} is shorter than"
-                    f" {(2 * CELL_REACH + 1) / CELL_REACH} kernel supports ({support})"
-                )
+        ncell = cell_grid(self._len, self._periodic, settings.support)
         self._ncell = ncell
         self._cell_size = self._len / ncell
         cap = self.p.pos.shape[0]

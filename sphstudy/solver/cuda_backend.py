@@ -24,7 +24,7 @@ from numba import cuda
 from ..config import CUDA_REFUSES
 from ..registry import DEAD, EOS, FLUID, KERNELS, VISCOSITIES, WALLS
 from .boundaries import characteristic_update
-from .core import CELL_REACH, Box, Particles, SolverSettings, solver_settings
+from .core import CELL_REACH, Box, Particles, SolverSettings, cell_grid, solver_settings
 from .cuda_cells import (
     THREADS,
     CellList,
@@ -140,11 +140,7 @@ class CudaBackend:
         lo = np.asarray(box.lo, dtype=float)
         length = np.asarray(box.length, dtype=float)
         periodic = np.asarray(box.periodic, dtype=np.bool_)
-        ncell = np.maximum(np.floor(length * CELL_REACH / s.support).astype(np.int64), 1)
-        for d in range(2):
-            if periodic[d] and ncell[d] < 2 * CELL_REACH + 1:
-                raise ValueError(f"periodic axis {d} of length {length[d]} is shorter than"
-                                 f" {(2 * CELL_REACH + 1) / CELL_REACH} kernel supports ({s.support})")
+        ncell = cell_grid(length, periodic, s.support)
         self.geometry = (float(lo[0]), float(lo[1]), float(length[0]), float(length[1]), bool(periodic[0]),
                          bool(periodic[1]))
         self.ncell = (int(ncell[0]), int(ncell[1]))

@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from .cells import build_cells, gather_sorted
-from .core import CELL_REACH
+from .core import CELL_REACH, cell_grid
 from .shifting import R_CLUMP, apply_shift, fickian_shift
 
 FLUID, BOUNDARY = 0, 1
@@ -55,7 +55,7 @@ def _sweeps(particles, box, kernel_code, h, support, rho0, dx, strength, toleran
     lo = np.asarray(box.lo, dtype=float)
     length = np.asarray(box.length, dtype=float)
     periodic = np.asarray(box.periodic, dtype=np.bool_)
-    ncell = np.maximum(np.floor(length * CELL_REACH / support).astype(np.int64), 1)
+    ncell = cell_grid(length, periodic, support)
     cell_size = length / ncell
     shift = np.zeros_like(particles.pos)
     # zero speeds: the shift reads positions, volumes and kinds only
