@@ -81,15 +81,14 @@ def steady_state(t, cd, cl, rule: dict, dp=None) -> dict | None:
     # (with t_min alone, the Takeda base case stopped at t* 13.3 on windows reaching back to t* 1.3)
     if t[-1] - max(t[0], rule["t_min"]) < 3 * w:
         return None
-    means = [cd[(t > t[-1] - (k + 1) * w) & (t <= t[-1] - k * w)].mean() for k in range(3)]
+    means = _last_window_means(t, cd, w)
     last = means[0]
     spread = max(means) - min(means)
     if spread > rule["tol"] * abs(last):
         return None
     dp_note = ""
     if dp is not None and rule.get("dp_probes", False):
-        dp = np.asarray(dp)
-        dp_means = [dp[(t > t[-1] - (k + 1) * w) & (t <= t[-1] - k * w)].mean() for k in range(3)]
+        dp_means = _last_window_means(t, np.asarray(dp), w)
         if max(dp_means) - min(dp_means) > rule["tol"] * max(abs(dp_means[0]), 1.0):
             return None
         dp_note = ", and so did the probes' pressure difference"
@@ -97,6 +96,11 @@ def steady_state(t, cd, cl, rule: dict, dp=None) -> dict | None:
                     f"{dp_note}",
             "cd": float(last), "cd_uncertainty": float(spread), "strouhal": float("nan"),
             "cl_amplitude": float(amp), "window": (float(t[-1] - w), float(t[-1]))}
+
+
+def _last_window_means(t, y, w: float) -> list[float]:
+    """The means of y over the last three windows of w t*, the latest first."""
+    return [float(y[(t > t[-1] - (k + 1) * w) & (t <= t[-1] - k * w)].mean()) for k in range(3)]
 
 
 def lift_growing(t, cl, rule: dict) -> bool:
