@@ -5,7 +5,8 @@ continuity (paper Eq. (1)), momentum (Eq. (2)) with pressure and the Morris et a
 viscosity (Eq. (6)), the ``background`` equation of state (Eq. (5)), time-step choice and the
 update.  ``--schemes``: ``paper`` is modified Verlet (Monaghan 1994) with the summation filter
 every 10 steps, as a cylinder run takes it; ``modern`` is kick-drift-kick with its continuity pass
-and delta-SPH (sphstudy.schemes; the wall and open boundaries have nothing to act on in the box).
+and delta-SPH, ``modern_shift`` the same with regularisation=shift (the delta+-SPH shift pass in the drift;
+sphstudy.schemes; the wall and open boundaries have nothing to act on in the box).
 Particles start on a square lattice (spacing dx = 1 / n, N = n^2) jittered by 5% of dx, with
 small random velocities (rms 0.01); h = 1.1 dx, Cs = 10,
 nu = 0.01, P0 = 7.
@@ -54,11 +55,13 @@ import time
 DEFAULT_KERNELS = ("quintic", "wendland")
 DEFAULT_SIZES = (60000, 250000)
 DEFAULT_THREADS = (1, 2)
-DEFAULT_SCHEMES = ("paper", "modern", "modern_one_search")
-#: the SolverSettings of each scheme's step in the box; modern_one_search is the modern bundle with
+DEFAULT_SCHEMES = ("paper", "modern", "modern_shift", "modern_one_search")
+#: the SolverSettings of each scheme's step in the box: modern is kick-drift-kick with delta-SPH and no
+#: regularisation, modern_shift adds regularisation=shift (the modern bundle), modern_one_search is modern with
 #: integrator=kdk_one_search (one neighbour search per step)
 _MODERN = {"density": "delta", "integrator": "kdk", "c_visc": 0.125, "delta_form": "antuono"}
-SCHEME_SETTINGS = {"paper": {}, "modern": _MODERN, "modern_one_search": {**_MODERN, "integrator": "kdk_one_search"}}
+SCHEME_SETTINGS = {"paper": {}, "modern": _MODERN, "modern_shift": {**_MODERN, "regularisation": "shift"},
+                   "modern_one_search": {**_MODERN, "integrator": "kdk_one_search"}}
 
 
 def make_solver(kernel: str, n_target: int, seed: int = 0, scheme: str = "paper"):
@@ -290,6 +293,7 @@ def scene_case(scene: str, n_target: int, scheme: str, kernel: str):
         cfg.update({k: v for k, v in BUNDLES["modern"].items() if k != "numerics"})
         cfg["numerics"] = dict(BUNDLES["modern"]["numerics"])
         cfg["integrator"] = SCHEME_SETTINGS[scheme]["integrator"]
+        cfg["regularisation"] = SCHEME_SETTINGS[scheme].get("regularisation", "none")
     return derive(cfg)
 
 
@@ -359,8 +363,14 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.backend == "cuda":
         from . import bench_cuda
+        from .config import CUDA_REFUSES
 
-        return bench_cuda.run(make_solver, args.kernels, args.sizes or list(bench_cuda.DEFAULT_SIZES), args.schemes,
+        refused = [s for s in args.schemes if any(SCHEME_SETTINGS[s].get(k) in v for k, v in CUDA_REFUSES.items())]
+        if refused:
+            print(f"backend=cuda does not run {', '.join(refused)} (sphstudy.config.CUDA_REFUSES); timing the rest",
+                  file=sys.stderr)
+        schemes = [s for s in args.schemes if s not in refused]
+        return bench_cuda.run(make_solver, args.kernels, args.sizes or list(bench_cuda.DEFAULT_SIZES), schemes,
                               args.precisions, args.steps, args.repeat, args.json)
     args.sizes = args.sizes or list(DEFAULT_SIZES)
     if args.scenes:

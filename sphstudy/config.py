@@ -26,13 +26,13 @@ from .schema import (
 )
 from .solver.filters import BODY_DENSITY, FILTERS
 from .solver.kernels import SUPPORT
-from .solver.shifting import SHIFTS
+from .solver.shifting import SHIFT_CORRECTIONS, SHIFT_WALL_RULES, SHIFTS
 
 DOMAINS = ("square", "rectangle")
 BACKENDS = ("numba", "cuda")
 #: scheme options backend=cuda does not have: setting -> refused values (sphstudy.solver.cuda_backend); the
-#: numerics keys among them are checked in the numerics section, the integrator in its slot
-CUDA_REFUSES = {"shifting": ("fickian",), "integrator": ("kdk_one_search",)}
+#: numerics keys among them are checked in the numerics section, the integrator and the regularisation in their slots
+CUDA_REFUSES = {"shifting": ("fickian",), "integrator": ("kdk_one_search",), "regularisation": ("shift",)}
 OUTFLOW_DENSITY = ("frozen", "rho0")
 #: the kick-drift-kick integrators, whose density pass gives the renormalised delta-SPH its gradients
 KDK_INTEGRATORS = ("kdk", "kdk_one_search")
@@ -274,6 +274,9 @@ def validate(cfg) -> dict:
                 raise ConfigError(f"numerics.{key}", merged["numerics"][key],
                                   "is not available with backend=cuda (the device step has no particle shift); "
                                   "use none, or backend=numba")
+        if merged["regularisation"] != "none":
+            raise ConfigError("regularisation", merged["regularisation"], "is not available with backend=cuda (the "
+                              "device step has no particle shift); use none, or backend=numba")
         if merged["integrator"] == "kdk_one_search":
             raise ConfigError("integrator", merged["integrator"], "is not available with backend=cuda (the device "
                               "step searches once per sum); use kdk or paper, or backend=numba")
@@ -311,9 +314,16 @@ def validate(cfg) -> dict:
     for key, allowed in (("density_filter", FILTERS), ("body_density", BODY_DENSITY), ("shifting", SHIFTS),
                          ("force_sampling", FORCE_SAMPLING), ("precision", PRECISIONS),
                          ("outflow_density", OUTFLOW_DENSITY), ("buffer_mass", BUFFER_MASS),
-                         ("fluid_start", FLUID_STARTS)):
+                         ("fluid_start", FLUID_STARTS), ("shift_correction", SHIFT_CORRECTIONS),
+                         ("shift_wall", SHIFT_WALL_RULES)):
         if numerics[key] not in allowed:
             raise ConfigError(f"numerics.{key}", numerics[key], f"one of {', '.join(allowed)}")
+    if numerics["shifting"] != "none" and merged["regularisation"] != "none":
+        raise ConfigError("numerics.shifting", numerics["shifting"], f"regularisation={merged['regularisation']} "
+                          "shifts the particles already; use none (numerics.shifting is the paper scheme's option)")
+    if numerics["shift_correction"] != "none" and merged["regularisation"] != "shift":
+        raise ConfigError("numerics.shift_correction", numerics["shift_correction"],
+                          "applies to regularisation=shift only; use none")
     if numerics["precision"] != "float64" and merged["backend"] != "cuda":
         raise ConfigError("numerics.precision", numerics["precision"],
                           f"backend={merged['backend']} computes in float64 only; float32 storage is a backend=cuda "

@@ -33,6 +33,14 @@ SERIES = {
     "mass_flux_out": "mass per unit time leaving the fluid at the outflow threshold, rho0 U D units",
 }
 
+#: the series of a run with a body, from the ring integral (RingForceRecorder)
+RING_SERIES = {
+    "cd_ring": "Cd from the pressure, shear and momentum flux on a circle one kernel support outside the body's "
+               "surface (sphstudy.solver.probes.ring_traction): the force as a finite-volume code reports it",
+    "cd_ring_pressure": "pressure part of cd_ring",
+    "cl_ring": "Cl from the same circle integral",
+}
+
 
 @dataclass
 class Stop:
@@ -113,6 +121,31 @@ class DiagnosticsRecorder:
 
     def restore(self, d) -> None:
         self.last_sample_time = float(d["last_sample_time"])
+
+
+class RingForceRecorder:
+    """Drag and lift from the flow on a circle around the body (``RING_SERIES``), beside the sum over the body's
+    particles: both see the same flow, so where the particle sum is noisy and the circle integral is not, the
+    noise is the force sum's (the particles next to the surface), not the flow's.  Read at each sample from the
+    state of that moment."""
+
+    def __init__(self, case):
+        self.q = 0.5 * case.rho0 * case.velocity**2 * case.diameter
+        self.dx = case.dx
+
+    def after_step(self, run) -> None:
+        pass
+
+    def measure(self, run) -> dict:
+        center, radius = run.scene.body()
+        fpx, fpy, frx, fry = run.backend.ring_force(center, radius + run.backend.support, self.dx)
+        return {"cd_ring": (fpx + frx) / self.q, "cd_ring_pressure": fpx / self.q, "cl_ring": (fpy + fry) / self.q}
+
+    def state(self) -> dict:
+        return {}
+
+    def restore(self, d) -> None:
+        pass
 
 
 class ProbeRecorder:

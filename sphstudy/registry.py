@@ -133,6 +133,17 @@ STARTS = Registry(
     },
 )
 
+REGULARISATIONS = Registry(
+    "regularisation",
+    {"none": 0, "shift": 1},
+    {
+        "none": "the particles move with the flow (paper Section 2)",
+        "shift": "delta+-SPH particle shifting inside each step's drift (Sun, Colagrossi, Marrone & Zhang 2017), "
+                 "the buffers as neighbours, no shift into a wall or a buffer; numerics.shift_coef, "
+                 "numerics.shift_correction",
+    },
+)
+
 #: the scheme slots, in the order a label lists them
 SCHEME_SLOTS = {"wall": WALLS, "open_boundary": OPEN_BOUNDARIES, "density": DENSITIES, "integrator": INTEGRATORS,
-                "start": STARTS}
+                "start": STARTS, "regularisation": REGULARISATIONS}

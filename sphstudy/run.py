@@ -21,6 +21,7 @@ from .observers import (
     ForceRecorder,
     ProbeRecorder,
     ProgressReporter,
+    RingForceRecorder,
     SnapshotTaker,
     StabilityCheck,
     SteadyStop,
@@ -61,6 +62,8 @@ def cylinder_run(case: Case, body: bool = True) -> Run:
     scene = SCENES[case.config.get("scene", "stream")](case, body=body)
     backend = create_backend(case, scene.box, scene.particles)
     recorders = [ForceRecorder(case), DiagnosticsRecorder(case)]
+    if scene.body() is not None:
+        recorders.append(RingForceRecorder(case))
     if case.config.get("probes"):
         recorders.append(ProbeRecorder(case))
     return Run(case, scene, backend, recorders)

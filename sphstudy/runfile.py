@@ -98,7 +98,7 @@ def run_dataset(case, result, resumed_from: float | None = None):
     import xarray as xr
 
     from .config import SWEPT
-    from .observers import SERIES
+    from .observers import RING_SERIES, SERIES
 
     series = result.series
     n = len(series["t"])
@@ -107,7 +107,8 @@ def run_dataset(case, result, resumed_from: float | None = None):
         if name == "t":
             continue
         data_vars[name] = ("sample", np.asarray(values, dtype=float),
-                           {"long_name": SERIES.get(name, name), "units": UNITS.get(name, "1")})
+                           {"long_name": SERIES.get(name, RING_SERIES.get(name, name)),
+                            "units": UNITS.get(name, "1")})
     coords = {"t": ("sample", np.asarray(series["t"], dtype=float), {"long_name": SERIES["t"], "units": "1"}),
               "sample": np.arange(n)}
     for key in SWEPT:

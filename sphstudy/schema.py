@@ -53,7 +53,16 @@ class Numerics:
     # it makes Taylor-Green at Re 100 pass (tests/test_taylor_green.py) but on the default cylinder case it
     # lost 5 % of the fluid and made Cd noisier (Cd 2.75 +- 1.07 against 2.78 +- 0.14, t* 18-30)
     shifting: str = "none"
+    # D = shift_coef h |u|max dt of both shifts (shifting=fickian, regularisation=shift); Sun et al. 2017's
+    # CFL Ma (2h)^2 is 4 at CFL = dt Cs / h; 16 holds Taylor-Green's decay within 0.5 % at dt = 0.25 h / Cs
     shift_coef: float = 16.0
+    # regularisation=shift: "taylor" corrects a shifted particle's density and velocity to first order along
+    # the shift (renormalised gradients), "none" leaves them with the particle (docs/numerics.md)
+    shift_correction: str = "none"
+    # regularisation=shift next to a wall: "free" keeps the shift's normal component (the wall particles fill the
+    # support), "no_inward" drops it where it points into the wall: that left a gap at the body and cut the viscous
+    # drag by 13 % at D/dx 10 on the channel (docs/numerics.md)
+    shift_wall: str = "free"
     # fluid lattice points are kept where r >= R + surface_clearance dx (sphstudy.scene).  With 0 (the
     # removed area equals the body's) some points start almost on the surface, 0.5 dx from the outer ring:
     # 8 points within 0.01 dx of it at D/dx 45, where Takeda and incompressible ended on the density bound
@@ -184,6 +193,7 @@ class RunConfig:
     density: str = "paper"
     integrator: str = "paper"
     start: str = "impulsive"
+    regularisation: str = "none"
     numerics: Numerics = field(default_factory=Numerics)
     steady: Steady = field(default_factory=Steady)
     limits: Limits = field(default_factory=Limits)

@@ -18,9 +18,9 @@ from .registry import SCHEME_SLOTS
 #: rest-pressure share of Cd at D/dx 12 (docs/schemes.md), the renormalised one -0.09 to +0.02.
 BUNDLES = {
     "paper": {"wall": "paper", "open_boundary": "paper", "density": "paper", "integrator": "paper",
-              "start": "impulsive", "numerics": {}},
+              "start": "impulsive", "regularisation": "none", "numerics": {}},
     "modern": {"wall": "adami", "open_boundary": "characteristic", "density": "delta", "integrator": "kdk",
-               "start": "ramp", "numerics": {"c_visc": 0.125, "delta_form": "antuono"}},
+               "start": "ramp", "regularisation": "none", "numerics": {"c_visc": 0.125, "delta_form": "antuono"}},
 }
 
 

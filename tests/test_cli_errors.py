@@ -25,17 +25,21 @@ BAD = [
     ("steady.tol=0", "steady.tol"), ("steady.periods=0", "steady.periods"), ("steady.window=abc", "steady.window"),
     ("steady.enabled=maybe", "steady.enabled"), ("limits.clump_fraction=1.5", "limits.clump_fraction"),
     ("limits.max_density_error=-1", "limits.max_density_error"), ("limits.dt_collapse=0", "limits.dt_collapse"),
+    ("regularisation=tvd", "regularisation"), ("numerics.shift_correction=quadratic", "numerics.shift_correction"),
+    ("numerics.shift_correction=taylor", "numerics.shift_correction"),
+    ("regularisation=shift numerics.shifting=fickian", "numerics.shifting"),
+    ("regularisation=shift backend=cuda", "regularisation"),
 ]
 
 
 @pytest.mark.parametrize("override,parameter", BAD)
 def test_bad_input_names_parameter_and_writes_nothing(override, parameter, tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
-        cli.main([override, f"output={tmp_path / 'out'}"])
+        cli.main([*override.split(), f"output={tmp_path / 'out'}"])
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert err.startswith("sphstudy: error: ") and f"{parameter}=" in err and "not allowed" in err
-    assert override.split("=", 1)[1] in err  # the value
+    assert next(o for o in override.split() if o.startswith(parameter + "=")).split("=", 1)[1] in err  # the value
     assert len(err.strip().splitlines()) == 1  # one clear line, no traceback
     assert not (tmp_path / "out").exists()
 

@@ -65,3 +65,30 @@ def test_force_less_uniform_part_does_not_depend_on_the_background_pressure(kern
     assert abs(b_px - a_px) > 1e-3  # the background pressure does move the absolute pressure force
     assert b_px - b_0x == pytest.approx(a_px - a_0x, rel=1e-9, abs=1e-9)
     assert b_py - b_0y == pytest.approx(a_py - a_0y, rel=1e-9, abs=1e-9)
+
+
+def test_ring_integral_of_an_analytic_field():
+    """The circle integral of the traction (sphstudy.solver.probes.ring_force) on fields whose answer is known by
+    the divergence theorem: gauge pressure G x gives -G pi r^2 in x (the pressure part); u = (y^2, 0) gives
+    mu lap u over the disc, 2 mu pi r^2 in x, and no momentum flux (u_x u.n integrates to the x-derivative of
+    y^4); nothing in y.  Interpolation and gradients from a jittered lattice, so the kernel sums are checked,
+    not assumed."""
+    from sphstudy.registry import EOS, KERNELS
+    from sphstudy.solver.probes import ring_force
+
+    dx, h, cs, rho0, p0, mu, grad_p, radius = 0.02, 0.026, 10.0, 1.0, 7.0, 0.05, 0.8, 0.5
+    xs = np.arange(-1.0, 1.0, dx) + 0.5 * dx
+    gx, gy = np.meshgrid(xs, xs, indexing="ij")
+    pos = np.column_stack([gx.ravel(), gy.ravel()]) + np.random.default_rng(1).normal(0, 0.05 * dx, (xs.size**2, 2))
+    x, y = pos.T
+    rho = rho0 + grad_p * x / cs**2  # background EOS: P - P(rho0) = cs^2 (rho - rho0)
+    vel = np.c_[y * y, np.zeros_like(y)]
+    mass = rho * dx * dx
+    kind = np.zeros(len(pos), dtype=np.int8)
+    code = KERNELS.code("quintic")
+    fpx, fpy, frx, fry = ring_force((0.0, 0.0), radius, dx, pos, vel, rho, mass, kind, len(pos), code, h, 3 * h,
+                                    EOS.code("background"), rho0, cs, p0, mu)
+    area = np.pi * radius**2
+    assert fpx == pytest.approx(-grad_p * area, rel=0.01)
+    assert frx == pytest.approx(2 * mu * area, rel=0.02)
+    assert abs(fpy) < 0.01 * grad_p * area and abs(fry) < 0.02 * 2 * mu * area

@@ -10,6 +10,7 @@ import sphstudy
 from sphstudy import cli, runfile, store
 from sphstudy import study as study_file
 from sphstudy.config import SWEPT, derive, validate
+from sphstudy.observers import RING_SERIES
 from sphstudy.run import SERIES, RunResult
 
 TINY = dict(resolution=6, side=5.0, re=20.0, t_end=0.15, steady={"enabled": False})
@@ -37,9 +38,10 @@ def test_run_file_is_self_describing(tiny_run):
         assert snap.attrs["complete"] == 1 and snap["rho"].dims == ("snapshot", "particle")
     ds = runfile.open_run(folder / "run.nc")
     assert ds.attrs["complete"] == 1 and ds.attrs["status"] == "ok", ds.attrs["reason"]
-    assert set(ds.data_vars) == set(SERIES) - {"t"} and "t" in ds.coords and ds["t"].dims == ("sample",)
-    for name in SERIES:
-        assert ds[name].attrs["units"] and ds[name].attrs["long_name"] == SERIES[name]
+    series = SERIES | RING_SERIES  # a run with a body records the circle integral too
+    assert set(ds.data_vars) == set(series) - {"t"} and "t" in ds.coords and ds["t"].dims == ("sample",)
+    for name in series:
+        assert ds[name].attrs["units"] and ds[name].attrs["long_name"] == series[name]
     for key in SWEPT:
         assert key in ds.coords and ds[key].ndim == 0
     assert str(ds["kernel"].values) == "quintic" and int(ds["resolution"].values) == 6

@@ -47,6 +47,11 @@ class ToyBackend:
     def probe_values(self, points):
         return np.zeros((len(points), 3))
 
+    def ring_force(self, center, radius, spacing):  # the circle sees the same force as the body's particles
+        return self.body_sums()[0], 0.0, 0.0, 0.0
+
+    support = 0.1
+
     def ensure_room(self, extra): pass
 
     def compact(self): pass

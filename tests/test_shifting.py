@@ -112,3 +112,142 @@ def test_fluid_next_to_open_boundary_buffers_is_not_shifted():
     assert not moved[near].any()
     assert not moved[kind != FLUID].any()
     assert moved[far].mean() > 0.9
+
+
+# -- regularisation=shift: the delta+-SPH shift inside the drift (sphstudy.solver.shifting.delta_plus_shift) -------
+
+def _shift_of(solver):
+    """The shift ``regularise`` applies, and the fields before it."""
+    p = solver.p
+    solver.dt = 0.25 * solver.settings.h / solver.settings.cs
+    before = (p.pos[: p.n].copy(), p.rho[: p.n].copy(), p.vel[: p.n].copy())
+    solver.regularise()
+    return p.pos[: p.n] - before[0], before
+
+
+def _within_support(pos, of, support):
+    """True where a particle has one of the particles ``of`` closer than ``support`` (the unit box, periodic)."""
+    d = pos[:, None, :] - pos[None, of, :]
+    d -= np.round(d)
+    return (np.hypot(d[..., 0], d[..., 1]) < support).any(axis=1)
+
+
+def _sparse_layer(kind_value, xs, ys, dx):
+    """A layer of particles of one kind on every other point of a lattice: a concentration gap the raw
+    shift would fill by moving the fluid into it."""
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    pts = np.column_stack([gx.ravel(), gy.ravel()])[::2]
+    return pts, np.full(len(pts), kind_value)
+
+
+def _fluid_over_a_wall(dx, n, sparse):
+    """Fluid above a wall at y = 0.2 (four layers, normals up), the wall on every lattice point or, with ``sparse``,
+    on every other one."""
+    fluid = lattice(n, dx, jitter=0.1)
+    fluid[:, 1] = fluid[:, 1] * 0.8 + 0.2
+    wall, wall_kind = _sparse_layer(BOUNDARY, (np.arange(n) + 0.5) * dx, 0.2 - (np.arange(4) + 0.5) * dx, dx)
+    if not sparse:
+        gx, gy = np.meshgrid((np.arange(n) + 0.5) * dx, 0.2 - (np.arange(4) + 0.5) * dx, indexing="ij")
+        wall = np.column_stack([gx.ravel(), gy.ravel()])
+        wall_kind = np.full(len(wall), BOUNDARY)
+    pos = np.vstack([fluid, wall])
+    kind = np.r_[np.full(len(fluid), FLUID), wall_kind]
+    return pos, kind
+
+
+def _over_wall_solver(pos, kind, dx, **kw):
+    s = make(pos, dx, kind=kind, **kw)
+    s.p.normal[: len(pos)][kind == BOUNDARY] = (0.0, 1.0)
+    return s
+
+
+def test_shift_wall_rules():
+    """Fluid above a wall of half the fluid's particle density: the raw shift (shifting=fickian) moves some fluid
+    toward the wall, into the gap.  shift_wall=free keeps that move (the same shift as the raw one, but for the
+    cap); shift_wall=no_inward removes it, so no fluid with the wall in its support moves toward the wall, while
+    the fluid further up still moves."""
+    n, dx = 20, 1.0 / 20
+    pos, kind = _fluid_over_a_wall(dx, n, sparse=True)
+    raw, _ = _shift_of_fickian(_over_wall_solver(pos, kind, dx, shifting="fickian"))
+    free, _ = _shift_of(_over_wall_solver(pos, kind, dx, regularisation="shift"))
+    rule, _ = _shift_of(_over_wall_solver(pos, kind, dx, regularisation="shift", shift_wall="no_inward"))
+    near = (kind == FLUID) & _within_support(pos, kind == BOUNDARY, 3.3 * dx)
+    assert raw[near, 1].min() < -1e-4 * dx  # the test can fail: the raw shift points into the wall
+    assert np.allclose(free, raw, atol=1e-15)
+    assert rule[near, 1].min() >= -1e-15
+    assert np.abs(rule[(kind == FLUID) & ~near]).max() > 0
+    assert not np.abs(rule[kind == BOUNDARY]).any()
+
+
+def test_free_shift_pushes_fluid_off_a_full_wall():
+    """Beside a wall on the fluid's own lattice, a fluid particle half a spacing too close to the wall is shifted
+    away from it: the wall particles in its support keep the fluid off the wall without a rule."""
+    n, dx = 20, 1.0 / 20
+    pos, kind = _fluid_over_a_wall(dx, n, sparse=False)
+    pos[kind == FLUID] = lattice(n, dx)[kind[: n * n] == FLUID] * [1.0, 0.8] + [0.0, 0.2]
+    low = np.flatnonzero(kind == FLUID)[np.argmin(pos[kind == FLUID, 1])]
+    pos[low, 1] -= 0.5 * dx
+    shift, _ = _shift_of(_over_wall_solver(pos, kind, dx, regularisation="shift"))
+    assert shift[low, 1] > 0.1 * np.abs(shift).max()
+
+
+def _shift_of_fickian(solver):
+    p = solver.p
+    solver.dt = 0.25 * solver.settings.h / solver.settings.cs
+    before = p.pos[: p.n].copy()
+    solver.shift_particles()
+    return p.pos[: p.n] - before, None
+
+
+def test_buffers_are_neighbours_and_the_shift_does_not_cross_into_them():
+    """Fluid between an inflow buffer (left) and an outflow buffer (right) at half the fluid's particle density:
+    the fluid beside them is shifted (the old rule switched it off there), but never upstream into the inflow nor
+    downstream into the outflow."""
+    n, dx = 20, 1.0 / 20
+    fluid = lattice(n, dx, jitter=0.1)
+    fluid[:, 0] = fluid[:, 0] * 0.6 + 0.2
+    ys = (np.arange(n) + 0.5) * dx
+    inflow, in_kind = _sparse_layer(INFLOW, 0.2 - (np.arange(4) + 0.5) * dx, ys, dx)
+    outflow, out_kind = _sparse_layer(OUTFLOW, 0.8 + (np.arange(4) + 0.5) * dx, ys, dx)
+    pos = np.vstack([fluid, inflow, outflow])
+    kind = np.r_[np.full(len(fluid), FLUID), in_kind, out_kind]
+    shift, _ = _shift_of(make(pos, dx, kind=kind, regularisation="shift"))
+    fl = kind == FLUID
+    near_in = fl & _within_support(pos, kind == INFLOW, 3.3 * dx)
+    near_out = fl & _within_support(pos, kind == OUTFLOW, 3.3 * dx)
+    assert shift[near_in, 0].min() >= 0.0 and shift[near_out, 0].max() <= 0.0
+    assert np.abs(shift[near_in, 1]).max() > 0 and np.abs(shift[near_out, 1]).max() > 0
+    assert not np.abs(shift[~fl]).any()
+
+
+def test_taylor_correction_is_exact_for_linear_fields():
+    """shift_correction=taylor: a shifted particle's density and velocity become phi + delta r . grad phi with the
+    renormalised gradient, exact for a linear field at every particle, those at the edge of the fluid included."""
+    n, dx = 20, 1.0 / 20
+    pos = lattice(n, dx, jitter=0.1)
+    s = make(pos, dx, regularisation="shift", shift_correction="taylor")
+    s.box = Box((0.0, 0.0), (1.0, 1.0), (False, False))
+    s = Solver(s.settings, s.box, s.p)
+    x, y = pos.T
+    s.p.rho[:] = 1.0 + 0.01 * x + 0.02 * y
+    s.p.vel[:] = np.c_[1.0 + 0.3 * x - 0.2 * y, 0.1 * x + 0.5 * y]
+    shift, (pos0, rho0, vel0) = _shift_of(s)
+    assert np.abs(shift).max() > 1e-4 * dx
+    assert np.allclose(s.p.rho - rho0, 0.01 * shift[:, 0] + 0.02 * shift[:, 1], rtol=1e-9, atol=1e-15)
+    expect_u = np.c_[0.3 * shift[:, 0] - 0.2 * shift[:, 1], 0.1 * shift[:, 0] + 0.5 * shift[:, 1]]
+    assert np.allclose(s.p.vel - vel0, expect_u, rtol=1e-9, atol=1e-15)
+
+
+def test_without_correction_the_fields_stay_with_the_particle():
+    n, dx = 20, 1.0 / 20
+    s = make(lattice(n, dx, jitter=0.1), dx, regularisation="shift")
+    s.p.rho[:] = 1.0 + 0.01 * s.p.pos[:, 0]
+    shift, (_pos0, rho0, vel0) = _shift_of(s)
+    assert np.abs(shift).max() > 1e-4 * dx
+    assert np.array_equal(s.p.rho, rho0) and np.array_equal(s.p.vel, vel0)
+
+
+def test_one_shift_at_a_time():
+    with pytest.raises(ValueError, match="regularisation"):
+        SolverSettings(kernel="quintic", viscosity="morris", eos="background", h=0.1, cs=10.0, nu=0.01,
+                       shifting="fickian", regularisation="shift")

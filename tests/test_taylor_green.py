@@ -154,3 +154,16 @@ def test_modern_scheme_with_shifting_decay_rate_until_amplitude_halves_50x50(int
                                        "points either: measured 2.1-3.0x the analytic rate without the shift")
 def test_modern_scheme_without_shifting_decay_rate_until_amplitude_halves_50x50():
     check(decay_rates(50, T_HALF, **MODERN))
+
+
+@pytest.mark.parametrize("correction", ["none", "taylor"])
+def test_modern_scheme_with_regularisation_shift_decay_rate_until_amplitude_halves_50x50(correction):
+    """regularisation=shift (the delta+-SPH shift inside kick-drift-kick's drift): measured 0.997-0.998 of the
+    analytic rate up to T_HALF without the Taylor correction and 0.992-0.995 with it (docs/numerics.md)."""
+    check(decay_rates(50, T_HALF, regularisation="shift", shift_correction=correction, **MODERN), tol=0.01)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("correction", ["none", "taylor"])
+def test_modern_scheme_with_regularisation_shift_decay_rate_until_amplitude_halves_100x100(correction):
+    check(decay_rates(100, T_HALF, regularisation="shift", shift_correction=correction, **MODERN), tol=0.01)

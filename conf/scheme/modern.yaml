@@ -5,6 +5,7 @@ open_boundary: characteristic
 density: delta
 integrator: kdk
 start: ramp
+regularisation: none
 numerics:
   c_visc: 0.125
   delta_form: antuono

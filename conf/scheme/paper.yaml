@@ -5,3 +5,4 @@ open_boundary: paper
 density: paper
 integrator: paper
 start: impulsive
+regularisation: none

@@ -16,7 +16,7 @@ import numpy as np
 from ..registry import DEAD, FLUID, INFLOW, OUTFLOW
 from .boundaries import characteristic_state, impose_profile, impose_velocity, update_buffers
 from .core import Box, Particles, Solver, SolverSettings, solver_settings
-from .probes import shepard_probe
+from .probes import ring_force, shepard_probe
 
 
 @runtime_checkable
@@ -46,6 +46,11 @@ class Backend(Protocol):
     def snapshot_fields(self) -> dict: ...  # pos, vel, rho, kind of the fluid and buffer particles
 
     def probe_values(self, points: np.ndarray) -> np.ndarray: ...  # (gauge pressure, u, v) at each point
+
+    def ring_force(self, center, radius: float, spacing: float) -> tuple: ...  # (Fx_p, Fy_p, Fx_rest, Fy_rest)
+
+    @property
+    def support(self) -> float: ...  # the kernel's support radius
 
     def ensure_room(self, extra: int) -> None: ...
 
@@ -141,6 +146,18 @@ class NumbaBackend:
         code, visc, eos = self.solver.codes
         return shepard_probe(np.ascontiguousarray(points, dtype=float), p.pos, p.vel, p.rho, p.mass, p.kind, p.n,
                              code, st.h, st.support, eos, st.rho0, st.cs, st.p0)
+
+    def ring_force(self, center, radius: float, spacing: float) -> tuple:
+        """The circle integral of the flow's traction (sphstudy.solver.probes.ring_force), a point every ``spacing``
+        of arc."""
+        p, st = self.particles, self.solver.settings
+        code, _visc, eos = self.solver.codes
+        return ring_force(center, radius, spacing, p.pos, p.vel, p.rho, p.mass, p.kind, p.n, code, st.h, st.support,
+                          eos, st.rho0, st.cs, st.p0, st.mu)
+
+    @property
+    def support(self) -> float:
+        return self.solver.settings.support
 
     def ensure_room(self, extra: int) -> None:
         p = self.particles

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import KDK_INTEGRATORS, Numerics
-from ..registry import BOUNDARY, DEAD, DENSITIES, EOS, FLUID, INTEGRATORS, KERNELS, VISCOSITIES, WALLS
+from ..registry import BOUNDARY, DEAD, DENSITIES, EOS, FLUID, INTEGRATORS, KERNELS, REGULARISATIONS, VISCOSITIES, WALLS
 from .cells import build_cells, gather_sorted
 from .filters import BODY_DENSITY, FILTERS, boundary_fluid_average, kernel_sum_density
 from .forces import body_force_sums, uniform_pressure_accel
@@ -15,7 +15,7 @@ from .integrator import kdk_density, kdk_drift, kdk_kick, max_fluid_norm, time_s
 from .kernels import SUPPORT
 from .particles import Box, Particles  # noqa: F401 - re-exported: callers import them from core
 from .physics import pressure
-from .shifting import R_CLUMP, SHIFTS, apply_shift, fickian_shift
+from .shifting import R_CLUMP, SHIFT_CORRECTIONS, SHIFT_WALL_RULES, SHIFTS, apply_shift, delta_plus_shift, fickian_shift
 from .step import BLOCK, pair_sums
 from .walls import adami_wall_state
 
@@ -72,10 +72,14 @@ class SolverSettings:
     delta_coef: float = _NUM.delta_coef
     delta_form: str = _NUM.delta_form  # "molteni" or "antuono" (kick-drift-kick only; sphstudy.solver.step)
     integrator: str = "paper"  # sphstudy.registry.INTEGRATORS
+    # sphstudy.registry.REGULARISATIONS: "shift" moves the fluid by the delta+-SPH shift inside each step's drift
+    regularisation: str = "none"
+    shift_correction: str = _NUM.shift_correction  # regularisation=shift: "taylor" carries rho and u along the shift
+    shift_wall: str = _NUM.shift_wall  # regularisation=shift next to a wall (sphstudy.solver.shifting.SHIFT_WALL_RULES)
 
     def __post_init__(self):
         for slot, reg in (("kernel", KERNELS), ("viscosity", VISCOSITIES), ("eos", EOS), ("wall", WALLS),
-                          ("density", DENSITIES), ("integrator", INTEGRATORS)):
+                          ("density", DENSITIES), ("integrator", INTEGRATORS), ("regularisation", REGULARISATIONS)):
             reg.code(getattr(self, slot))
         if self.h <= 0 or self.cs <= 0 or self.nu < 0 or self.rho0 <= 0:
             raise ValueError(f"need h > 0, cs > 0, nu >= 0, rho0 > 0; got {self}")
@@ -87,6 +91,14 @@ class SolverSettings:
             raise ValueError(f"body_density={self.body_density!r} is not known; allowed: {', '.join(BODY_DENSITY)}")
         if self.shifting not in SHIFTS:
             raise ValueError(f"shifting={self.shifting!r} is not known; allowed: {', '.join(SHIFTS)}")
+        if self.shift_correction not in SHIFT_CORRECTIONS:
+            raise ValueError(f"shift_correction={self.shift_correction!r} is not known; allowed: "
+                             f"{', '.join(SHIFT_CORRECTIONS)}")
+        if self.shift_wall not in SHIFT_WALL_RULES:
+            raise ValueError(f"shift_wall={self.shift_wall!r} is not known; allowed: {', '.join(SHIFT_WALL_RULES)}")
+        if self.shifting != "none" and self.regularisation != "none":
+            raise ValueError(f"shifting={self.shifting!r} and regularisation={self.regularisation!r} both shift the "
+                             "particles; use one")
         if self.shift_coef < 0 or self.shift_cap < 0:
             raise ValueError(f"need shift_coef >= 0 and shift_cap >= 0; got {self.shift_coef}, {self.shift_cap}")
         if self.density_filter_period < 1:
@@ -305,6 +317,7 @@ class Solver:
             self.choose_dt()
             kdk_kick(p.vel, self.acc, p.kind, p.n, 0.5 * self.dt)
             kdk_drift(p.pos, p.vel, p.kind, p.n, self.dt, self._lo, self._len, self._periodic)
+            self.regularise()
             cells, lists = self.continuity(keep_lists=True)
             kdk_density(p.rho, self.drho, p.kind, p.n, self.dt)
             half = p.vel[: p.n].copy()
@@ -329,6 +342,7 @@ class Solver:
             p.rho[: p.n] = rho_n
             kdk_density(p.rho, self.drho, p.kind, p.n, self.dt)
             kdk_drift(p.pos, p.vel, p.kind, p.n, 0.5 * self.dt, self._lo, self._len, self._periodic)
+            self.regularise()
             # the viscous term at x^n+1 needs v^n+1: take the prediction v^n+1/2 + dt/2 a^n (error O(dt^2));
             # with v^n+1/2 itself the step would be first order in the viscous part
             half = p.vel[: p.n].copy()
@@ -342,6 +356,7 @@ class Solver:
             euler = self.steps % self.settings.euler_period == 0
             verlet_update(p.pos, p.vel, p.rho, self.vel_prev, self.rho_prev, self.acc, self.drho,
                           p.kind, p.n, self.dt, euler, self._lo, self._len, self._periodic)
+            self.regularise(history=True)
             self.rhs_current = False
         if self.settings.shifting != "none":
             self.shift_particles()
@@ -350,6 +365,40 @@ class Solver:
         self.steps += 1
         if self.filtering and self.steps % self.settings.density_filter_period == 0:
             self.filter_density()
+
+    def regularise(self, history: bool = False) -> None:
+        """``regularisation=shift``: the delta+-SPH shift of the FLUID particles at the end of the drift, before the
+        right-hand side at the new positions is evaluated, so it costs one neighbour pass and no extra right-hand
+        side (sphstudy.solver.shifting.delta_plus_shift; Sun et al. 2017): D = shift_coef h |u|max dt.  With
+        ``shift_correction="taylor"`` the density and velocity are carried along the shift to first order, and with
+        ``history`` (modified Verlet) the step's history moves with them, so the next leapfrog increment is kept."""
+        s, p = self.settings, self.p
+        if s.regularisation != "shift":
+            return
+        fluid = p.kind[: p.n] == FLUID
+        if not fluid.any():
+            return
+        umax = float(np.sqrt((p.vel[: p.n][fluid] ** 2).sum(axis=1).max()))
+        order, cell_start, cell_sorted, _ = build_cells(p.pos, p.kind, p.n, self._lo, self._ncell, self._cell_size)
+        fields, skind, wall = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
+                                            self.codes[2], s.rho0, s.cs, s.p0)
+        cap = p.pos.shape[0]
+        if self._shift is None or self._shift.shape[0] != cap:
+            self._shift = np.zeros((cap, 2))
+            self._shift_drho = np.zeros(cap)
+            self._shift_dvel = np.zeros((cap, 2))
+        taylor = s.shift_correction == "taylor"
+        delta_plus_shift(fields, skind, wall, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic,
+                         self._len, self.codes[0], s.h, s.support, order, s.shift_coef * s.h * umax * self.dt,
+                         R_CLUMP, s.rho0, s.shift_cap * s.h, taylor, SHIFT_WALL_RULES.index(s.shift_wall), self._shift,
+                         self._shift_drho, self._shift_dvel)
+        apply_shift(p.pos, p.kind, p.n, self._shift, self._lo, self._len, self._periodic)
+        if taylor:
+            p.rho[: p.n][fluid] += self._shift_drho[: p.n][fluid]
+            p.vel[: p.n][fluid] += self._shift_dvel[: p.n][fluid]
+            if history:
+                self.rho_prev[: p.n][fluid] += self._shift_drho[: p.n][fluid]
+                self.vel_prev[: p.n][fluid] += self._shift_dvel[: p.n][fluid]
 
     def shift_particles(self) -> None:
         """Fickian particle shift of the FLUID particles at the new positions (sphstudy.solver.shifting,
@@ -415,4 +464,6 @@ def solver_settings(case) -> SolverSettings:
         body_density=num["body_density"], shifting=num["shifting"], shift_coef=float(num["shift_coef"]),
         wall=case.config["wall"], density=case.config["density"], delta_coef=float(num["delta_coef"]),
         delta_form=num["delta_form"], integrator=case.config["integrator"],
+        regularisation=case.config["regularisation"], shift_correction=num["shift_correction"],
+        shift_wall=num["shift_wall"],
     )

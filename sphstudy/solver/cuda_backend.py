@@ -60,6 +60,7 @@ from .cuda_update import (
 )
 from .integrator import time_step
 from .physics import pressure
+from .probes import ring_force
 
 BOUNDARY = 1
 #: numerics.precision: the storage of the floating-point particle arrays on the device
@@ -325,6 +326,16 @@ class CudaBackend:
         keep = rows["kind"] != DEAD
         keep &= rows["kind"] != BOUNDARY
         return {name: value[keep].copy() for name, value in rows.items()}
+
+    def ring_force(self, center, radius: float, spacing: float) -> tuple:
+        """The circle integral of the flow's traction (probes.ring_force) on the host, from a copy of the rows."""
+        rows, s = self._host_rows(("pos", "vel", "rho", "mass", "kind")), self.settings
+        return ring_force(center, radius, spacing, rows["pos"], rows["vel"], rows["rho"], rows["mass"], rows["kind"],
+                          self.n, self.codes[0], s.h, s.support, self.codes[2], s.rho0, s.cs, s.p0, s.mu)
+
+    @property
+    def support(self) -> float:
+        return self.settings.support
 
     def probe_values(self, points: np.ndarray) -> np.ndarray:
         """Gauge pressure and velocity at the points, Shepard sums on the device (probes.shepard_probe)."""

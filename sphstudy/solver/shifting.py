@@ -42,10 +42,10 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .cells import MASS, VOL, X, Y, neighbour_cell
+from .cells import MASS, RHO, VOL, VX, VY, X, Y, neighbour_cell
 from .kernels import SIGMA, shape
 
-FLUID, INFLOW, OUTFLOW = 0, 2, 3
+FLUID, BOUNDARY_KIND, INFLOW, OUTFLOW = 0, 1, 2, 3
 SHIFTS = ("none", "fickian")
 #: R of the anti-clumping term 1 + R (W_ab / W(dx))^4 of the shift (Monaghan 2000; Sun et al. 2017's R and n)
 R_CLUMP = 0.2
@@ -122,3 +122,149 @@ def apply_shift(pos, kind, n, shift, lo, box_len, periodic):
                     pos[i, d] += box_len[d]
                 elif pos[i, d] >= lo[d] + box_len[d]:
                     pos[i, d] -= box_len[d]
+
+
+#: the regularisation slot's shift: how a shifted particle's fields follow it (Numerics.shift_correction)
+SHIFT_CORRECTIONS = ("none", "taylor")
+#: what the regularisation's shift does next to a wall (Numerics.shift_wall; delta_plus_shift's wall_rule)
+SHIFT_WALL_RULES = ("free", "no_inward")
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def delta_plus_shift(fields, skind, wall, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h,
+                     support, order, coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift, out_drho, out_dvel):
+    """The delta+-SPH shift of ``regularisation=shift`` (Sun, Colagrossi, Marrone & Zhang 2017, CMAME 315, Eq. (31)):
+    delta r_a = -D sum_b [1 + R (W_ab / W(dx_a))^4] grad_a W_ab V_b over every live neighbour b, buffers included,
+    |delta r_a| <= cap, for each FLUID particle, written to ``out_shift`` in particle order.
+
+    Where the support holds a wall (BOUNDARY) particle, ``wall_rule`` (``SHIFT_WALL_RULES``) says what happens to
+    the component of delta r_a along the normal n of the nearest one (``wall[:, :2]``, pointing into the fluid):
+    0 "free" keeps it (the wall particles fill the support, so the concentration gradient already pushes fluid
+    off a wall it comes too close to, and pulls it into a gap beside the wall); 1 "no_inward" removes it where
+    it points into the wall, which leaves a gap beside the wall that the shift can no longer close.
+    Where it holds an INFLOW particle a shift upstream (-x) is removed, where it holds an OUTFLOW particle a shift
+    downstream (+x): the buffers lie upstream and downstream of the fluid, and the shift must neither push fluid
+    into the inlet nor pull it out of the outlet.
+
+    With ``taylor`` the shifted particle's density and velocity get the first-order Taylor correction
+    phi(r + delta r) = phi + delta r . grad phi (Xu, Stansby & Laurence 2009; Sun et al. 2017 Section 3.2), the
+    gradient renormalised over the fluid-phase neighbours (FLUID, INFLOW, OUTFLOW; Randles & Libersky 1996),
+    grad phi_a = M_a^-1 sum_b V_b (phi_b - phi_a) grad_a W_ab, M_a = sum_b V_b (x_b - x_a) (x) grad_a W_ab, so it is
+    exact for a linear field up to walls: ``out_drho``, ``out_dvel`` (particle order; zero without ``taylor``).
+    """
+    n = fields.shape[0]
+    inv_h = 1.0 / h
+    sigma = SIGMA[kernel_code, 1] * inv_h * inv_h
+    norm_f = sigma * inv_h * inv_h
+    support2 = support * support
+    for a in nb.prange(n):
+        if skind[a] != FLUID:
+            continue
+        xa = fields[a, X]
+        ya = fields[a, Y]
+        rho_a = fields[a, RHO]
+        vxa = fields[a, VX]
+        vya = fields[a, VY]
+        w0 = sigma * shape(kernel_code, np.sqrt(fields[a, MASS] / rho0) * inv_h)[0]
+        inv_w0 = 1.0 / w0 if w0 > 0.0 else 0.0
+        c = cell_sorted[a]
+        sx_sum = 0.0
+        sy_sum = 0.0
+        near_in = False
+        near_out = False
+        wall_r2 = np.inf
+        wnx = 0.0
+        wny = 0.0
+        m00 = 0.0
+        m01 = 0.0
+        m10 = 0.0
+        m11 = 0.0
+        grx = 0.0
+        gry = 0.0
+        gux = 0.0
+        guy = 0.0
+        gvx = 0.0
+        gvy = 0.0
+        for oy in range(-reach, reach + 1):
+            for ox in range(-reach, reach + 1):
+                cell, sx, sy, usable = neighbour_cell(c, ox, oy, ncell, box_len, periodic)
+                if not usable:
+                    continue
+                for b in range(cell_start[cell], cell_start[cell + 1]):
+                    rx = xa - (fields[b, X] + sx)
+                    ry = ya - (fields[b, Y] + sy)
+                    r2 = rx * rx + ry * ry
+                    if r2 >= support2 or r2 == 0.0:
+                        continue
+                    kind_b = skind[b]
+                    if kind_b == INFLOW:
+                        near_in = True
+                    elif kind_b == OUTFLOW:
+                        near_out = True
+                    elif kind_b != FLUID and r2 < wall_r2:
+                        wall_r2 = r2
+                        wnx = wall[b, 0]
+                        wny = wall[b, 1]
+                    q = np.sqrt(r2) * inv_h
+                    f, d1, _d2 = shape(kernel_code, q)
+                    f_grad = norm_f * d1 / q  # (1/r) dW/dr: grad_a W_ab = f_grad (x_a - x_b)
+                    vol_b = fields[b, VOL]
+                    ratio = sigma * f * inv_w0
+                    ratio2 = ratio * ratio
+                    weight = vol_b * (1.0 + r_clump * ratio2 * ratio2) * f_grad
+                    sx_sum += weight * rx
+                    sy_sum += weight * ry
+                    if taylor and kind_b != BOUNDARY_KIND:
+                        cw = vol_b * f_grad
+                        m00 -= cw * rx * rx
+                        m01 -= cw * rx * ry
+                        m10 -= cw * ry * rx
+                        m11 -= cw * ry * ry
+                        d_rho = fields[b, RHO] - rho_a
+                        d_u = fields[b, VX] - vxa
+                        d_v = fields[b, VY] - vya
+                        grx += cw * d_rho * rx
+                        gry += cw * d_rho * ry
+                        gux += cw * d_u * rx
+                        guy += cw * d_u * ry
+                        gvx += cw * d_v * rx
+                        gvy += cw * d_v * ry
+        dx = -coef_d * sx_sum
+        dy = -coef_d * sy_sum
+        if wall_r2 < np.inf and wall_rule == 1:
+            into = dx * wnx + dy * wny
+            if into < 0.0:
+                dx -= into * wnx
+                dy -= into * wny
+        if near_in and dx < 0.0:
+            dx = 0.0
+        if near_out and dx > 0.0:
+            dx = 0.0
+        size = np.sqrt(dx * dx + dy * dy)
+        if size > cap:
+            dx *= cap / size
+            dy *= cap / size
+        i = order[a]
+        out_shift[i, 0] = dx
+        out_shift[i, 1] = dy
+        out_drho[i] = 0.0
+        out_dvel[i, 0] = 0.0
+        out_dvel[i, 1] = 0.0
+        if taylor:
+            # M^-1 applied to each gradient sum; a support too thin to invert (det <= 0.01 of a full one's 1) keeps
+            # the plain sums, as the renormalised delta-SPH term does
+            det = m00 * m11 - m01 * m10
+            if det > 1e-2:
+                i00 = m11 / det
+                i01 = -m01 / det
+                i10 = -m10 / det
+                i11 = m00 / det
+            else:
+                i00 = 1.0
+                i01 = 0.0
+                i10 = 0.0
+                i11 = 1.0
+            # M_ij = sum V (x_b - x_a)_i (grad W)_j, so grad phi = M^-T g: component j = sum_i (M^-1)_ij g_i
+            out_drho[i] = dx * (i00 * grx + i10 * gry) + dy * (i01 * grx + i11 * gry)
+            out_dvel[i, 0] = dx * (i00 * gux + i10 * guy) + dy * (i01 * gux + i11 * guy)
+            out_dvel[i, 1] = dx * (i00 * gvx + i10 * gvy) + dy * (i01 * gvx + i11 * gvy)
