@@ -31,8 +31,8 @@ from .solver.shifting import SHIFT_CORRECTIONS, SHIFT_WALL_RULES, SHIFTS
 DOMAINS = ("square", "rectangle")
 BACKENDS = ("numba", "cuda")
 #: scheme options backend=cuda does not have: setting -> refused values (sphstudy.solver.cuda_backend); the
-#: numerics keys among them are checked in the numerics section, the integrator and the regularisation in their slots
-CUDA_REFUSES = {"shifting": ("fickian",), "integrator": ("kdk_one_search",), "regularisation": ("shift",)}
+#: numerics keys among them are checked in the numerics section, the integrator in its slot
+CUDA_REFUSES = {"shifting": ("fickian",), "integrator": ("kdk_one_search",)}
 OUTFLOW_DENSITY = ("frozen", "rho0")
 #: the kick-drift-kick integrators, whose density pass gives the renormalised delta-SPH its gradients
 KDK_INTEGRATORS = ("kdk", "kdk_one_search")
@@ -274,9 +274,6 @@ def validate(cfg) -> dict:
                 raise ConfigError(f"numerics.{key}", merged["numerics"][key],
                                   "is not available with backend=cuda (the device step has no particle shift); "
                                   "use none, or backend=numba")
-        if merged["regularisation"] != "none":
-            raise ConfigError("regularisation", merged["regularisation"], "is not available with backend=cuda (the "
-                              "device step has no particle shift); use none, or backend=numba")
         if merged["integrator"] == "kdk_one_search":
             raise ConfigError("integrator", merged["integrator"], "is not available with backend=cuda (the device "
                               "step searches once per sum); use kdk or paper, or backend=numba")

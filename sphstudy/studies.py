@@ -23,6 +23,17 @@ PAPER_BASE = dict(re=60.0, domain="square", side=8.0, shift=0.0, resolution=30, 
                   viscosity="morris", eos="background", beta=0.07, lam=10.0, t_end=60.0)
 PAPER_CALIBRATED = dict(PAPER_BASE, viscosity="takeda", side=16.0)
 
+def dual_ladder(resolutions, alpha: float, exponent: float = 0.5) -> list[dict]:
+    """The rungs of a dual-convergence ladder: h/dx grows as (D/dx / D/dx_0)^exponent from ``alpha`` at the first
+    resolution, so that h = alpha dx -> 0 while the neighbour count, (h/dx)^2, grows without bound (Quinlan, Basa
+    & Lastiwka 2006; Zhu, Hernquist & Li 2015: at a fixed h/dx the particle-discretisation error stays).
+    0 < exponent < 1; 0.5 takes h as dx^(1/2)."""
+    if not 0.0 < exponent < 1.0:
+        raise ValueError(f"exponent={exponent} must lie in (0, 1): h must fall and the neighbour count grow")
+    r0 = resolutions[0]
+    return [{"resolution": r, "alpha": round(alpha * (r / r0) ** exponent, 3)} for r in resolutions]
+
+
 #: a tiny case every study can shrink to in the test suite (seconds)
 CI_CASE = dict(resolution=8, side=5.0, t_end=0.3)
 

@@ -28,7 +28,6 @@ BAD = [
     ("regularisation=tvd", "regularisation"), ("numerics.shift_correction=quadratic", "numerics.shift_correction"),
     ("numerics.shift_correction=taylor", "numerics.shift_correction"),
     ("regularisation=shift numerics.shifting=fickian", "numerics.shifting"),
-    ("regularisation=shift backend=cuda", "regularisation"),
 ]
 
 

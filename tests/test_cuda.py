@@ -97,13 +97,24 @@ def histories(cfg: dict, t_end: float):
     return out
 
 
-@pytest.mark.parametrize("scheme", ["paper", "modern", "modern, buffers keeping their volume"])
+#: without the shift: its rules switch where a buffer particle enters a support or a shift's sign turns, and there
+#: the last bits pick a side, so with it the two engines part at round-off's pace times those switches
+NO_SHIFT = {**MODERN, "regularisation": "none"}
+VARIANTS = {"paper": {}, "modern without the shift": NO_SHIFT,
+            "modern without the shift, buffers keeping their volume": {
+                **NO_SHIFT, "numerics": dict(MODERN["numerics"], buffer_mass="volume")}}
+SHIFTED = {"modern": MODERN,
+           "modern, the shift with the Taylor correction, none into walls": {
+               **MODERN, "numerics": dict(MODERN["numerics"], shift_correction="taylor", shift_wall="no_inward")},
+           "paper with the shift": {"regularisation": "shift"}}
+
+
+@pytest.mark.parametrize("scheme", list(VARIANTS))
 def test_the_drag_history_of_a_cylinder_agrees_over_two_hundred_steps(scheme):
     """Buffers, the summation filter (paper) or the Adami wall, characteristic buffers (with their mass fixed
     or following their density), delta-SPH, the ramp and kick-drift-kick (modern): every piece of the step,
     over t* 1.4 (204 and 227 steps)."""
-    cfg = {"paper": {}, "modern": MODERN}.get(
-        scheme, {**MODERN, "numerics": dict(MODERN["numerics"], buffer_mass="volume")})
+    cfg = VARIANTS[scheme]
     cpu, gpu = histories(cfg, 1.4)
     assert cpu.steps > 200
     scale = np.max(np.abs(cpu.series["cd"]))
@@ -113,10 +124,32 @@ def test_the_drag_history_of_a_cylinder_agrees_over_two_hundred_steps(scheme):
         np.testing.assert_allclose(gpu.series[key], cpu.series[key], rtol=1e-9, err_msg=key)
 
 
-def test_the_channel_scene_with_probes_agrees():
-    """Parabolic inflow between Adami walls, the characteristic outlet across a profile, and the probes."""
+@pytest.mark.parametrize("scheme", list(SHIFTED))
+def test_the_shift_agrees_step_for_step(scheme):
+    """regularisation=shift in kick-drift-kick's drift (the modern bundle, and with the Taylor correction and the
+    wall rule) and after modified Verlet's update: positions and densities agree to round-off over 30 steps, and the
+    drag over t* 1.4 to 1e-4 of its scale (measured 1.4e-5 for the bundle, where the switches of the shift's rules
+    amplify the last bits' differences: 1e-15 at step 30)."""
+    cfg = {**SMALL, **SHIFTED[scheme], "t_end": 1.4}
+    runs = [cylinder_run(derive({**cfg, "backend": name})) for name in ("numba", "cuda")]
+    for _ in range(30):
+        for run in runs:
+            run.advance()
+    cpu, gpu = runs[0].backend.particles, runs[1].backend
+    assert np.abs(device(gpu, "pos") - cpu.pos[: cpu.n]).max() < 1e-12
+    assert np.abs(device(gpu, "rho") - cpu.rho[: cpu.n]).max() < 1e-12
+    if scheme == "modern":
+        cpu, gpu = histories(SHIFTED[scheme], 1.4)
+        scale = np.max(np.abs(cpu.series["cd"]))
+        assert np.max(np.abs(np.subtract(cpu.series["cd"], gpu.series["cd"]))) < 1e-4 * scale
+
+
+@pytest.mark.parametrize("regularisation", ["none", "shift"])
+def test_the_channel_scene_with_probes_agrees(regularisation):
+    """Parabolic inflow between Adami walls, the characteristic outlet across a profile, and the probes; with the
+    shift beside walls and buffers."""
     channel = {"scene": "channel", "channel": {"length": 4.0, "height": 2.2, "x": 1.3, "y": 1.05},
-               "probes": [[-0.75, 0.0], [0.75, 0.0]]}
+               "probes": [[-0.75, 0.0], [0.75, 0.0]], "regularisation": regularisation}
     cpu, gpu = histories({**MODERN, **channel}, 0.4)
     scale = np.max(np.abs(cpu.series["cd"]))
     for key in ("cd", "cl", "dp_probes"):

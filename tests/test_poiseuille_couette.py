@@ -147,3 +147,10 @@ def test_start_up_profiles_20_across_adami_wall(case, integrator):
     fluid) with kick-drift-kick and delta-SPH: no cap to tune, within 1 % at steady state; the same with the
     step that shares one neighbour search between its two sums."""
     check(profile_errors(case, 20, **(ADAMI | {"integrator": integrator})))
+
+
+@pytest.mark.parametrize("case", ["poiseuille", "couette"])
+def test_start_up_profiles_20_across_under_the_modern_bundle(case):
+    """The modern bundle's step between the plates, the delta+-SPH shift included (regularisation=shift, the walls'
+    particles as neighbours): the same 1 % at steady state as without it."""
+    check(profile_errors(case, 20, **(ADAMI | {"regularisation": "shift"})))

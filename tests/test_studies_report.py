@@ -409,3 +409,18 @@ def test_channel_frame_compares_each_rung_within_its_ladder(monkeypatch):
     assert frame.loc[(1.3, 20), "cd_change_%"] == pytest.approx(100 * 0.44 / 4.84)
     assert frame.loc[(1.3, 20), "dp_change_%"] == 0.0
     assert frame["cd_reference"].eq(5.58).all()
+
+
+def test_dual_ladder_lets_h_fall_while_the_neighbour_count_grows():
+    """The dual-convergence ladder (sphstudy.studies.dual_ladder): h = alpha dx falls and h/dx grows along it,
+    h as dx^(1/2) for the default exponent; an exponent that would hold h or h/dx fixed is refused."""
+    from sphstudy.studies import dual_ladder
+
+    rungs = dual_ladder([10, 15, 20, 30], 1.3)
+    h = [r["alpha"] / r["resolution"] for r in rungs]
+    assert all(b < a for a, b in zip(h, h[1:], strict=False))
+    assert all(b["alpha"] > a["alpha"] for a, b in zip(rungs, rungs[1:], strict=False))
+    assert h[-1] / h[0] == pytest.approx((10 / 30) ** 0.5, rel=1e-3)
+    for bad in (0.0, 1.0):
+        with pytest.raises(ValueError, match="exponent"):
+            dual_ladder([10, 20], 1.3, bad)

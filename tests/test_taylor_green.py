@@ -167,3 +167,24 @@ def test_modern_scheme_with_regularisation_shift_decay_rate_until_amplitude_halv
 @pytest.mark.parametrize("correction", ["none", "taylor"])
 def test_modern_scheme_with_regularisation_shift_decay_rate_until_amplitude_halves_100x100(correction):
     check(decay_rates(100, T_HALF, regularisation="shift", shift_correction=correction, **MODERN), tol=0.01)
+
+
+def velocity_error(n: int, **settings) -> float:
+    """rms |u - u_exact| over the amplitude at T_HALF, on an n x n lattice."""
+    solver = taylor_green(n, **settings)
+    while solver.time < T_HALF:
+        solver.step()
+    p = solver.p
+    x, y = p.pos[: p.n].T
+    k = 2 * np.pi
+    amp = U * np.exp(-8 * np.pi**2 * NU * solver.time)
+    exact = np.c_[amp * np.sin(k * x) * np.cos(k * y), -amp * np.cos(k * x) * np.sin(k * y)]
+    return float(np.sqrt(np.mean(((p.vel[: p.n] - exact) ** 2).sum(axis=1))) / amp)
+
+
+@pytest.mark.slow
+def test_regularised_velocity_error_converges_in_dx():
+    """regularisation=shift: the velocity error at T_HALF falls with dx at an observed order above 1.3 from 50 x 50
+    to 100 x 100 (measured 0.0081 and 0.0026, order 1.64); without the shift it does not fall (0.39 and 0.42)."""
+    errors = [velocity_error(n, regularisation="shift", **MODERN) for n in (50, 100)]
+    assert np.log2(errors[0] / errors[1]) > 1.3, errors

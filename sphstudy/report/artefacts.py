@@ -42,7 +42,8 @@ BUILDERS = {"table1": tables.table1, "table1_convergence": table1_convergence, "
             "table3": tables.table3, "fig1": figures.fig1, "fig11": figures.fig11, "fig12": figures.fig12,
             "pareto": pareto, "stability": stability,
             **{k: partial(figures.cd_history_figure, name=k) for k in FIGURE_STUDY},
-            "boundary": boundary, "ablation": ablation, "channel": channel}
+            "boundary": boundary, "ablation": ablation, "channel": channel,
+            "channel_dual": partial(channel, study="channel_dual")}
 
 
 def build(artefact: str, fidelity: str, root: Path, out: Path | None = None, studies=None, *,

@@ -54,10 +54,11 @@ def strouhal_of(r) -> dict:
             "strouhal_resolution": r.get("strouhal_spectrum_resolution", math.nan)}
 
 
-def channel_frame(ds, df):
+def channel_frame(ds, df, dual: bool = False):
     """One row per channel run: Re, h/dx, D/dx, Cd (steady answer), Cl, the pressure difference, the largest Cd
-    and Cl, St, how it ended and its cost; and per ladder (Re and h/dx) the change of each benchmark quantity
-    from the next coarser D/dx, in percent, and the reference interval's midpoint."""
+    and Cl, St, how it ended and its cost; and per ladder (Re and h/dx, or with ``dual`` Re alone: the h/dx of a
+    dual-convergence ladder changes with D/dx) the change of each benchmark quantity from the next coarser D/dx,
+    in percent, and the reference interval's midpoint."""
     import pandas as pd
 
     ref = channel_reference()
@@ -69,10 +70,12 @@ def channel_frame(ds, df):
                      "cl": w["cl"], "dp": w["dp"], "cd_max": w["cd_max"], "cl_max": w["cl_max"],
                      **strouhal_of(r), "status": r.status, "ended": how_it_ended(r), "t_stop": r.t_stop,
                      "wall_s": r.wall_s, "particle_steps": r.particle_steps})
-    out = pd.DataFrame(rows).sort_values(["re", "alpha", "resolution"]).reset_index(drop=True)
+    out = pd.DataFrame(rows)
+    out["ladder"] = "dual" if dual else [f"h/dx {a:g}" for a in out.alpha]
+    out = out.sort_values(["re", "ladder", "resolution"]).reset_index(drop=True)
     for re_, keys in QUANTITIES.items():
-        for alpha in out.alpha[out.re == re_].unique():
-            ladder = (out.re == re_) & (out.alpha == alpha)
+        for name in out.ladder[out.re == re_].unique():
+            ladder = (out.re == re_) & (out.ladder == name)
             for key in keys:
                 values = out.loc[ladder, key].to_numpy(dtype=float)
                 out.loc[ladder, f"{key}_change_%"] = np.r_[np.nan, 100.0 * np.diff(values) / values[1:]]
@@ -83,16 +86,18 @@ def channel_frame(ds, df):
     return out
 
 
-def channel(ctx: ReportContext) -> list[Path]:
-    """The channel study: the table, then the benchmark quantities against D/dx with the reference bands."""
+def channel(ctx: ReportContext, study: str = "channel") -> list[Path]:
+    """The channel study (or ``study="channel_dual"``, its dual-convergence ladder): the table, then the benchmark
+    quantities against D/dx with the reference bands."""
     from .figures import _plt, save_figure
     from .tables import write_table
 
-    ds, df = ctx.study_frame(["channel"])
+    dual = study == "channel_dual"
+    ds, df = ctx.study_frame([study])
     if ds is None or not len(df):
         frame = None
     else:
-        frame = channel_frame(ds, df)
+        frame = channel_frame(ds, df, dual=dual)
     note = (f"{ctx.fidelity} fidelity.  Cd, Cl on the mean inflow velocity U and D; dp = p(front) - p(back) of the "
             "cylinder over rho U^2 (probes at -0.5 D and +0.5 D from the centre); '_change_%' is the change from the "
             "next coarser D/dx; '_reference' the midpoint of the interval of Schaefer & Turek (1996).  St from the "
@@ -102,8 +107,8 @@ def channel(ctx: ReportContext) -> list[Path]:
             "near the peak and 1 / T, the frequency resolution.")
     import pandas as pd
 
-    paths = [write_table(frame if frame is not None else pd.DataFrame(), ctx.out / "channel",
-                         "Cylinder in a channel (Schaefer & Turek 1996)", note)]
+    title = "Cylinder in a channel (Schaefer & Turek 1996)" + (", dual-convergence ladder" if dual else "")
+    paths = [write_table(frame if frame is not None else pd.DataFrame(), ctx.out / study, title, note)]
     plt = _plt()
     ref = channel_reference()
     panels = [(20.0, "cd", "Cd (Re 20)"), (20.0, "cl", "Cl (Re 20)"), (20.0, "dp", "dp / (rho U^2) (Re 20)"),
@@ -116,11 +121,11 @@ def channel(ctx: ReportContext) -> list[Path]:
             ax.axhspan(band.low.iloc[0], band.high.iloc[0], color="tab:green", alpha=0.3, label="Schaefer & Turek")
         if frame is not None:
             ok = frame[(frame.re == re_) & (frame.status == "ok")]
-            for (alpha, sel), style in zip(ok.groupby("alpha"), ("o-k", "s--C0", "^:C1"), strict=False):
-                ax.plot(sel.resolution, sel[key], style, label=f"sphstudy (modern), h/dx {alpha:g}")
+            for (name, sel), style in zip(ok.groupby("ladder"), ("o-k", "s--C0", "^:C1"), strict=False):
+                ax.plot(sel.resolution, sel[key], style, label=f"sphstudy (modern), {name}")
         ax.set_title(title, fontsize=9)
         ax.set_xlabel("D / dx")
         ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=7)
-    paths.append(save_figure(plt, fig, ctx.out / "channel.png"))
+    paths.append(save_figure(plt, fig, ctx.out / f"{study}.png"))
     return paths

@@ -8,7 +8,8 @@ from pathlib import Path
 from ..studies import load_studies
 
 ARTEFACTS = ("table1", "table2", "table3", "fig1", "fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "fig10",
-             "fig11", "fig12", "pareto", "stability", "boundary", "table1_convergence", "ablation", "channel")
+             "fig11", "fig12", "pareto", "stability", "boundary", "table1_convergence", "ablation", "channel",
+             "channel_dual")
 #: the study of each Cd-history figure (paper Figs. 4-10 and the two studies beyond the paper)
 FIGURE_STUDY = {"fig4": "kernel", "fig5": "alpha", "fig6": "viscosity", "fig7": "beta", "fig8": "lam",
                 "fig9": "domain", "fig10": "resolution", "boundary": "boundary", "ablation": "ablation"}
@@ -18,7 +19,7 @@ ARTEFACT_STUDIES = {"table1": ["viscosity"], "table1_convergence": ["viscosity_r
                     "fig11": ["reynolds"], "fig12": ["reynolds"], "stability": ["stability"],
                     "pareto": ["kernel", "alpha", "viscosity", "beta", "lam", "domain", "resolution", "reynolds",
                                "boundary", "ablation"],
-                    "ablation": ["ablation"], "channel": ["channel"],
+                    "ablation": ["ablation"], "channel": ["channel"], "channel_dual": ["channel_dual"],
                     **{k: [v] for k, v in FIGURE_STUDY.items()}}
 
 

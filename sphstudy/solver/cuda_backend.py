@@ -8,7 +8,8 @@ continuity with the summation filter or delta-SPH) as kernel launches: the cell 
 buffers (sphstudy.solver.cuda_update).  Per step only scalars cross to the host: |a|max and |u|max for dt, the
 six force sums on the body, the buffers' counts and the few numbers of the characteristic bins.  The arrays
 cross only for snapshots and checkpoints, whose state is the CPU backend's layout, so a run checkpointed by one
-backend resumes on the other.  Particle shifting is not ported (the config refuses it with backend=cuda).
+backend resumes on the other.  The paper scheme's after-step shift (numerics.shifting=fickian) is not ported (the config
+refuses it with backend=cuda); regularisation=shift is.
 
 Under ``NUMBA_ENABLE_CUDASIM=1`` the same kernels run in numba's CUDA simulator on the CPU, which is how the
 test suite checks this backend against the numba one on a machine without a GPU.
@@ -37,8 +38,15 @@ from .cuda_cells import (
     scatter_kept1,
     scatter_kept2,
 )
-from .cuda_sph import adami_wall_kernel, kernel_sum_density_kernel, pair_sums_kernel, uniform_pressure_kernel
+from .cuda_sph import (
+    adami_wall_kernel,
+    delta_plus_shift_kernel,
+    kernel_sum_density_kernel,
+    pair_sums_kernel,
+    uniform_pressure_kernel,
+)
 from .cuda_update import (
+    apply_shift_kernel,
     assemble_rhs,
     body_sums_kernel,
     buffer_append,
@@ -61,6 +69,7 @@ from .cuda_update import (
 from .integrator import time_step
 from .physics import pressure
 from .probes import ring_force
+from .shifting import R_CLUMP, SHIFT_WALL_RULES
 
 BOUNDARY = 1
 #: numerics.precision: the storage of the floating-point particle arrays on the device
@@ -69,7 +78,9 @@ PRECISION = {"float64": np.float64, "float32": np.float32}
 #: (sphstudy.solver.core.Particles.FIELDS) then the solver's (Solver.PER_PARTICLE)
 ROWS = {"pos": 0.0, "vel": 0.0, "rho": 0.0, "mass": 0.0, "kind": DEAD, "normal": 0.0, "depth": 0.0, "body": False,
         "vel_prev": 0.0, "rho_prev": 0.0, "acc_p": 0.0, "acc_v": 0.0, "acc": 0.0, "drho": 0.0, "min_r2": math.inf,
-        "acc_uniform": 0.0, "grad_rho": 0.0}
+        "acc_uniform": 0.0, "grad_rho": 0.0, "shift": 0.0, "shift_drho": 0.0, "shift_dvel": 0.0}
+#: the shift's scratch rows (Solver.regularise), not part of a checkpoint: their trailing shape
+SCRATCH = {"shift": (2,), "shift_drho": (), "shift_dvel": (2,)}
 SOLVER_STATE = ("vel_prev", "rho_prev", "acc_p", "acc_v", "acc", "drho", "min_r2", "acc_uniform", "grad_rho")
 
 
@@ -108,7 +119,7 @@ class _Rows:
 
     def __init__(self, host: dict, capacity: int, real):
         for name, fill in ROWS.items():
-            src = host[name]
+            src = host[name] if name in host else np.zeros((0,) + SCRATCH[name])
             dtype = real if src.dtype.kind == "f" else src.dtype
             arr = np.full((capacity,) + src.shape[1:], fill, dtype=dtype)
             arr[: len(src)] = src
@@ -267,6 +278,7 @@ class CudaBackend:
             copy1[grid](self.rho_tmp, d.rho, n)
             density_kernel[grid](d.rho, d.drho, d.kind, n, self.dt)
             drift_kernel[grid](d.pos, d.vel, d.kind, n, half, lo_x, lo_y, lx, ly, per_x, per_y)
+            self.regularise()
             copy2[grid](d.vel, self.vel_tmp, n)
             kick_kernel[grid](d.vel, d.acc, d.kind, n, half)
             self.compute_rhs()
@@ -278,11 +290,33 @@ class CudaBackend:
             euler = self.steps % self.settings.euler_period == 0
             verlet_kernel[grid](d.pos, d.vel, d.rho, d.vel_prev, d.rho_prev, d.acc, d.drho, d.kind, n, self.dt, euler,
                                 lo_x, lo_y, lx, ly, per_x, per_y)
+            self.regularise(history=True)
             self.rhs_current = False
         self.time += self.dt
         self.steps += 1
         if self.filtering and self.steps % self.settings.density_filter_period == 0:
             self.filter_density()
+
+    def regularise(self, history: bool = False) -> None:
+        """regularisation=shift at the end of the drift (Solver.regularise): the delta+-SPH shift of the FLUID rows,
+        D = shift_coef h |u|max dt, and with shift_correction=taylor their density and velocity carried along it."""
+        s, d, n = self.settings, self.d, self.n
+        if s.regularisation != "shift":
+            return
+        grid = (blocks(n), THREADS)
+        norms = self._zero("norms")
+        fluid_max_norms[grid](d.acc, d.vel, d.kind, n, norms)
+        umax = float(self._to_host(norms)[1])
+        self._build_cells()
+        c = self.cells
+        taylor = s.shift_correction == "taylor"
+        delta_plus_shift_kernel[grid](c.fields, c.skind, c.wall, c.cell_start, c.cell_sorted, *self._grid_args(),
+                                      self.codes[0], s.h, s.support, c.order, s.shift_coef * s.h * umax * self.dt,
+                                      R_CLUMP, s.rho0, s.shift_cap * s.h, taylor, SHIFT_WALL_RULES.index(s.shift_wall),
+                                      d.shift, d.shift_drho, d.shift_dvel)
+        lo_x, lo_y, lx, ly, per_x, per_y = self.geometry
+        apply_shift_kernel[grid](d.pos, d.rho, d.vel, d.rho_prev, d.vel_prev, d.kind, n, d.shift, d.shift_drho,
+                                 d.shift_dvel, taylor, history, lo_x, lo_y, lx, ly, per_x, per_y)
 
     def filter_density(self) -> None:
         """The kernel-sum density of the FLUID rows, the Verlet history moved with it (Solver.filter_density)."""

@@ -19,6 +19,7 @@ from .forces import uniform_pressure_row
 from .kernels import SIGMA, grad_factor, shape
 from .neighbours import cell_row
 from .physics import viscous_pair
+from .shifting import delta_plus_shift_row
 from .walls import adami_wall_row
 
 FLUID, BOUNDARY, INFLOW, OUTFLOW, DEAD = 0, 1, 2, 3, 4
@@ -223,3 +224,18 @@ def uniform_pressure_kernel(fields, skind, cell_start, cell_sorted, nx, ny, reac
         _uniform_pressure_one(a, fields, skind, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,
                               kernel_code, h, support, order, p_rest, acc_out)
 
+
+
+_delta_plus_shift_one = cuda.jit(device=True)(delta_plus_shift_row)
+
+
+@cuda.jit
+def delta_plus_shift_kernel(fields, skind, wall, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,
+                            kernel_code, h, support, order, coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift,
+                            out_drho, out_dvel):
+    """The delta+-SPH shift of one FLUID particle (Sun et al. 2017): the device form of
+    sphstudy.solver.shifting.delta_plus_shift."""
+    for a in range(cuda.grid(1), cell_start[nx * ny], cuda.gridsize(1)):
+        _delta_plus_shift_one(a, fields, skind, wall, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,
+                              kernel_code, h, support, order, coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift,
+                              out_drho, out_dvel)

@@ -39,10 +39,12 @@ There is no free-surface treatment: free-surface flows need one.
 """
 from __future__ import annotations
 
+import math
+
 import numba as nb
 import numpy as np
 
-from .cells import MASS, RHO, VOL, VX, VY, X, Y, neighbour_cell
+from .cells import MASS, RHO, VOL, VX, VY, X, Y, grid_neighbour, neighbour_cell
 from .kernels import SIGMA, shape
 
 FLUID, BOUNDARY_KIND, INFLOW, OUTFLOW = 0, 1, 2, 3
@@ -130,10 +132,11 @@ SHIFT_CORRECTIONS = ("none", "taylor")
 SHIFT_WALL_RULES = ("free", "no_inward")
 
 
-@nb.njit(cache=True, parallel=True, error_model="numpy")
-def delta_plus_shift(fields, skind, wall, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h,
-                     support, order, coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift, out_drho, out_dvel):
-    """The delta+-SPH shift of ``regularisation=shift`` (Sun, Colagrossi, Marrone & Zhang 2017, CMAME 315, Eq. (31)):
+def delta_plus_shift_row(a, fields, skind, wall, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,
+                         kernel_code, h, support, order, coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift,
+                         out_drho, out_dvel):
+    """One cell-ordered particle a of the delta+-SPH shift of ``regularisation=shift`` (Sun, Colagrossi, Marrone &
+    Zhang 2017, CMAME 315, Eq. (31)):
     delta r_a = -D sum_b [1 + R (W_ab / W(dx_a))^4] grad_a W_ab V_b over every live neighbour b, buffers included,
     |delta r_a| <= cap, for each FLUID particle, written to ``out_shift`` in particle order.
 
@@ -151,120 +154,134 @@ def delta_plus_shift(fields, skind, wall, cell_start, cell_sorted, ncell, reach,
     gradient renormalised over the fluid-phase neighbours (FLUID, INFLOW, OUTFLOW; Randles & Libersky 1996),
     grad phi_a = M_a^-1 sum_b V_b (phi_b - phi_a) grad_a W_ab, M_a = sum_b V_b (x_b - x_a) (x) grad_a W_ab, so it is
     exact for a linear field up to walls: ``out_drho``, ``out_dvel`` (particle order; zero without ``taylor``).
+
+    Written once as plain Python with the grid as scalars, compiled for the CPU (``delta_plus_shift``) and for the
+    GPU (sphstudy.solver.cuda_sph.delta_plus_shift_kernel).
     """
-    n = fields.shape[0]
+    if skind[a] != FLUID:
+        return
     inv_h = 1.0 / h
     sigma = SIGMA[kernel_code, 1] * inv_h * inv_h
     norm_f = sigma * inv_h * inv_h
     support2 = support * support
-    for a in nb.prange(n):
-        if skind[a] != FLUID:
-            continue
-        xa = fields[a, X]
-        ya = fields[a, Y]
-        rho_a = fields[a, RHO]
-        vxa = fields[a, VX]
-        vya = fields[a, VY]
-        w0 = sigma * shape(kernel_code, np.sqrt(fields[a, MASS] / rho0) * inv_h)[0]
-        inv_w0 = 1.0 / w0 if w0 > 0.0 else 0.0
-        c = cell_sorted[a]
-        sx_sum = 0.0
-        sy_sum = 0.0
-        near_in = False
-        near_out = False
-        wall_r2 = np.inf
-        wnx = 0.0
-        wny = 0.0
-        m00 = 0.0
-        m01 = 0.0
-        m10 = 0.0
-        m11 = 0.0
-        grx = 0.0
-        gry = 0.0
-        gux = 0.0
-        guy = 0.0
-        gvx = 0.0
-        gvy = 0.0
-        for oy in range(-reach, reach + 1):
-            for ox in range(-reach, reach + 1):
-                cell, sx, sy, usable = neighbour_cell(c, ox, oy, ncell, box_len, periodic)
-                if not usable:
+    xa = fields[a, X]
+    ya = fields[a, Y]
+    rho_a = fields[a, RHO]
+    vxa = fields[a, VX]
+    vya = fields[a, VY]
+    w0 = sigma * shape(kernel_code, math.sqrt(fields[a, MASS] / rho0) * inv_h)[0]
+    inv_w0 = 1.0 / w0 if w0 > 0.0 else 0.0
+    c = cell_sorted[a]
+    sx_sum = 0.0
+    sy_sum = 0.0
+    near_in = False
+    near_out = False
+    wall_r2 = math.inf
+    wnx = 0.0
+    wny = 0.0
+    m00 = 0.0
+    m01 = 0.0
+    m10 = 0.0
+    m11 = 0.0
+    grx = 0.0
+    gry = 0.0
+    gux = 0.0
+    guy = 0.0
+    gvx = 0.0
+    gvy = 0.0
+    for oy in range(-reach, reach + 1):
+        for ox in range(-reach, reach + 1):
+            cell, sx, sy, usable = grid_neighbour(c, ox, oy, nx, ny, lx, ly, per_x, per_y)
+            if not usable:
+                continue
+            for b in range(cell_start[cell], cell_start[cell + 1]):
+                rx = xa - (fields[b, X] + sx)
+                ry = ya - (fields[b, Y] + sy)
+                r2 = rx * rx + ry * ry
+                if r2 >= support2 or r2 == 0.0:
                     continue
-                for b in range(cell_start[cell], cell_start[cell + 1]):
-                    rx = xa - (fields[b, X] + sx)
-                    ry = ya - (fields[b, Y] + sy)
-                    r2 = rx * rx + ry * ry
-                    if r2 >= support2 or r2 == 0.0:
-                        continue
-                    kind_b = skind[b]
-                    if kind_b == INFLOW:
-                        near_in = True
-                    elif kind_b == OUTFLOW:
-                        near_out = True
-                    elif kind_b != FLUID and r2 < wall_r2:
-                        wall_r2 = r2
-                        wnx = wall[b, 0]
-                        wny = wall[b, 1]
-                    q = np.sqrt(r2) * inv_h
-                    f, d1, _d2 = shape(kernel_code, q)
-                    f_grad = norm_f * d1 / q  # (1/r) dW/dr: grad_a W_ab = f_grad (x_a - x_b)
-                    vol_b = fields[b, VOL]
-                    ratio = sigma * f * inv_w0
-                    ratio2 = ratio * ratio
-                    weight = vol_b * (1.0 + r_clump * ratio2 * ratio2) * f_grad
-                    sx_sum += weight * rx
-                    sy_sum += weight * ry
-                    if taylor and kind_b != BOUNDARY_KIND:
-                        cw = vol_b * f_grad
-                        m00 -= cw * rx * rx
-                        m01 -= cw * rx * ry
-                        m10 -= cw * ry * rx
-                        m11 -= cw * ry * ry
-                        d_rho = fields[b, RHO] - rho_a
-                        d_u = fields[b, VX] - vxa
-                        d_v = fields[b, VY] - vya
-                        grx += cw * d_rho * rx
-                        gry += cw * d_rho * ry
-                        gux += cw * d_u * rx
-                        guy += cw * d_u * ry
-                        gvx += cw * d_v * rx
-                        gvy += cw * d_v * ry
-        dx = -coef_d * sx_sum
-        dy = -coef_d * sy_sum
-        if wall_r2 < np.inf and wall_rule == 1:
-            into = dx * wnx + dy * wny
-            if into < 0.0:
-                dx -= into * wnx
-                dy -= into * wny
-        if near_in and dx < 0.0:
-            dx = 0.0
-        if near_out and dx > 0.0:
-            dx = 0.0
-        size = np.sqrt(dx * dx + dy * dy)
-        if size > cap:
-            dx *= cap / size
-            dy *= cap / size
-        i = order[a]
-        out_shift[i, 0] = dx
-        out_shift[i, 1] = dy
-        out_drho[i] = 0.0
-        out_dvel[i, 0] = 0.0
-        out_dvel[i, 1] = 0.0
-        if taylor:
-            # M^-1 applied to each gradient sum; a support too thin to invert (det <= 0.01 of a full one's 1) keeps
-            # the plain sums, as the renormalised delta-SPH term does
-            det = m00 * m11 - m01 * m10
-            if det > 1e-2:
-                i00 = m11 / det
-                i01 = -m01 / det
-                i10 = -m10 / det
-                i11 = m00 / det
-            else:
-                i00 = 1.0
-                i01 = 0.0
-                i10 = 0.0
-                i11 = 1.0
-            # M_ij = sum V (x_b - x_a)_i (grad W)_j, so grad phi = M^-T g: component j = sum_i (M^-1)_ij g_i
-            out_drho[i] = dx * (i00 * grx + i10 * gry) + dy * (i01 * grx + i11 * gry)
-            out_dvel[i, 0] = dx * (i00 * gux + i10 * guy) + dy * (i01 * gux + i11 * guy)
-            out_dvel[i, 1] = dx * (i00 * gvx + i10 * gvy) + dy * (i01 * gvx + i11 * gvy)
+                kind_b = skind[b]
+                if kind_b == INFLOW:
+                    near_in = True
+                elif kind_b == OUTFLOW:
+                    near_out = True
+                elif kind_b != FLUID and r2 < wall_r2:
+                    wall_r2 = r2
+                    wnx = wall[b, 0]
+                    wny = wall[b, 1]
+                q = math.sqrt(r2) * inv_h
+                f, d1, _d2 = shape(kernel_code, q)
+                f_grad = norm_f * d1 / q  # (1/r) dW/dr: grad_a W_ab = f_grad (x_a - x_b)
+                vol_b = fields[b, VOL]
+                ratio = sigma * f * inv_w0
+                ratio2 = ratio * ratio
+                weight = vol_b * (1.0 + r_clump * ratio2 * ratio2) * f_grad
+                sx_sum += weight * rx
+                sy_sum += weight * ry
+                if taylor and kind_b != BOUNDARY_KIND:
+                    cw = vol_b * f_grad
+                    m00 -= cw * rx * rx
+                    m01 -= cw * rx * ry
+                    m10 -= cw * ry * rx
+                    m11 -= cw * ry * ry
+                    d_rho = fields[b, RHO] - rho_a
+                    d_u = fields[b, VX] - vxa
+                    d_v = fields[b, VY] - vya
+                    grx += cw * d_rho * rx
+                    gry += cw * d_rho * ry
+                    gux += cw * d_u * rx
+                    guy += cw * d_u * ry
+                    gvx += cw * d_v * rx
+                    gvy += cw * d_v * ry
+    dx = -coef_d * sx_sum
+    dy = -coef_d * sy_sum
+    if wall_r2 < math.inf and wall_rule == 1:
+        into = dx * wnx + dy * wny
+        if into < 0.0:
+            dx -= into * wnx
+            dy -= into * wny
+    if near_in and dx < 0.0:
+        dx = 0.0
+    if near_out and dx > 0.0:
+        dx = 0.0
+    size = math.sqrt(dx * dx + dy * dy)
+    if size > cap:
+        dx *= cap / size
+        dy *= cap / size
+    i = order[a]
+    out_shift[i, 0] = dx
+    out_shift[i, 1] = dy
+    out_drho[i] = 0.0
+    out_dvel[i, 0] = 0.0
+    out_dvel[i, 1] = 0.0
+    if taylor:
+        # M^-1 applied to each gradient sum; a support too thin to invert (det <= 0.01 of a full one's 1) keeps
+        # the plain sums, as the renormalised delta-SPH term does
+        det = m00 * m11 - m01 * m10
+        if det > 1e-2:
+            i00 = m11 / det
+            i01 = -m01 / det
+            i10 = -m10 / det
+            i11 = m00 / det
+        else:
+            i00 = 1.0
+            i01 = 0.0
+            i10 = 0.0
+            i11 = 1.0
+        # M_ij = sum V (x_b - x_a)_i (grad W)_j, so grad phi = M^-T g: component j = sum_i (M^-1)_ij g_i
+        out_drho[i] = dx * (i00 * grx + i10 * gry) + dy * (i01 * grx + i11 * gry)
+        out_dvel[i, 0] = dx * (i00 * gux + i10 * guy) + dy * (i01 * gux + i11 * guy)
+        out_dvel[i, 1] = dx * (i00 * gvx + i10 * gvy) + dy * (i01 * gvx + i11 * gvy)
+
+
+_delta_plus_shift_row_cpu = nb.njit(cache=True, error_model="numpy")(delta_plus_shift_row)
+
+
+@nb.njit(cache=True, parallel=True)
+def delta_plus_shift(fields, skind, wall, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h,
+                     support, order, coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift, out_drho, out_dvel):
+    """The delta+-SPH shift of ``regularisation=shift`` for every FLUID particle (``delta_plus_shift_row``)."""
+    for a in nb.prange(fields.shape[0]):
+        _delta_plus_shift_row_cpu(a, fields, skind, wall, cell_start, cell_sorted, ncell[0], ncell[1], reach,
+                                  periodic[0], periodic[1], box_len[0], box_len[1], kernel_code, h, support, order,
+                                  coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift, out_drho, out_dvel)
