@@ -57,7 +57,7 @@ DEFAULT_SIZES = (60000, 250000)
 DEFAULT_THREADS = (1, 2)
 DEFAULT_SCHEMES = ("paper", "modern", "modern_shift", "modern_one_search")
 #: the SolverSettings of each scheme's step in the box: modern is kick-drift-kick with delta-SPH and no
-#: regularisation, modern_shift adds regularisation=shift (the modern bundle), modern_one_search is modern with
+#: regularisation, modern_shift adds regularisation=shift, modern_one_search is modern with
 #: integrator=kdk_one_search (one neighbour search per step)
 _MODERN = {"density": "delta", "integrator": "kdk", "c_visc": 0.125, "delta_form": "antuono"}
 SCHEME_SETTINGS = {"paper": {}, "modern": _MODERN, "modern_shift": {**_MODERN, "regularisation": "shift"},

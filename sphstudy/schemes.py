@@ -15,14 +15,14 @@ from .registry import SCHEME_SLOTS
 #: Eq. (15) coefficient 0.125: the kick-drift-kick step is stable for the viscous damping there
 #: (lambda dt ~ 0.7 against its limit 4), where modified Verlet with Euler resets needed 0.025.  Its
 #: delta-SPH term is Antuono et al.'s renormalised form: the Molteni-Colagrossi form put +0.27 on the
-#: rest-pressure share of Cd at D/dx 12 (docs/schemes.md), the renormalised one -0.09 to +0.02.  Its particles are
-#: kept ordered by the delta+-SPH shift (regularisation=shift): without it the channel's Re 20 drag stayed 4-6 %
-#: above the benchmark at every D/dx (docs/channel.md).
+#: rest-pressure share of Cd at D/dx 12 (docs/schemes.md), the renormalised one -0.09 to +0.02.  It does not take
+#: regularisation=shift yet: the shift brings the channel's Re 20 drag from 4-6 % above the benchmark to about 1 %,
+#: but in the channel without a body it loses 2 % of the fluid by t* 12 (docs/numerics.md).
 BUNDLES = {
     "paper": {"wall": "paper", "open_boundary": "paper", "density": "paper", "integrator": "paper",
               "start": "impulsive", "regularisation": "none", "numerics": {}},
     "modern": {"wall": "adami", "open_boundary": "characteristic", "density": "delta", "integrator": "kdk",
-               "start": "ramp", "regularisation": "shift", "numerics": {"c_visc": 0.125, "delta_form": "antuono"}},
+               "start": "ramp", "regularisation": "none", "numerics": {"c_visc": 0.125, "delta_form": "antuono"}},
 }
 
 

@@ -35,6 +35,8 @@ def variant(scheme: str, flip: str | None = None) -> dict:
 
 VARIANTS = [variant("paper"), variant("modern")]
 VARIANTS += [variant("paper", piece) for piece in PIECES] + [variant("modern", piece) for piece in PIECES]
+# the shift, which neither bundle takes (docs/numerics.md), on each
+VARIANTS += [dict(variant(scheme), regularisation="shift") for scheme in ("paper", "modern")]
 
 STUDY = Study(
     name="ablation", section="beyond", title="The modern scheme piece by piece", parameter="resolution",

@@ -99,13 +99,14 @@ def histories(cfg: dict, t_end: float):
 
 #: without the shift: its rules switch where a buffer particle enters a support or a shift's sign turns, and there
 #: the last bits pick a side, so with it the two engines part at round-off's pace times those switches
-NO_SHIFT = {**MODERN, "regularisation": "none"}
-VARIANTS = {"paper": {}, "modern without the shift": NO_SHIFT,
-            "modern without the shift, buffers keeping their volume": {
+NO_SHIFT = MODERN
+VARIANTS = {"paper": {}, "modern": NO_SHIFT,
+            "modern, buffers keeping their volume": {
                 **NO_SHIFT, "numerics": dict(MODERN["numerics"], buffer_mass="volume")}}
-SHIFTED = {"modern": MODERN,
+SHIFTED = {"modern with the shift": {**MODERN, "regularisation": "shift"},
            "modern, the shift with the Taylor correction, none into walls": {
-               **MODERN, "numerics": dict(MODERN["numerics"], shift_correction="taylor", shift_wall="no_inward")},
+               **MODERN, "regularisation": "shift",
+               "numerics": dict(MODERN["numerics"], shift_correction="taylor", shift_wall="no_inward")},
            "paper with the shift": {"regularisation": "shift"}}
 
 
@@ -126,22 +127,26 @@ def test_the_drag_history_of_a_cylinder_agrees_over_two_hundred_steps(scheme):
 
 @pytest.mark.parametrize("scheme", list(SHIFTED))
 def test_the_shift_agrees_step_for_step(scheme):
-    """regularisation=shift in kick-drift-kick's drift (the modern bundle, and with the Taylor correction and the
-    wall rule) and after modified Verlet's update: positions and densities agree to round-off over 30 steps, and the
-    drag over t* 1.4 to 1e-4 of its scale (measured 1.4e-5 for the bundle, where the switches of the shift's rules
-    amplify the last bits' differences: 1e-15 at step 30)."""
-    cfg = {**SMALL, **SHIFTED[scheme], "t_end": 1.4}
-    runs = [cylinder_run(derive({**cfg, "backend": name})) for name in ("numba", "cuda")]
+    """regularisation=shift in kick-drift-kick's drift (plain, and with the Taylor correction and the
+    wall rule) and after modified Verlet's update: positions and densities agree to round-off over 30 steps."""
+    runs = [cylinder_run(derive({**SMALL, **SHIFTED[scheme], "t_end": 1.4, "backend": name}))
+            for name in ("numba", "cuda")]
     for _ in range(30):
         for run in runs:
             run.advance()
     cpu, gpu = runs[0].backend.particles, runs[1].backend
     assert np.abs(device(gpu, "pos") - cpu.pos[: cpu.n]).max() < 1e-12
     assert np.abs(device(gpu, "rho") - cpu.rho[: cpu.n]).max() < 1e-12
-    if scheme == "modern":
-        cpu, gpu = histories(SHIFTED[scheme], 1.4)
-        scale = np.max(np.abs(cpu.series["cd"]))
-        assert np.max(np.abs(np.subtract(cpu.series["cd"], gpu.series["cd"]))) < 1e-4 * scale
+
+
+@pytest.mark.slow
+def test_the_shifted_drag_history_agrees_over_two_hundred_steps():
+    """The modern scheme with the shift over t* 1.4 (227 steps): the drag to 1e-4 of its scale (measured 1.4e-5; the
+    switches of the shift's rules, where a buffer particle enters a support, amplify the last bits' differences,
+    1e-15 at step 30)."""
+    cpu, gpu = histories(SHIFTED["modern with the shift"], 1.4)
+    scale = np.max(np.abs(cpu.series["cd"]))
+    assert np.max(np.abs(np.subtract(cpu.series["cd"], gpu.series["cd"]))) < 1e-4 * scale
 
 
 @pytest.mark.parametrize("regularisation", ["none", "shift"])

@@ -149,8 +149,8 @@ def test_start_up_profiles_20_across_adami_wall(case, integrator):
     check(profile_errors(case, 20, **(ADAMI | {"integrator": integrator})))
 
 
-@pytest.mark.parametrize("case", ["poiseuille", "couette"])
-def test_start_up_profiles_20_across_under_the_modern_bundle(case):
-    """The modern bundle's step between the plates, the delta+-SPH shift included (regularisation=shift, the walls'
+@pytest.mark.parametrize("case", ["poiseuille", pytest.param("couette", marks=pytest.mark.slow)])
+def test_start_up_profiles_20_across_adami_wall_with_the_shift(case):
+    """The modern pieces' step between the plates with the delta+-SPH shift (regularisation=shift, the walls'
     particles as neighbours): the same 1 % at steady state as without it."""
     check(profile_errors(case, 20, **(ADAMI | {"regularisation": "shift"})))

@@ -156,7 +156,7 @@ def test_modern_scheme_without_shifting_decay_rate_until_amplitude_halves_50x50(
     check(decay_rates(50, T_HALF, **MODERN))
 
 
-@pytest.mark.parametrize("correction", ["none", "taylor"])
+@pytest.mark.parametrize("correction", ["none", pytest.param("taylor", marks=pytest.mark.slow)])
 def test_modern_scheme_with_regularisation_shift_decay_rate_until_amplitude_halves_50x50(correction):
     """regularisation=shift (the delta+-SPH shift inside kick-drift-kick's drift): measured 0.997-0.998 of the
     analytic rate up to T_HALF without the Taylor correction and 0.992-0.995 with it (docs/numerics.md)."""

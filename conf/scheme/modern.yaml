@@ -5,7 +5,7 @@ open_boundary: characteristic
 density: delta
 integrator: kdk
 start: ramp
-regularisation: shift
+regularisation: none
 numerics:
   c_visc: 0.125
   delta_form: antuono
