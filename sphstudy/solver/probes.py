@@ -14,6 +14,33 @@ FLUID = 0
 
 
 @nb.njit(cache=True)
+def _shepard_sums(px, py, pos, vel, rho, mass, kind, n, kernel_code, h, support, eos_code, rho0, cs, p0):
+    """sum_b W V_b and the W V_b-weighted sums of the gauge pressure P(rho_b) - P(rho0), u_b and v_b over the FLUID
+    particles b within the support of (px, py)."""
+    p_ref = pressure(eos_code, rho0, rho0, cs, p0)
+    sigma = SIGMA[kernel_code, 1] / (h * h)
+    support2 = support * support
+    den = 0.0
+    sp = 0.0
+    su = 0.0
+    sv = 0.0
+    for i in range(n):
+        if kind[i] != FLUID:
+            continue
+        dx = px - pos[i, 0]
+        dy = py - pos[i, 1]
+        r2 = dx * dx + dy * dy
+        if r2 >= support2:
+            continue
+        w = sigma * shape(kernel_code, math.sqrt(r2) / h)[0] * mass[i] / rho[i]
+        den += w
+        sp += w * (pressure(eos_code, rho[i], rho0, cs, p0) - p_ref)
+        su += w * vel[i, 0]
+        sv += w * vel[i, 1]
+    return den, sp, su, sv
+
+
+@nb.njit(cache=True)
 def shepard_probe(points, pos, vel, rho, mass, kind, n, kernel_code, h, support, eos_code, rho0, cs, p0):
     """Gauge pressure P(rho) - P(rho0) and velocity (u, v) at each point, as the Shepard-normalised kernel
     sums f(x) = sum_b f_b W(x - x_b) V_b / sum_b W(x - x_b) V_b over the FLUID particles b, V_b = m_b / rho_b
@@ -22,28 +49,9 @@ def shepard_probe(points, pos, vel, rho, mass, kind, n, kernel_code, h, support,
     read the fluid's value rather than a fraction of it.  NaN where no fluid particle is within the support.
     A loop over all particles per point: probes are few and read once per sample."""
     out = np.full((points.shape[0], 3), np.nan)
-    p_ref = pressure(eos_code, rho0, rho0, cs, p0)
-    sigma = SIGMA[kernel_code, 1] / (h * h)
-    support2 = support * support
     for k in range(points.shape[0]):
-        px, py = points[k, 0], points[k, 1]
-        den = 0.0
-        sp = 0.0
-        su = 0.0
-        sv = 0.0
-        for i in range(n):
-            if kind[i] != FLUID:
-                continue
-            dx = px - pos[i, 0]
-            dy = py - pos[i, 1]
-            r2 = dx * dx + dy * dy
-            if r2 >= support2:
-                continue
-            w = sigma * shape(kernel_code, math.sqrt(r2) / h)[0] * mass[i] / rho[i]
-            den += w
-            sp += w * (pressure(eos_code, rho[i], rho0, cs, p0) - p_ref)
-            su += w * vel[i, 0]
-            sv += w * vel[i, 1]
+        den, sp, su, sv = _shepard_sums(points[k, 0], points[k, 1], pos, vel, rho, mass, kind, n, kernel_code, h,
+                                        support, eos_code, rho0, cs, p0)
         if den > 0.0:
             out[k, 0] = sp / den
             out[k, 1] = su / den
@@ -68,7 +76,6 @@ def ring_traction(center_x, center_y, radius, count, pos, vel, rho, mass, kind, 
 
     Returns (Fx_pressure, Fy_pressure, Fx_rest, Fy_rest): the pressure part and the viscous and momentum-flux
     parts.  NaN where a point has no fluid within its support."""
-    p_ref = pressure(eos_code, rho0, rho0, cs, p0)
     sigma = SIGMA[kernel_code, 1] / (h * h)
     norm_f = sigma / (h * h)
     support2 = support * support
@@ -83,23 +90,8 @@ def ring_traction(center_x, center_y, radius, count, pos, vel, rho, mass, kind, 
         ny = math.sin(theta)
         px = center_x + radius * nx
         py = center_y + radius * ny
-        den = 0.0
-        sp = 0.0
-        su = 0.0
-        sv = 0.0
-        for i in range(n):
-            if kind[i] != FLUID:
-                continue
-            dx = px - pos[i, 0]
-            dy = py - pos[i, 1]
-            r2 = dx * dx + dy * dy
-            if r2 >= support2:
-                continue
-            w = sigma * shape(kernel_code, math.sqrt(r2) / h)[0] * mass[i] / rho[i]
-            den += w
-            sp += w * (pressure(eos_code, rho[i], rho0, cs, p0) - p_ref)
-            su += w * vel[i, 0]
-            sv += w * vel[i, 1]
+        den, sp, su, sv = _shepard_sums(px, py, pos, vel, rho, mass, kind, n, kernel_code, h, support, eos_code,
+                                        rho0, cs, p0)
         if den <= 0.0:
             return np.nan, np.nan, np.nan, np.nan
         pk = sp / den
