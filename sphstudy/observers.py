@@ -131,14 +131,14 @@ class RingForceRecorder:
 
     def __init__(self, case):
         self.q = 0.5 * case.rho0 * case.velocity**2 * case.diameter
-        self.dx = case.dx
+        self.dx, self.support = case.dx, case.support
 
     def after_step(self, run) -> None:
         pass
 
     def measure(self, run) -> dict:
         center, radius = run.scene.body()
-        fpx, fpy, frx, fry = run.backend.ring_force(center, radius + run.backend.support, self.dx)
+        fpx, fpy, frx, fry = run.backend.ring_force(center, radius + self.support, self.dx)
         return {"cd_ring": (fpx + frx) / self.q, "cd_ring_pressure": fpx / self.q, "cl_ring": (fpy + fry) / self.q}
 
     def state(self) -> dict:

@@ -50,8 +50,6 @@ class ToyBackend:
     def ring_force(self, center, radius, spacing):  # the circle sees the same force as the body's particles
         return self.body_sums()[0], 0.0, 0.0, 0.0
 
-    support = 0.1
-
     def ensure_room(self, extra): pass
 
     def compact(self): pass

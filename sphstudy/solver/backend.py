@@ -49,9 +49,6 @@ class Backend(Protocol):
 
     def ring_force(self, center, radius: float, spacing: float) -> tuple: ...  # (Fx_p, Fy_p, Fx_rest, Fy_rest)
 
-    @property
-    def support(self) -> float: ...  # the kernel's support radius
-
     def ensure_room(self, extra: int) -> None: ...
 
     def compact(self) -> None: ...  # drop the DEAD rows
@@ -154,10 +151,6 @@ class NumbaBackend:
         code, _visc, eos = self.solver.codes
         return ring_force(center, radius, spacing, p.pos, p.vel, p.rho, p.mass, p.kind, p.n, code, st.h, st.support,
                           eos, st.rho0, st.cs, st.p0, st.mu)
-
-    @property
-    def support(self) -> float:
-        return self.solver.settings.support
 
     def ensure_room(self, extra: int) -> None:
         p = self.particles

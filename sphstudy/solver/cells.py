@@ -9,6 +9,22 @@ from .physics import pressure
 
 FLUID, BOUNDARY, INFLOW, OUTFLOW, DEAD = 0, 1, 2, 3, 4
 
+#: cells are support / CELL_REACH wide; 2 scans 5 x 5 cells, about 30% fewer candidate pairs than 3 x 3
+CELL_REACH = 2
+
+
+def cell_grid(length, periodic, support: float) -> np.ndarray:
+    """Cells per axis of a box of ``length``: as many as fit support / CELL_REACH wide (at least one); a
+    periodic axis must hold 2 CELL_REACH + 1 of them, so that no cell sees itself twice."""
+    length = np.asarray(length, dtype=float)
+    ncell = np.maximum(np.floor(length * CELL_REACH / support).astype(np.int64), 1)
+    for d in range(2):
+        if periodic[d] and ncell[d] < 2 * CELL_REACH + 1:
+            raise ValueError(f"periodic axis {d} of length {length[d]} is shorter than"
+                             f" {(2 * CELL_REACH + 1) / CELL_REACH} kernel supports ({support})")
+    return ncell
+
+
 
 @nb.njit(cache=True)
 def periodic_cell(j, n, length, periodic):

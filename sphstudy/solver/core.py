@@ -8,7 +8,7 @@ import numpy as np
 
 from ..config import KDK_INTEGRATORS, Numerics
 from ..registry import BOUNDARY, DEAD, DENSITIES, EOS, FLUID, INTEGRATORS, KERNELS, REGULARISATIONS, VISCOSITIES, WALLS
-from .cells import build_cells, gather_sorted
+from .cells import CELL_REACH, build_cells, cell_grid, gather_sorted
 from .filters import BODY_DENSITY, FILTERS, boundary_fluid_average, kernel_sum_density
 from .forces import body_force_sums, uniform_pressure_accel
 from .integrator import kdk_density, kdk_drift, kdk_kick, max_fluid_norm, time_step, verlet_update
@@ -21,22 +21,6 @@ from .walls import adami_wall_state
 
 #: the numerical defaults of a run (sphstudy.config.Numerics), the one source of them
 _NUM = Numerics()
-
-#: cells are support / CELL_REACH wide; 2 scans 5 x 5 cells, about 30% fewer candidate pairs than 3 x 3
-CELL_REACH = 2
-
-
-def cell_grid(length, periodic, support: float) -> np.ndarray:
-    """Cells per axis of a box of ``length``: as many as fit support / CELL_REACH wide (at least one); a
-    periodic axis must hold 2 CELL_REACH + 1 of them, so that no cell sees itself twice."""
-    length = np.asarray(length, dtype=float)
-    ncell = np.maximum(np.floor(length * CELL_REACH / support).astype(np.int64), 1)
-    for d in range(2):
-        if periodic[d] and ncell[d] < 2 * CELL_REACH + 1:
-            raise ValueError(f"periodic axis {d} of length {length[d]} is shorter than"
-                             f" {(2 * CELL_REACH + 1) / CELL_REACH} kernel supports ({support})")
-    return ncell
-
 
 @dataclass(frozen=True)
 class SolverSettings:
@@ -366,56 +350,53 @@ class Solver:
         if self.filtering and self.steps % self.settings.density_filter_period == 0:
             self.filter_density()
 
-    def regularise(self, history: bool = False) -> None:
-        """``regularisation=shift``: the delta+-SPH shift of the FLUID particles at the end of the drift, before the
-        right-hand side at the new positions is evaluated, so it costs one neighbour pass and no extra right-hand
-        side (sphstudy.solver.shifting.delta_plus_shift; Sun et al. 2017): D = shift_coef h |u|max dt.  With
-        ``shift_correction="taylor"`` the density and velocity are carried along the shift to first order, and with
-        ``history`` (modified Verlet) the step's history moves with them, so the next leapfrog increment is kept."""
+    def _shift_pass(self):
+        """What both shifts read: the FLUID rows, |u|max over them, a fresh cell list and the fields in its order,
+        and the shift's scratch rows (allocated on first use); None without fluid."""
         s, p = self.settings, self.p
-        if s.regularisation != "shift":
-            return
         fluid = p.kind[: p.n] == FLUID
         if not fluid.any():
-            return
+            return None
         umax = float(np.sqrt((p.vel[: p.n][fluid] ** 2).sum(axis=1).max()))
         order, cell_start, cell_sorted, _ = build_cells(p.pos, p.kind, p.n, self._lo, self._ncell, self._cell_size)
-        fields, skind, wall = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
-                                            self.codes[2], s.rho0, s.cs, s.p0)
+        sorted_fields = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth, self.codes[2],
+                                      s.rho0, s.cs, s.p0)
         cap = p.pos.shape[0]
         if self._shift is None or self._shift.shape[0] != cap:
-            self._shift = np.zeros((cap, 2))
-            self._shift_drho = np.zeros(cap)
-            self._shift_dvel = np.zeros((cap, 2))
+            self._shift, self._shift_drho, self._shift_dvel = np.zeros((cap, 2)), np.zeros(cap), np.zeros((cap, 2))
+        return fluid, s.shift_coef * s.h * umax * self.dt, order, cell_start, cell_sorted, sorted_fields
+
+    def regularise(self, history: bool = False) -> None:
+        """``regularisation=shift``: the delta+-SPH shift of the FLUID particles at the end of the drift, before the
+        right-hand side at the new positions (sphstudy.solver.shifting.delta_plus_shift; Sun et al. 2017), D =
+        shift_coef h |u|max dt.  With ``shift_correction="taylor"`` rho and u are carried along the shift to first
+        order, and with ``history`` (modified Verlet) the step's history moves with them."""
+        s, p = self.settings, self.p
+        found = self._shift_pass() if s.regularisation == "shift" else None
+        if found is None:
+            return
+        fluid, coef_d, order, cell_start, cell_sorted, (fields, skind, wall) = found
         taylor = s.shift_correction == "taylor"
         delta_plus_shift(fields, skind, wall, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic,
-                         self._len, self.codes[0], s.h, s.support, order, s.shift_coef * s.h * umax * self.dt,
-                         R_CLUMP, s.rho0, s.shift_cap * s.h, taylor, SHIFT_WALL_RULES.index(s.shift_wall), self._shift,
-                         self._shift_drho, self._shift_dvel)
+                         self._len, self.codes[0], s.h, s.support, order, coef_d, R_CLUMP, s.rho0, s.shift_cap * s.h,
+                         taylor, SHIFT_WALL_RULES.index(s.shift_wall), self._shift, self._shift_drho, self._shift_dvel)
         apply_shift(p.pos, p.kind, p.n, self._shift, self._lo, self._len, self._periodic)
-        if taylor:
-            p.rho[: p.n][fluid] += self._shift_drho[: p.n][fluid]
-            p.vel[: p.n][fluid] += self._shift_dvel[: p.n][fluid]
-            if history:
-                self.rho_prev[: p.n][fluid] += self._shift_drho[: p.n][fluid]
-                self.vel_prev[: p.n][fluid] += self._shift_dvel[: p.n][fluid]
+        for taken, target, change in ((taylor, p.rho, self._shift_drho), (taylor, p.vel, self._shift_dvel),
+                                      (taylor and history, self.rho_prev, self._shift_drho),
+                                      (taylor and history, self.vel_prev, self._shift_dvel)):
+            if taken:
+                target[: p.n][fluid] += change[: p.n][fluid]
 
     def shift_particles(self) -> None:
         """Fickian particle shift of the FLUID particles at the new positions (sphstudy.solver.shifting,
         Sun et al. 2017): D = shift_coef h |u|max dt; velocity and density stay with the particle."""
         s, p = self.settings, self.p
-        fluid = p.kind[: p.n] == FLUID
-        if not fluid.any():
+        found = self._shift_pass()
+        if found is None:
             return
-        umax = float(np.sqrt((p.vel[: p.n][fluid] ** 2).sum(axis=1).max()))
-        order, cell_start, cell_sorted, _ = build_cells(p.pos, p.kind, p.n, self._lo, self._ncell, self._cell_size)
-        fields, skind, _wall = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
-                                             self.codes[2], s.rho0, s.cs, s.p0)
-        if self._shift is None or self._shift.shape[0] != p.pos.shape[0]:
-            self._shift = np.zeros_like(p.pos)
+        _fluid, coef_d, order, cell_start, cell_sorted, (fields, skind, _wall) = found
         fickian_shift(fields, skind, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic, self._len,
-                      self.codes[0], s.h, s.support, order, s.shift_coef * s.h * umax * self.dt, R_CLUMP,
-                      s.rho0, s.shift_cap * s.h, self._shift)
+                      self.codes[0], s.h, s.support, order, coef_d, R_CLUMP, s.rho0, s.shift_cap * s.h, self._shift)
         apply_shift(p.pos, p.kind, p.n, self._shift, self._lo, self._len, self._periodic)
 
     def filter_density(self) -> None:

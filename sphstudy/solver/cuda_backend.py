@@ -1,16 +1,13 @@
-"""``backend=cuda``: the whole step on the GPU with numba-cuda, behind the interface of
-sphstudy.solver.backend.Backend.
+"""``backend=cuda``: the whole step on the GPU with numba-cuda, behind sphstudy.solver.backend.Backend.
 
-The particle arrays live on the device from the start of a run to its end.  A step is the CPU backend's
-sequence (sphstudy.solver.core.Solver.step: modified Verlet or kick-drift-kick, the paper's wall or Adami's,
-continuity with the summation filter or delta-SPH) as kernel launches: the cell list by sort and the gather
-(sphstudy.solver.cuda_cells), the neighbour sums (sphstudy.solver.cuda_sph), the updates, reductions and
-buffers (sphstudy.solver.cuda_update).  Per step only scalars cross to the host: |a|max and |u|max for dt, the
-six force sums on the body, the buffers' counts and the few numbers of the characteristic bins.  The arrays
-cross only for snapshots and checkpoints, whose state is the CPU backend's layout, so a run checkpointed by one
-backend resumes on the other.  The paper scheme's after-step shift (numerics.shifting=fickian) is not ported (the config
-refuses it with backend=cuda); regularisation=shift is.
-
+The particle arrays live on the device from the start of a run to its end.  A step is the CPU backend's sequence
+(sphstudy.solver.core.Solver.step: modified Verlet or kick-drift-kick, the paper's wall or Adami's, continuity with
+the summation filter or delta-SPH, regularisation=shift; numerics.shifting=fickian is refused) as kernel launches:
+the cell list by sort and the gather (sphstudy.solver.cuda_cells), the neighbour sums (sphstudy.solver.cuda_sph),
+the updates, reductions and buffers (sphstudy.solver.cuda_update), the shift (sphstudy.solver.cuda_shift).  Per
+step only scalars cross to the host: |a|max and |u|max for dt, the six force sums on the body, the buffers' counts
+and the few numbers of the characteristic bins.  The arrays cross only for snapshots, checkpoints (in the CPU
+backend's layout, so a run checkpointed by one backend resumes on the other) and the force's circle integral.
 Under ``NUMBA_ENABLE_CUDASIM=1`` the same kernels run in numba's CUDA simulator on the CPU, which is how the
 test suite checks this backend against the numba one on a machine without a GPU.
 """
@@ -24,6 +21,7 @@ from numba import cuda
 
 from ..config import CUDA_REFUSES
 from ..registry import DEAD, EOS, FLUID, KERNELS, VISCOSITIES, WALLS
+from . import cuda_shift
 from .boundaries import characteristic_update
 from .core import CELL_REACH, Box, Particles, SolverSettings, cell_grid, solver_settings
 from .cuda_cells import (
@@ -38,15 +36,8 @@ from .cuda_cells import (
     scatter_kept1,
     scatter_kept2,
 )
-from .cuda_sph import (
-    adami_wall_kernel,
-    delta_plus_shift_kernel,
-    kernel_sum_density_kernel,
-    pair_sums_kernel,
-    uniform_pressure_kernel,
-)
+from .cuda_sph import adami_wall_kernel, kernel_sum_density_kernel, pair_sums_kernel, uniform_pressure_kernel
 from .cuda_update import (
-    apply_shift_kernel,
     assemble_rhs,
     body_sums_kernel,
     buffer_append,
@@ -68,8 +59,6 @@ from .cuda_update import (
 )
 from .integrator import time_step
 from .physics import pressure
-from .probes import ring_force
-from .shifting import R_CLUMP, SHIFT_WALL_RULES
 
 BOUNDARY = 1
 #: numerics.precision: the storage of the floating-point particle arrays on the device
@@ -79,8 +68,6 @@ PRECISION = {"float64": np.float64, "float32": np.float32}
 ROWS = {"pos": 0.0, "vel": 0.0, "rho": 0.0, "mass": 0.0, "kind": DEAD, "normal": 0.0, "depth": 0.0, "body": False,
         "vel_prev": 0.0, "rho_prev": 0.0, "acc_p": 0.0, "acc_v": 0.0, "acc": 0.0, "drho": 0.0, "min_r2": math.inf,
         "acc_uniform": 0.0, "grad_rho": 0.0, "shift": 0.0, "shift_drho": 0.0, "shift_dvel": 0.0}
-#: the shift's scratch rows (Solver.regularise), not part of a checkpoint: their trailing shape
-SCRATCH = {"shift": (2,), "shift_drho": (), "shift_dvel": (2,)}
 SOLVER_STATE = ("vel_prev", "rho_prev", "acc_p", "acc_v", "acc", "drho", "min_r2", "acc_uniform", "grad_rho")
 
 
@@ -119,7 +106,7 @@ class _Rows:
 
     def __init__(self, host: dict, capacity: int, real):
         for name, fill in ROWS.items():
-            src = host[name] if name in host else np.zeros((0,) + SCRATCH[name])
+            src = host[name] if name in host else np.zeros((0,) + cuda_shift.SCRATCH[name])
             dtype = real if src.dtype.kind == "f" else src.dtype
             arr = np.full((capacity,) + src.shape[1:], fill, dtype=dtype)
             arr[: len(src)] = src
@@ -238,8 +225,7 @@ class CudaBackend:
 
     def continuity(self) -> None:
         """d rho / dt alone at the current state (Solver.continuity)."""
-        d, c, n = self.d, self.cells, self.n
-        grid = (blocks(n), THREADS)
+        d, c, n, grid = self.d, self.cells, self.n, (blocks(self.n), THREADS)
         self._build_cells()
         if self.antuono:
             gather_rows2[grid](d.grad_rho, c.order, c.cell_start, c.ncells, self.grad_sorted)
@@ -297,26 +283,7 @@ class CudaBackend:
         if self.filtering and self.steps % self.settings.density_filter_period == 0:
             self.filter_density()
 
-    def regularise(self, history: bool = False) -> None:
-        """regularisation=shift at the end of the drift (Solver.regularise): the delta+-SPH shift of the FLUID rows,
-        D = shift_coef h |u|max dt, and with shift_correction=taylor their density and velocity carried along it."""
-        s, d, n = self.settings, self.d, self.n
-        if s.regularisation != "shift":
-            return
-        grid = (blocks(n), THREADS)
-        norms = self._zero("norms")
-        fluid_max_norms[grid](d.acc, d.vel, d.kind, n, norms)
-        umax = float(self._to_host(norms)[1])
-        self._build_cells()
-        c = self.cells
-        taylor = s.shift_correction == "taylor"
-        delta_plus_shift_kernel[grid](c.fields, c.skind, c.wall, c.cell_start, c.cell_sorted, *self._grid_args(),
-                                      self.codes[0], s.h, s.support, c.order, s.shift_coef * s.h * umax * self.dt,
-                                      R_CLUMP, s.rho0, s.shift_cap * s.h, taylor, SHIFT_WALL_RULES.index(s.shift_wall),
-                                      d.shift, d.shift_drho, d.shift_dvel)
-        lo_x, lo_y, lx, ly, per_x, per_y = self.geometry
-        apply_shift_kernel[grid](d.pos, d.rho, d.vel, d.rho_prev, d.vel_prev, d.kind, n, d.shift, d.shift_drho,
-                                 d.shift_dvel, taylor, history, lo_x, lo_y, lx, ly, per_x, per_y)
+    regularise = cuda_shift.regularise  # regularisation=shift at the end of the drift (Solver.regularise)
 
     def filter_density(self) -> None:
         """The kernel-sum density of the FLUID rows, the Verlet history moved with it (Solver.filter_density)."""
@@ -361,15 +328,7 @@ class CudaBackend:
         keep &= rows["kind"] != BOUNDARY
         return {name: value[keep].copy() for name, value in rows.items()}
 
-    def ring_force(self, center, radius: float, spacing: float) -> tuple:
-        """The circle integral of the flow's traction (probes.ring_force) on the host, from a copy of the rows."""
-        rows, s = self._host_rows(("pos", "vel", "rho", "mass", "kind")), self.settings
-        return ring_force(center, radius, spacing, rows["pos"], rows["vel"], rows["rho"], rows["mass"], rows["kind"],
-                          self.n, self.codes[0], s.h, s.support, self.codes[2], s.rho0, s.cs, s.p0, s.mu)
-
-    @property
-    def support(self) -> float:
-        return self.settings.support
+    ring_force = cuda_shift.ring_force  # the circle integral of the flow's traction, on the host
 
     def probe_values(self, points: np.ndarray) -> np.ndarray:
         """Gauge pressure and velocity at the points, Shepard sums on the device (probes.shepard_probe)."""

@@ -72,25 +72,6 @@ def drift_kernel(pos, vel, kind, n, dt, lo_x, lo_y, lx, ly, per_x, per_y):
 
 
 @cuda.jit
-def apply_shift_kernel(pos, rho, vel, rho_prev, vel_prev, kind, n, shift, shift_drho, shift_dvel, taylor, history,
-                       lo_x, lo_y, lx, ly, per_x, per_y):
-    """The FLUID rows moved by the shift, their density and velocity corrected along it with ``taylor`` (and the
-    Verlet history with ``history``): sphstudy.solver.core.Solver.regularise (shifting.apply_shift)."""
-    for i in range(cuda.grid(1), n, cuda.gridsize(1)):
-        if kind[i] == FLUID:
-            pos[i, 0] = wrapped(pos[i, 0] + shift[i, 0], lo_x, lx, per_x)
-            pos[i, 1] = wrapped(pos[i, 1] + shift[i, 1], lo_y, ly, per_y)
-            if taylor:
-                rho[i] += shift_drho[i]
-                vel[i, 0] += shift_dvel[i, 0]
-                vel[i, 1] += shift_dvel[i, 1]
-                if history:
-                    rho_prev[i] += shift_drho[i]
-                    vel_prev[i, 0] += shift_dvel[i, 0]
-                    vel_prev[i, 1] += shift_dvel[i, 1]
-
-
-@cuda.jit
 def density_kernel(rho, drho, kind, n, dt):
     """The density update of kick-drift-kick: sphstudy.solver.integrator.kdk_density."""
     for i in range(cuda.grid(1), n, cuda.gridsize(1)):
