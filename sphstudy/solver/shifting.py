@@ -181,7 +181,6 @@ def delta_plus_shift_row(a, fields, skind, wall, cell_start, cell_sorted, nx, ny
     wny = 0.0
     m00 = 0.0
     m01 = 0.0
-    m10 = 0.0
     m11 = 0.0
     grx = 0.0
     gry = 0.0
@@ -222,7 +221,6 @@ def delta_plus_shift_row(a, fields, skind, wall, cell_start, cell_sorted, nx, ny
                     cw = vol_b * f_grad
                     m00 -= cw * rx * rx
                     m01 -= cw * rx * ry
-                    m10 -= cw * ry * rx
                     m11 -= cw * ry * ry
                     d_rho = fields[b, RHO] - rho_a
                     d_u = fields[b, VX] - vxa
@@ -257,11 +255,11 @@ def delta_plus_shift_row(a, fields, skind, wall, cell_start, cell_sorted, nx, ny
     if taylor:
         # M^-1 applied to each gradient sum; a support too thin to invert (det <= 0.01 of a full one's 1) keeps
         # the plain sums, as the renormalised delta-SPH term does
-        det = m00 * m11 - m01 * m10
+        det = m00 * m11 - m01 * m01
         if det > 1e-2:
             i00 = m11 / det
             i01 = -m01 / det
-            i10 = -m10 / det
+            i10 = i01
             i11 = m00 / det
         else:
             i00 = 1.0
