@@ -359,8 +359,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--passes", action="store_true",
                     help="time each pair pass of the two schemes' steps (full and density-only) on one cell list, "
                          "in ms per call and against the paper's full pass")
+    ap.add_argument("--against", metavar="REV", help="time commit REV's step and this tree's in alternating turns "
+                    "and print the ratio per row (sphstudy.bench_against)")
+    ap.add_argument("--rounds", type=int, default=4, help="with --against: turns of each tree")
     ap.add_argument("--_child", choices=("start", "mem"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.against:
+        from .bench_against import compare, own_options_dropped
+
+        return compare(args.against, own_options_dropped(sys.argv[1:] if argv is None else argv), args.rounds)
     if args.backend == "cuda":
         from . import bench_cuda
         from .config import CUDA_REFUSES

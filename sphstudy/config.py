@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, fields
 
+from .cost import check_bounds
 from .registry import EOS, KERNELS, SCHEME_SLOTS, VISCOSITIES
 from .schema import (
     DELTA_FORMS,
@@ -307,6 +308,8 @@ def validate(cfg) -> dict:
     else:
         _check_channel(merged["channel"], margin)
     _check_probes(merged["probes"])
+    check_bounds({**merged, "resolution": resolution, "side": side, "t_end": float(merged["t_end"])},
+                 support_over_dx, ConfigError)
     numerics = merged["numerics"]
     for key, allowed in (("density_filter", FILTERS), ("body_density", BODY_DENSITY), ("shifting", SHIFTS),
                          ("force_sampling", FORCE_SAMPLING), ("precision", PRECISIONS),

@@ -14,6 +14,7 @@ import numpy as np
 from .channel import ChannelScene
 from .checkpoint import CheckpointWriter, checkpoint_time
 from .config import Case
+from .cost import CostMeter
 from .loop import Run
 from .observers import (
     SERIES,
@@ -50,6 +51,7 @@ class RunResult:
     steady: dict = field(default_factory=dict)
     scene: dict = field(default_factory=dict)
     snapshots: list = field(default_factory=list)
+    cost: dict = field(default_factory=dict)  # sphstudy.cost.CostMeter's estimate, measured on the first steps
 
 
 #: the scenes by the name of the ``scene`` parameter
@@ -83,7 +85,8 @@ def run_case(case: Case, progress=None, checkpoint: Path | None = None, stop_whe
     if stop_when_steady is None:
         stop_when_steady = bool(rule["enabled"])
     t_now = run.series["t"][-1] if run.series["t"] else -1.0
-    observers = [StabilityCheck(case), SnapshotTaker(case, after=t_now)]
+    meter = CostMeter(case, report=lambda line: print(line, flush=True))
+    observers = [StabilityCheck(case), SnapshotTaker(case, after=t_now), meter]
     if stop_when_steady:
         observers.append(SteadyStop(rule))
     if progress is not None:
@@ -107,4 +110,5 @@ def run_case(case: Case, progress=None, checkpoint: Path | None = None, stop_whe
         stop_rule=steady.get("rule", reason), wall_s=run.wall_seconds(), compile_s=run.compile_s,
         particle_steps=int(run.particle_steps), steps=int(run.backend.steps), n_particles=int(run.backend.n),
         threads=run.backend.threads(), steady=steady, scene=run.scene.summary(), snapshots=run.snapshots,
+        cost=meter.estimate,
     )

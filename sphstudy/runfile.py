@@ -132,6 +132,7 @@ def run_dataset(case, result, resumed_from: float | None = None):
         "resumed_from_t": math.nan if resumed_from is None else float(resumed_from),
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
     }
+    attrs.update({f"estimate_{k}": float(v) for k, v in (result.cost or {}).items()})
     attrs.update({f"derived_{k}": _attr(v) for k, v in case.derived().items()})
     attrs.update({f"scene_{k}": _attr(v) for k, v in (result.scene or {}).items()})
     attrs.update(provenance())

@@ -28,6 +28,8 @@ BAD = [
     ("regularisation=tvd", "regularisation"), ("numerics.shift_correction=quadratic", "numerics.shift_correction"),
     ("numerics.shift_correction=taylor", "numerics.shift_correction"),
     ("regularisation=shift numerics.shifting=fickian", "numerics.shifting"),
+    ("t_end=123456.5", "t_end"), ("t_end=20000", "t_end"), ("resolution=200000", "resolution"),
+    ("scene=channel resolution=100000", "resolution"),
 ]
 
 
