@@ -71,8 +71,9 @@ class CostMeter:
     #: samples to skip (the first holds the compile) and to measure over
     SKIP, MEASURE = 1, 3
 
-    def __init__(self, case, report=print):
+    def __init__(self, case, kdk: bool, report=print):
         self.case = case
+        self.kdk = kdk  # kick-drift-kick: the time step follows Cs + |u|max (sphstudy.solver.core.Solver.choose_dt)
         self.report = report
         self.samples = 0
         self.start = None
@@ -90,9 +91,7 @@ class CostMeter:
                 return None
             rate = (run.particle_steps - psteps0) / seconds
             dt = (run.backend.time - time0) / steps
-            from .config import KDK_INTEGRATORS  # config imports this module
-
-            if self.case.config.get("integrator") in KDK_INTEGRATORS:
+            if self.kdk:
                 # kick-drift-kick's CFL is on Cs + |u|max, and |u|max grows as the start ramps up and the flow
                 # speeds up beside the body (to about 2 U)
                 dt = min(dt, self.case.dt_cfl * self.case.cs / (self.case.cs + 2.0 * self.case.velocity))

@@ -13,7 +13,7 @@ import numpy as np
 
 from .channel import ChannelScene
 from .checkpoint import CheckpointWriter, checkpoint_time
-from .config import Case
+from .config import KDK_INTEGRATORS, Case
 from .cost import CostMeter
 from .loop import Run
 from .observers import (
@@ -85,7 +85,7 @@ def run_case(case: Case, progress=None, checkpoint: Path | None = None, stop_whe
     if stop_when_steady is None:
         stop_when_steady = bool(rule["enabled"])
     t_now = run.series["t"][-1] if run.series["t"] else -1.0
-    meter = CostMeter(case, report=lambda line: print(line, flush=True))
+    meter = CostMeter(case, case.config["integrator"] in KDK_INTEGRATORS, report=lambda line: print(line, flush=True))
     observers = [StabilityCheck(case), SnapshotTaker(case, after=t_now), meter]
     if stop_when_steady:
         observers.append(SteadyStop(rule))
