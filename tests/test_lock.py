@@ -156,7 +156,8 @@ def test_four_jobs_on_one_hash_compute_it_once(tmp_path):
         assert p.exitcode == 0
     computed = [log for skipped, _, log in got if not skipped]
     assert len(computed) == 1, got
-    assert computed[0].startswith("sphstudy: ok ")
+    first, last = computed[0].splitlines()[0], computed[0].splitlines()[-1]
+    assert first.startswith("sphstudy: cost: ") and last.startswith("sphstudy: ok "), computed[0]
     assert all(log.startswith("sphstudy: skip ") for skipped, _, log in got if skipped), got
     files = list(tmp_path.glob("runs/*/run.nc"))
     assert len(files) == 1 and store.is_current(files[0]) and runfile.read_summary(files[0])["status"] == "ok"
