@@ -123,7 +123,7 @@ def check(errors):
     assert errors[STEADY] < 0.01, f"steady state: error {errors[STEADY]:.3%} of the peak velocity; all: {errors}"
 
 
-@pytest.mark.parametrize("case", ["poiseuille", "couette"])
+@pytest.mark.parametrize("case", ["poiseuille", pytest.param("couette", marks=pytest.mark.slow)])
 def test_start_up_profiles_20_across(case):
     check(profile_errors(case, 20))
 
@@ -140,7 +140,7 @@ ADAMI = {"wall": "adami", "density": "delta", "delta_form": "antuono", "integrat
          "euler_period": 10}
 
 
-@pytest.mark.parametrize("integrator", ["kdk", "kdk_one_search"])
+@pytest.mark.parametrize("integrator", ["kdk", pytest.param("kdk_one_search", marks=pytest.mark.slow)])
 @pytest.mark.parametrize("case", ["poiseuille", "couette"])
 def test_start_up_profiles_20_across_adami_wall(case, integrator):
     """The Adami et al. (2012) wall (wall velocity 2 u_wall - the fluid's average, pressure from the
