@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, fields
 
-from .cost import check_bounds
+from .cost import check_bounds, lattice
 from .registry import EOS, KERNELS, SCHEME_SLOTS, VISCOSITIES
 from .schema import (
     DELTA_FORMS,
@@ -371,17 +371,10 @@ def derive(cfg) -> Case:
     cs = p["lam"] * velocity
     p0 = p["beta"] * cs * cs * rho0 if p["eos"] == "background" else 0.0
     buffer_layers = math.ceil(support / dx - 1e-9)
+    nx, ny = lattice(p, buffer_layers)
     if p["scene"] == "channel":
-        # the channel's fluid between the thresholds, a buffer of whole layers beyond each
-        ch = p["channel"]
-        nx = max(int(round(ch["length"] * diameter / dx)), 1) + 2 * buffer_layers
-        ny = max(int(round(ch["height"] * diameter / dx)), 1)
-        center = (buffer_layers * dx + ch["x"] * diameter, ch["y"] * diameter)
+        center = (buffer_layers * dx + p["channel"]["x"] * diameter, p["channel"]["y"] * diameter)
     else:
-        length = p["side"] * diameter
-        width = length if p["domain"] == "square" else length / 2.0
-        nx = max(int(round(length / dx)), 1)
-        ny = max(int(round(width / dx)), 1)
         center = (nx * dx / 2.0 - p["shift"] * diameter, ny * dx / 2.0)
     num = p["numerics"]
     dt_cfl = num["c_cfl"] * h / cs

@@ -28,21 +28,25 @@ def machine_memory() -> int:
         return 0
 
 
-def particle_estimate(config: dict, support_over_dx: float) -> int:
-    """Particles of a run from its validated config: the lattice of the domain, its buffers inside it
-    (``stream``), or the channel's lattice with its buffers plus the wall layers above and below (``channel``);
-    the body's rings replace lattice sites, so they add nothing to the order of this count."""
-    resolution = config["resolution"]
-    layers = math.ceil(support_over_dx - 1e-9)
+def lattice(config: dict, layers: int) -> tuple[int, int]:
+    """Lattice sites (nx, ny) of a run's validated config, its diameter 1: the domain (``stream``, its buffers
+    inside it), or the channel with a buffer of ``layers`` whole layers beyond each threshold (``channel``).
+    sphstudy.config.derive lays the scene out by it."""
+    dx = 1.0 / config["resolution"]
     if config["scene"] == "channel":
         ch = config["channel"]
-        nx = max(round(float(ch["length"]) * resolution), 1) + 2 * layers
-        ny = max(round(float(ch["height"]) * resolution), 1)
-        return nx * (ny + 2 * layers)
-    side = float(config["side"])
-    nx = max(round(side * resolution), 1)
-    ny = nx if config["domain"] == "square" else max(round(side / 2 * resolution), 1)
-    return nx * ny
+        return max(int(round(float(ch["length"]) / dx)), 1) + 2 * layers, max(int(round(float(ch["height"]) / dx)), 1)
+    length = float(config["side"])
+    width = length if config["domain"] == "square" else length / 2.0
+    return max(int(round(length / dx)), 1), max(int(round(width / dx)), 1)
+
+
+def particle_estimate(config: dict, support_over_dx: float) -> int:
+    """Particles of a run from its validated config: the ``lattice`` sites, plus for the channel the wall layers
+    above and below; the body's rings replace lattice sites, so they add nothing to the order of this count."""
+    layers = math.ceil(support_over_dx - 1e-9)
+    nx, ny = lattice(config, layers)
+    return nx * (ny + 2 * layers) if config["scene"] == "channel" else nx * ny
 
 
 def memory_estimate(particles: int) -> int:
