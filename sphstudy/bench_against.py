@@ -30,41 +30,30 @@ def _bench_rows(tree: Path, args: list[str], has_schemes: bool) -> list[dict]:
     """One bench run of ``tree`` in a fresh process: its JSON rows."""
     cmd = [sys.executable, "-m", "sphstudy.bench", *args, "--json", "--repeat", "1", "--no-memory", "--no-startup"]
     env = dict(os.environ, PYTHONPATH=str(tree))
-    out = subprocess.run(cmd if has_schemes else _drop_schemes(cmd), cwd=tree, env=env, capture_output=True,
-                         text=True)
+    out = subprocess.run(cmd if has_schemes else own_options_dropped(cmd, {"--schemes": -1}), cwd=tree, env=env,
+                         capture_output=True, text=True)
     if out.returncode != 0:
         raise SystemExit(f"sphstudy: error: the bench of {tree} failed:\n{out.stderr.strip()[-2000:]}")
     return [json.loads(line) for line in out.stdout.splitlines() if line.startswith("{")]
 
 
-def _drop_schemes(cmd: list[str]) -> list[str]:
-    """``cmd`` without its ``--schemes`` option and values (a bench that predates the option)."""
-    out, skipping = [], False
-    for word in cmd:
-        if word == "--schemes":
-            skipping = True
-            continue
-        if skipping and not word.startswith("--"):
-            continue
-        skipping = False
-        out.append(word)
-    return out
-
-
-#: options of the bench that --against sets itself (with the number of values each takes)
+#: options of the bench that --against sets itself (with the number of values each takes; -1: all up to the next
+#: option)
 OWN_OPTIONS = {"--against": 1, "--rounds": 1, "--repeat": 1, "--json": 0, "--no-memory": 0, "--no-startup": 0}
 
 
-def own_options_dropped(argv: list[str]) -> list[str]:
-    """The bench's command line without the options that --against sets itself (OWN_OPTIONS)."""
+def own_options_dropped(argv: list[str], options: dict | None = None) -> list[str]:
+    """``argv`` without ``options`` (name: values taken, as OWN_OPTIONS), by default those --against sets itself."""
+    options = OWN_OPTIONS if options is None else options
     out, skip = [], 0
     for word in argv:
-        if skip:
+        if skip and not (skip < 0 and word.startswith("--")):
             skip -= 1
             continue
+        skip = 0
         name = word.split("=", 1)[0]
-        if name in OWN_OPTIONS:
-            skip = OWN_OPTIONS[name] if "=" not in word else 0
+        if name in options:
+            skip = options[name] if "=" not in word else 0
             continue
         out.append(word)
     return out
