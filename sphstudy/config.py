@@ -144,6 +144,8 @@ _RANGES = {
         "surface_clearance": (float, 0.0, False, 1.0), "delta_coef": (float, 0.0, False, 1.0),
         "ramp_time": (float, 0.0, True, None), "outlet_sigma": (float, 0.0, False, None),
         "relax_sweeps": (int, 1, False, None), "relax_radius": (float, 0.0, True, None),
+        "perturb_amplitude": (float, 0.0, False, 1.0), "perturb_start": (float, 0.0, False, None),
+        "perturb_time": (float, 0.0, True, None),
     },
     "steady": {
         "t_min": (float, 0.0, False, None), "window": (float, 0.0, True, None), "tol": (float, 0.0, True, 1.0),
@@ -339,6 +341,10 @@ def validate(cfg) -> dict:
                               f"unknown parameter; allowed: {', '.join(defaults[sub])}")
         for key, (kind, lo, lo_open, hi) in _RANGES[sub].items():
             _check_range(merged[sub], sub, key, kind, lo, lo_open, hi)
+    if numerics["perturb_amplitude"] and merged["scene"] != "stream":
+        raise ConfigError("numerics.perturb_amplitude", numerics["perturb_amplitude"],
+                          f"pushes the laterally periodic stream only (scene={merged['scene']}'s walls would hold a "
+                          "uniform cross-stream force as a pressure); use 0, or scene=stream")
     for sub, key in (("numerics", "final_snapshot"), ("steady", "enabled"), ("steady", "dp_probes"),
                      ("channel", "cylinder")):
         if not isinstance(merged[sub][key], bool):

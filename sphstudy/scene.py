@@ -29,7 +29,7 @@ import numpy as np
 
 from .config import Case
 from .registry import BOUNDARY, EOS, FLUID, INFLOW, KERNELS, OUTFLOW
-from .solver.boundaries import ramp_velocity
+from .solver.boundaries import perturbation_velocity, ramp_velocity
 from .solver.core import Box, Particles
 from .solver.packing import relax_fluid
 
@@ -187,8 +187,11 @@ class StreamScene:
         self.relaxation = relaxed_start(case, self.layout)
         num = case.numerics
         self.characteristic = case.config["open_boundary"] == "characteristic"
-        self.ramp_time = float(num["ramp_time"]) * case.diameter / case.velocity if (
-            case.config["start"] == "ramp") else 0.0
+        t_unit = case.diameter / case.velocity
+        self.ramp_time = float(num["ramp_time"]) * t_unit if case.config["start"] == "ramp" else 0.0
+        # (start, duration, amplitude) of the cross-stream push, dimensional; None without one
+        self.perturbation = (float(num["perturb_start"]) * t_unit, float(num["perturb_time"]) * t_unit,
+                             float(num["perturb_amplitude"]) * case.velocity) if num["perturb_amplitude"] else None
         # per lateral bin, the characteristic buffers' state (sphstudy.solver.boundaries.characteristic_state)
         # bins four kernel supports wide: the strip beside a threshold is one lattice column (a wider strip lags
         # the wave it averages: a pulse's reflection was 7.4 % with the buffer width, 4.7 % with one column)
@@ -220,19 +223,21 @@ class StreamScene:
                 "n_initial": int(sc.particles.n), **self.relaxation}
 
     def start(self, backend) -> None:
-        if self.ramp_time > 0:
+        if self.ramp_time > 0 or self.perturbation:
             self.set_inflow(backend, 0.0)
 
     def set_inflow(self, backend, t: float) -> float:
         """The inflow velocity at time t (start=ramp: rising to U over ramp_time, the fluid pushed along by
         the same acceleration as a body force); returns it.  During the ramp the paper's outlet moves
-        at it too, since its particles would otherwise stay frozen at the rest they started from."""
+        at it too, since its particles would otherwise stay frozen at the rest they started from.  The
+        cross-stream push of ``numerics.perturb_amplitude`` is the body force's y component."""
         c = self.case
-        if self.ramp_time <= 0:
+        if self.ramp_time <= 0 and not self.perturbation:
             return c.velocity
         u_in, du = ramp_velocity(t, self.ramp_time, c.velocity)
-        backend.set_body_accel(du, 0.0)
-        if t <= self.ramp_time:
+        dv = perturbation_velocity(t, *self.perturbation)[1] if self.perturbation else 0.0
+        backend.set_body_accel(du, dv)
+        if 0 < self.ramp_time and t <= self.ramp_time:
             sc = self.layout
             kinds = (INFLOW,) if self.characteristic else (INFLOW, OUTFLOW)
             backend.impose_inflow(kinds, u_in, sc.profile_code, sc.fluid_y0, sc.fluid_height)

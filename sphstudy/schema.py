@@ -92,6 +92,12 @@ class Numerics:
     delta_form: str = "molteni"
     # t* over which start=ramp brings the inflow from 0 to U
     ramp_time: float = 1.0
+    # a cross-stream push that breaks the wake's symmetry so that a run which must shed gets there (scene=stream):
+    # a uniform body force makes the fluid's cross-stream velocity perturb_amplitude U sin^2(pi s),
+    # s = (t* - perturb_start) / perturb_time, and returns it to rest; 0 (the default) is no push
+    perturb_amplitude: float = 0.0
+    perturb_start: float = 2.0  # t* at which the push begins (after the ramp of start=ramp)
+    perturb_time: float = 2.0  # t* the push lasts: about a quarter of a shedding period at Re 60
     # open_boundary=characteristic: the outlet's incoming characteristic relaxes toward P0 at the rate
     # K = sigma Cs (1 - M^2) / L (Poinsot & Lele 1992; Rudy & Strikwerda 1980 recommend sigma ~ 0.27)
     outlet_sigma: float = 0.25

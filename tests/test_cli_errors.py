@@ -30,6 +30,8 @@ BAD = [
     ("regularisation=shift numerics.shifting=fickian", "numerics.shifting"),
     ("t_end=123456.5", "t_end"), ("t_end=20000", "t_end"), ("resolution=200000", "resolution"),
     ("scene=channel resolution=100000", "resolution"),
+    ("numerics.perturb_amplitude=2", "numerics.perturb_amplitude"), ("numerics.perturb_time=0", "numerics.perturb_time"),
+    ("scene=channel numerics.perturb_amplitude=0.1", "numerics.perturb_amplitude"),
 ]
 
 

@@ -264,3 +264,14 @@ def ramp_velocity(t: float, ramp_time: float, u: float) -> tuple[float, float]:
         return u, 0.0
     phase = math.pi * t / ramp_time
     return 0.5 * u * (1.0 - math.cos(phase)), 0.5 * u * math.pi / ramp_time * math.sin(phase)
+
+
+def perturbation_velocity(t: float, start: float, duration: float, amplitude: float) -> tuple[float, float]:
+    """Cross-stream velocity of the start's perturbation and its rate of change: amplitude sin^2(pi s),
+    s = (t - start) / duration in [0, 1], else 0.  A pulse that returns to rest, so that only the wake's own
+    instability keeps what it started (the brief cross-flow or rotation of the body that finite-volume studies of
+    shedding use, e.g. Braza, Chassaing & Ha Minh 1986; here as a uniform body force on the fluid)."""
+    if duration <= 0 or amplitude == 0 or t <= start or t >= start + duration:
+        return 0.0, 0.0
+    phase = math.pi * (t - start) / duration
+    return amplitude * math.sin(phase) ** 2, amplitude * math.pi / duration * math.sin(2.0 * phase)
