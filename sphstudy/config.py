@@ -25,6 +25,7 @@ from .schema import (
     RunConfig,
     Steady,
 )
+from .solver.correction import KERNEL_CORRECTIONS
 from .solver.filters import BODY_DENSITY, FILTERS
 from .solver.kernels import SUPPORT
 from .solver.shifting import SHIFT_CORRECTIONS, SHIFT_WALL_RULES, SHIFTS
@@ -33,7 +34,7 @@ DOMAINS = ("square", "rectangle")
 BACKENDS = ("numba", "cuda")
 #: scheme options backend=cuda does not have: setting -> refused values (sphstudy.solver.cuda_backend); the
 #: numerics keys among them are checked in the numerics section, the integrator in its slot
-CUDA_REFUSES = {"shifting": ("fickian",), "integrator": ("kdk_one_search",)}
+CUDA_REFUSES = {"shifting": ("fickian",), "integrator": ("kdk_one_search",), "kernel_correction": ("all",)}
 OUTFLOW_DENSITY = ("frozen", "rho0")
 #: the kick-drift-kick integrators, whose density pass gives the renormalised delta-SPH its gradients
 KDK_INTEGRATORS = ("kdk", "kdk_one_search")
@@ -275,7 +276,7 @@ def validate(cfg) -> dict:
         for key, refused in CUDA_REFUSES.items():
             if merged["numerics"].get(key) in refused:
                 raise ConfigError(f"numerics.{key}", merged["numerics"][key],
-                                  "is not available with backend=cuda (the device step has no particle shift); "
+                                  "is not available with backend=cuda (the device step does not have it); "
                                   "use none, or backend=numba")
         if merged["integrator"] == "kdk_one_search":
             raise ConfigError("integrator", merged["integrator"], "is not available with backend=cuda (the device "
@@ -317,7 +318,7 @@ def validate(cfg) -> dict:
                          ("force_sampling", FORCE_SAMPLING), ("precision", PRECISIONS),
                          ("outflow_density", OUTFLOW_DENSITY), ("buffer_mass", BUFFER_MASS),
                          ("fluid_start", FLUID_STARTS), ("shift_correction", SHIFT_CORRECTIONS),
-                         ("shift_wall", SHIFT_WALL_RULES)):
+                         ("shift_wall", SHIFT_WALL_RULES), ("kernel_correction", KERNEL_CORRECTIONS)):
         if numerics[key] not in allowed:
             raise ConfigError(f"numerics.{key}", numerics[key], f"one of {', '.join(allowed)}")
     if numerics["shifting"] != "none" and merged["regularisation"] != "none":

@@ -92,6 +92,9 @@ class Numerics:
     delta_form: str = "molteni"
     # t* over which start=ramp brings the inflow from 0 to U
     ramp_time: float = 1.0
+    # the kernel gradient of the pressure and viscous terms: "none" is the plain grad W; "all" the renormalised
+    # gradient of Bonet & Lok (1999) on every fluid particle (sphstudy.solver.correction; docs/numerics.md)
+    kernel_correction: str = "none"
     # a cross-stream push that breaks the wake's symmetry so that a run which must shed gets there (scene=stream):
     # a uniform body force makes the fluid's cross-stream velocity perturb_amplitude U sin^2(pi s),
     # s = (t* - perturb_start) / perturb_time, and returns it to rest; 0 (the default) is no push

@@ -9,6 +9,7 @@ import numpy as np
 from ..config import KDK_INTEGRATORS, Numerics
 from ..registry import BOUNDARY, DEAD, DENSITIES, EOS, FLUID, INTEGRATORS, KERNELS, REGULARISATIONS, VISCOSITIES, WALLS
 from .cells import CELL_REACH, build_cells, cell_grid, gather_sorted
+from .correction import KERNEL_CORRECTIONS, correct_accelerations
 from .filters import BODY_DENSITY, FILTERS, boundary_fluid_average, kernel_sum_density
 from .forces import body_force_sums, uniform_pressure_accel
 from .integrator import kdk_density, kdk_drift, kdk_kick, max_fluid_norm, time_step, verlet_update
@@ -60,6 +61,7 @@ class SolverSettings:
     regularisation: str = "none"
     shift_correction: str = _NUM.shift_correction  # regularisation=shift: "taylor" carries rho and u along the shift
     shift_wall: str = _NUM.shift_wall  # regularisation=shift next to a wall (sphstudy.solver.shifting.SHIFT_WALL_RULES)
+    kernel_correction: str = _NUM.kernel_correction  # "all": Bonet-Lok gradients in Eq. (2) (sphstudy.solver.correction)
 
     def __post_init__(self):
         for slot, reg in (("kernel", KERNELS), ("viscosity", VISCOSITIES), ("eos", EOS), ("wall", WALLS),
@@ -69,17 +71,11 @@ class SolverSettings:
             raise ValueError(f"need h > 0, cs > 0, nu >= 0, rho0 > 0; got {self}")
         if self.euler_period < 1:
             raise ValueError(f"euler_period={self.euler_period} must be >= 1")
-        if self.density_filter not in FILTERS:
-            raise ValueError(f"density_filter={self.density_filter!r} is not known; allowed: {', '.join(FILTERS)}")
-        if self.body_density not in BODY_DENSITY:
-            raise ValueError(f"body_density={self.body_density!r} is not known; allowed: {', '.join(BODY_DENSITY)}")
-        if self.shifting not in SHIFTS:
-            raise ValueError(f"shifting={self.shifting!r} is not known; allowed: {', '.join(SHIFTS)}")
-        if self.shift_correction not in SHIFT_CORRECTIONS:
-            raise ValueError(f"shift_correction={self.shift_correction!r} is not known; allowed: "
-                             f"{', '.join(SHIFT_CORRECTIONS)}")
-        if self.shift_wall not in SHIFT_WALL_RULES:
-            raise ValueError(f"shift_wall={self.shift_wall!r} is not known; allowed: {', '.join(SHIFT_WALL_RULES)}")
+        for name, allowed in (("density_filter", FILTERS), ("body_density", BODY_DENSITY), ("shifting", SHIFTS),
+                              ("shift_correction", SHIFT_CORRECTIONS), ("shift_wall", SHIFT_WALL_RULES),
+                              ("kernel_correction", KERNEL_CORRECTIONS)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name}={getattr(self, name)!r} is not known; allowed: {', '.join(allowed)}")
         if self.shifting != "none" and self.regularisation != "none":
             raise ValueError(f"shifting={self.shifting!r} and regularisation={self.regularisation!r} both shift the "
                              "particles; use one")
@@ -207,6 +203,9 @@ class Solver:
         uniform_pressure_accel(sorted_fields[0], sorted_fields[1], cell_start, cell_sorted, self._ncell, CELL_REACH,
                                self._periodic, self._len, k_code, s.h, s.support, order,
                                pressure(e_code, s.rho0, s.rho0, s.cs, s.p0), self.acc_uniform)
+        if s.kernel_correction == "all":
+            correct_accelerations(s, sorted_fields, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic,
+                                  self._len, self.codes, self.wall_code, order, self.acc_p, self.acc_v)
         if self.wall_code == 0 and s.body_density == "fluid_average":
             # the wall density follows the fluid beside it (one step behind the pair sums, which used
             # the fields gathered above); Eq. (1) must then not move it
@@ -446,5 +445,5 @@ def solver_settings(case) -> SolverSettings:
         wall=case.config["wall"], density=case.config["density"], delta_coef=float(num["delta_coef"]),
         delta_form=num["delta_form"], integrator=case.config["integrator"],
         regularisation=case.config["regularisation"], shift_correction=num["shift_correction"],
-        shift_wall=num["shift_wall"],
+        shift_wall=num["shift_wall"], kernel_correction=num["kernel_correction"],
     )
