@@ -370,11 +370,11 @@ def main(argv: list[str] | None = None) -> int:
         return compare(args.against, own_options_dropped(sys.argv[1:] if argv is None else argv), args.rounds)
     if args.backend == "cuda":
         from . import bench_cuda
-        from .config import CUDA_REFUSES
+        from .registry import CUDA_REFUSES
 
         refused = [s for s in args.schemes if any(SCHEME_SETTINGS[s].get(k) in v for k, v in CUDA_REFUSES.items())]
         if refused:
-            print(f"backend=cuda does not run {', '.join(refused)} (sphstudy.config.CUDA_REFUSES); timing the rest",
+            print(f"backend=cuda does not run {', '.join(refused)} (sphstudy.registry.CUDA_REFUSES); timing the rest",
                   file=sys.stderr)
         schemes = [s for s in args.schemes if s not in refused]
         return bench_cuda.run(make_solver, args.kernels, args.sizes or list(bench_cuda.DEFAULT_SIZES), schemes,

@@ -89,7 +89,7 @@ def compare(rev: str, bench_args: list[str], rounds: int) -> int:
         old, new = both["rev"], both["here"]
         if not old or not new:
             continue
-        pairs = [n / o for n, o in zip(new, old)]
+        pairs = [n / o for n, o in zip(new, old, strict=False)]  # rounds one side did not finish are left out
         print(f"{key[0]:<9} {key[1]:<18} {key[2]:>8d} {key[3]:>3d} {statistics.median(old) / 1e6:>12.3f} "
               f"{statistics.median(new) / 1e6:>8.3f} {statistics.median(pairs):>9.3f} "
               f"{min(pairs):>6.3f}-{max(pairs):.3f}")

@@ -12,7 +12,7 @@ import math
 from dataclasses import asdict, dataclass, fields
 
 from .cost import check_bounds, lattice
-from .registry import EOS, KERNELS, SCHEME_SLOTS, VISCOSITIES
+from .registry import CUDA_REFUSES, EOS, KDK_INTEGRATORS, KERNELS, SCHEME_SLOTS, VISCOSITIES  # noqa: F401 (re-exported)
 from .schema import (
     DELTA_FORMS,
     FORCE_SAMPLING,
@@ -32,12 +32,7 @@ from .solver.shifting import SHIFT_CORRECTIONS, SHIFT_WALL_RULES, SHIFTS
 
 DOMAINS = ("square", "rectangle")
 BACKENDS = ("numba", "cuda")
-#: scheme options backend=cuda does not have: setting -> refused values (sphstudy.solver.cuda_backend); the
-#: numerics keys among them are checked in the numerics section, the integrator in its slot
-CUDA_REFUSES = {"shifting": ("fickian",), "integrator": ("kdk_one_search",), "kernel_correction": ("all",)}
 OUTFLOW_DENSITY = ("frozen", "rho0")
-#: the kick-drift-kick integrators, whose density pass gives the renormalised delta-SPH its gradients
-KDK_INTEGRATORS = ("kdk", "kdk_one_search")
 BUFFER_MASS = ("fixed", "volume")
 FLUID_STARTS = ("lattice", "rings", "relaxed")
 PRECISIONS = ("float64", "float32")

@@ -123,6 +123,13 @@ INTEGRATORS = Registry(
     },
 )
 
+#: the kick-drift-kick integrators, whose density pass gives the renormalised delta-SPH its gradients
+KDK_INTEGRATORS = ("kdk", "kdk_one_search")
+
+#: scheme options backend=cuda does not have: setting -> refused values (checked by sphstudy.config before any
+#: compute and by sphstudy.solver.cuda_backend); the numerics keys among them are checked in the numerics section
+CUDA_REFUSES = {"shifting": ("fickian",), "integrator": ("kdk_one_search",), "kernel_correction": ("all",)}
+
 STARTS = Registry(
     "start",
     {"impulsive": 0, "ramp": 1},

@@ -13,7 +13,7 @@ import numpy as np
 
 from .channel import ChannelScene
 from .checkpoint import CheckpointWriter, checkpoint_time
-from .config import KDK_INTEGRATORS, Case
+from .config import Case
 from .cost import CostMeter
 from .loop import Run
 from .observers import (
@@ -27,6 +27,7 @@ from .observers import (
     StabilityCheck,
     SteadyStop,
 )
+from .registry import KDK_INTEGRATORS
 from .scene import StreamScene
 from .solver.backend import create_backend
 from .steady import lift_growing, running_mean, steady_state

@@ -50,8 +50,9 @@ IMPLICIT_DEFAULTS = {("numerics", "body_density"): "continuity", ("numerics", "o
                      ("numerics", "shift_wall"): "free",
                      ("numerics", "delta_coef"): 0.1,
                      ("numerics", "delta_form"): "molteni", ("numerics", "buffer_mass"): "fixed",
-                     ("numerics", "kernel_correction"): "none", ("numerics", "perturb_amplitude"): 0.0, ("numerics", "perturb_start"): 2.0,
-                     ("numerics", "perturb_time"): 2.0, ("numerics", "ramp_time"): 1.0, ("numerics", "outlet_sigma"): 0.25,
+                     ("numerics", "kernel_correction"): "none", ("numerics", "perturb_amplitude"): 0.0,
+                     ("numerics", "perturb_start"): 2.0, ("numerics", "perturb_time"): 2.0,
+                     ("numerics", "ramp_time"): 1.0, ("numerics", "outlet_sigma"): 0.25,
                      ("steady", "lift_growth"): 1.1, ("steady", "dp_probes"): False,
                      ("steady", "st_max"): 1.0, ("numerics", "precision"): "float64",
                      (None, "scene"): "stream", (None, "probes"): []}

@@ -6,9 +6,9 @@ import pytest
 from sphstudy import cli
 from sphstudy.config import derive, validate
 from sphstudy.cost import MAX_T_END, check_bounds, memory_estimate, particle_estimate
+from sphstudy.registry import KERNELS
 from sphstudy.run import cylinder_run, run_case
 from sphstudy.solver.kernels import SUPPORT
-from sphstudy.registry import KERNELS
 
 
 def support_over_dx(config):

@@ -71,3 +71,11 @@ def test_every_module_says_its_job_and_stays_small():
         doc = ast.get_docstring(ast.parse(text))
         assert doc and len(doc.split()) >= 5, f"{name} has no docstring saying its job"
         assert len(text.splitlines()) <= MAX_LINES, f"{name} has {len(text.splitlines())} lines"
+
+
+def test_the_engine_does_not_import_the_config_layer():
+    """The solver is handed its settings (sphstudy.solver.core.SolverSettings); it reads no run config."""
+    known = modules()
+    for name, path in known.items():
+        if name.startswith("sphstudy.solver"):
+            assert "sphstudy.config" not in imported(name, path, known), name

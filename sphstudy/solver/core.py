@@ -6,8 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import KDK_INTEGRATORS, Numerics
+from .. import registry
 from ..registry import BOUNDARY, DEAD, DENSITIES, EOS, FLUID, INTEGRATORS, KERNELS, REGULARISATIONS, VISCOSITIES, WALLS
+from ..schema import Numerics
 from .cells import CELL_REACH, build_cells, cell_grid, gather_sorted
 from .correction import KERNEL_CORRECTIONS, correct_accelerations
 from .filters import BODY_DENSITY, FILTERS, boundary_fluid_average, kernel_sum_density
@@ -61,7 +62,7 @@ class SolverSettings:
     regularisation: str = "none"
     shift_correction: str = _NUM.shift_correction  # regularisation=shift: "taylor" carries rho and u along the shift
     shift_wall: str = _NUM.shift_wall  # regularisation=shift next to a wall (sphstudy.solver.shifting.SHIFT_WALL_RULES)
-    kernel_correction: str = _NUM.kernel_correction  # "all": Bonet-Lok gradients in Eq. (2) (sphstudy.solver.correction)
+    kernel_correction: str = _NUM.kernel_correction  # "all": Bonet-Lok gradients (sphstudy.solver.correction)
 
     def __post_init__(self):
         for slot, reg in (("kernel", KERNELS), ("viscosity", VISCOSITIES), ("eos", EOS), ("wall", WALLS),
@@ -123,7 +124,7 @@ class Solver:
         self.codes = (KERNELS.code(settings.kernel), VISCOSITIES.code(settings.viscosity), EOS.code(settings.eos))
         self.wall_code = WALLS.code(settings.wall)
         # both kick-drift-kick steps: the CFL on Cs + |u|max and the renormalised delta-SPH's gradients
-        self.kdk = settings.integrator in KDK_INTEGRATORS
+        self.kdk = settings.integrator in registry.KDK_INTEGRATORS
         self.one_search = settings.integrator == "kdk_one_search"
         self.delta_hc = settings.delta_coef * settings.h * settings.cs if settings.density == "delta" else 0.0
         self.antuono = settings.density == "delta" and settings.delta_form == "antuono" and self.kdk

@@ -19,8 +19,7 @@ import time
 import numpy as np
 from numba import cuda
 
-from ..config import CUDA_REFUSES
-from ..registry import DEAD, EOS, FLUID, KERNELS, VISCOSITIES, WALLS
+from ..registry import CUDA_REFUSES, DEAD, EOS, FLUID, KERNELS, VISCOSITIES, WALLS
 from . import cuda_shift
 from .boundaries import characteristic_update
 from .core import CELL_REACH, Box, Particles, SolverSettings, cell_grid, solver_settings
