@@ -12,14 +12,14 @@ defaults:
   - kernel: quintic        # quadratic, cubic, wendland, quintic
   - viscosity: morris      # morris, shao_lo, takeda, incompressible
   - eos: background        # ideal_gas, linear, background
-  # the scheme bundle (sphstudy.schemes): paper | modern; it sets wall, open_boundary, density,
-  # integrator and start (plain top-level keys, each overridable after it: scheme=modern wall=paper)
+  - _self_                 # this file's values, before the scheme so that a bundle can set beta
+  # the scheme bundle (sphstudy.schemes): paper | modern; it sets wall, open_boundary, density, integrator,
+  # start, regularisation and beta (plain top-level keys, each overridable after it: scheme=modern wall=paper)
   - scheme: paper
   - override hydra/job_logging: stdout   # no log files; run.nc holds the resolved config
-  - _self_
 
 alpha: 1.1          # h / dx
-beta: 0.07          # P0 / (Cs^2 rho0), background pressure
+beta: 0.07          # P0 / (Cs^2 rho0), background pressure (scheme=modern sets 0)
 lam: 10.0           # Cs / U
 domain: square      # square | rectangle (width = side / 2)
 side: 8.0           # domain length L in D

@@ -5,8 +5,8 @@ continuity (paper Eq. (1)), momentum (Eq. (2)) with pressure and the Morris et a
 viscosity (Eq. (6)), the ``background`` equation of state (Eq. (5)), time-step choice and the
 update.  ``--schemes``: ``paper`` is modified Verlet (Monaghan 1994) with the summation filter
 every 10 steps, as a cylinder run takes it; ``modern`` is kick-drift-kick with its continuity pass
-and delta-SPH, ``modern_shift`` the same with regularisation=shift (the delta+-SPH shift pass in the drift;
-sphstudy.schemes; the wall and open boundaries have nothing to act on in the box).
+and delta-SPH without the shift, ``modern_shift`` the modern bundle's step with its regularisation=shift (the
+delta+-SPH shift pass in the drift; sphstudy.schemes; the wall and open boundaries have nothing to act on in the box).
 Particles start on a square lattice (spacing dx = 1 / n, N = n^2) jittered by 5% of dx, with
 small random velocities (rms 0.01); h = 1.1 dx, Cs = 10,
 nu = 0.01, P0 = 7.
@@ -57,7 +57,7 @@ DEFAULT_SIZES = (60000, 250000)
 DEFAULT_THREADS = (1, 2)
 DEFAULT_SCHEMES = ("paper", "modern", "modern_shift", "modern_one_search")
 #: the SolverSettings of each scheme's step in the box: modern is kick-drift-kick with delta-SPH and no
-#: regularisation, modern_shift adds regularisation=shift, modern_one_search is modern with
+#: regularisation, modern_shift adds regularisation=shift (the modern bundle), modern_one_search is modern with
 #: integrator=kdk_one_search (one neighbour search per step)
 _MODERN = {"density": "delta", "integrator": "kdk", "c_visc": 0.125, "delta_form": "antuono"}
 SCHEME_SETTINGS = {"paper": {}, "modern": _MODERN, "modern_shift": {**_MODERN, "regularisation": "shift"},

@@ -11,18 +11,20 @@ from pathlib import Path
 
 from .registry import SCHEME_SLOTS
 
-#: slot values and nested settings of each bundle.  The modern bundle returns c_visc to the paper's
-#: Eq. (15) coefficient 0.125: the kick-drift-kick step is stable for the viscous damping there
-#: (lambda dt ~ 0.7 against its limit 4), where modified Verlet with Euler resets needed 0.025.  Its
+#: slot values, the background pressure and the nested settings of each bundle.  The modern bundle returns
+#: c_visc to the paper's Eq. (15) coefficient 0.125: the kick-drift-kick step is stable for the viscous damping
+#: there (lambda dt ~ 0.7 against its limit 4), where modified Verlet with Euler resets needed 0.025.  Its
 #: delta-SPH term is Antuono et al.'s renormalised form: the Molteni-Colagrossi form put +0.27 on the
-#: rest-pressure share of Cd at D/dx 12 (docs/schemes.md), the renormalised one -0.09 to +0.02.  It does not take
-#: regularisation=shift yet: the shift brings the channel's Re 20 drag from 4-6 % above the benchmark to about 1 %,
-#: but in the channel without a body it loses 2 % of the fluid by t* 12 (docs/numerics.md).
+#: rest-pressure share of Cd at D/dx 12 (docs/schemes.md), the renormalised one -0.09 to +0.02.  It keeps the
+#: particles ordered with the delta+-SPH shift and so needs no background pressure (beta 0): with beta 0.07 the
+#: shift let plane Poiseuille flow in the channel run 2.9 % fast and lose 2.1 % of its fluid by t* 12, with beta 0
+#: 0.7 % and +0.3 %, and beta put the rest pressure into the drag (docs/numerics.md).
 BUNDLES = {
     "paper": {"wall": "paper", "open_boundary": "paper", "density": "paper", "integrator": "paper",
-              "start": "impulsive", "regularisation": "none", "numerics": {}},
+              "start": "impulsive", "regularisation": "none", "beta": 0.07, "numerics": {}},
     "modern": {"wall": "adami", "open_boundary": "characteristic", "density": "delta", "integrator": "kdk",
-               "start": "ramp", "regularisation": "none", "numerics": {"c_visc": 0.125, "delta_form": "antuono"}},
+               "start": "ramp", "regularisation": "shift", "beta": 0.0,
+               "numerics": {"c_visc": 0.125, "delta_form": "antuono"}},
 }
 
 
@@ -52,6 +54,7 @@ def scheme_group_text(name: str) -> str:
              "do not edit"]
     for slot in SCHEME_SLOTS:
         lines.append(f"{slot}: {bundle[slot]}")
+    lines.append(f"beta: {bundle['beta']}")
     if bundle["numerics"]:
         lines.append("numerics:")
         lines.extend(f"  {key}: {value}" for key, value in bundle["numerics"].items())

@@ -3,7 +3,7 @@
 The base case (Section 4.2.1: Re 60, square 8D, quintic, alpha 1.1, Morris, beta 0.07, lam 10) under the
 paper's scheme with each modern piece switched on alone, and under the modern scheme with each piece
 switched off alone (sphstudy.schemes; the pieces: wall, open_boundary, density, integrator, start,
-regularisation).  A
+regularisation, and the background pressure beta).  A
 piece carries the time-step coefficient it needs: kick-drift-kick runs at Eq. (15)'s c_visc 0.125, modified
 Verlet at 0.025 (its leapfrog is unstable for the viscous term at 0.125); delta-SPH takes the renormalised
 form with kick-drift-kick and the Molteni-Colagrossi one with modified Verlet.  The reduction (`report
@@ -14,7 +14,8 @@ paper: D/dx 20 and 30, t_end 60.  quick: D/dx 12, t_end 20.
 from sphstudy.schemes import BUNDLES
 from sphstudy.studies import PAPER_BASE, Study
 
-PIECES = ("wall", "open_boundary", "density", "integrator", "start", "regularisation")
+#: the bundles' pieces: the scheme slots and the background pressure beta (the modern bundle's 0, the paper's 0.07)
+PIECES = ("wall", "open_boundary", "density", "integrator", "start", "regularisation", "beta")
 
 
 def variant(scheme: str, flip: str | None = None) -> dict:
@@ -35,8 +36,6 @@ def variant(scheme: str, flip: str | None = None) -> dict:
 
 VARIANTS = [variant("paper"), variant("modern")]
 VARIANTS += [variant("paper", piece) for piece in PIECES] + [variant("modern", piece) for piece in PIECES]
-# the shift, which neither bundle takes (docs/numerics.md), on each
-VARIANTS += [dict(variant(scheme), regularisation="shift") for scheme in ("paper", "modern")]
 
 STUDY = Study(
     name="ablation", section="beyond", title="The modern scheme piece by piece", parameter="resolution",

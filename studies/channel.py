@@ -5,7 +5,8 @@ inlet and 0.05 D below the centre line; Re = U D / nu on the mean inflow velocit
 2D-1 (drag, lift, and the pressure difference between the front and back points of the cylinder, probes at
 (-0.5 D, 0) and (+0.5 D, 0) from the centre), at h/dx 1.1 and 1.3, from a packed start, each run until both Cd
 and the pressure difference are steady; Re 100 their periodic case 2D-2 (St, the drag's and lift's
-amplitudes). The modern scheme (Adami walls, characteristic open boundaries, delta-SPH, kick-drift-kick): the
+amplitudes). The modern scheme (Adami walls, characteristic open boundaries, delta-SPH, kick-drift-kick, the
+delta+-SPH shift, no background pressure): the
 paper's buffers and fixed-particle walls did not hold plane Poiseuille flow in this channel (density error past
 1 by t* 10, tests/test_channel.py). A ladder of D/dx for each Re; reference values in
 sphstudy/data/channel_reference.csv.
@@ -15,7 +16,7 @@ from sphstudy.schemes import BUNDLES
 from sphstudy.studies import Study
 
 PROBES = [[-0.5, 0.0], [0.5, 0.0]]
-BASE = dict(scene="channel", kernel="quintic", alpha=1.1, viscosity="morris", eos="background", beta=0.07,
+BASE = dict(scene="channel", kernel="quintic", alpha=1.1, viscosity="morris", eos="background",
             lam=10.0, probes=PROBES, **{k: v for k, v in BUNDLES["modern"].items() if k != "numerics"},
             numerics=dict(BUNDLES["modern"]["numerics"]), re=20.0, resolution=20, t_end=40.0)
 # Re 100: shedding settles after t* 20-30; the steady rule may not stop the run before t* 30 (with the lift

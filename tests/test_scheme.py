@@ -195,10 +195,18 @@ def empty_box(t_end: float, **cfg):
 
 
 def test_uniform_flow_through_an_empty_box_keeps_count_and_density():
-    """The modern scheme (ramped start, characteristic buffers) for t* 50: count within 0.2 %, mean
-    density within 0.1 % (measured: the count exact to a column, the density to 4e-4 during the ramp)."""
-    counts, means = empty_box(50.0, **MODERN, numerics=dict(BUNDLES["modern"]["numerics"]))
+    """The modern scheme's buffers (ramped start, characteristic buffers; no shift) for t* 50: count within 0.2 %,
+    mean density within 0.1 % (measured: the count exact to a column, the density to 8e-5 during the ramp)."""
+    counts, means = empty_box(50.0, **dict(MODERN, regularisation="none"), numerics=dict(BUNDLES["modern"]["numerics"]))
     assert np.abs(counts / counts[0] - 1).max() <= 0.002, (counts.min(), counts.max())
+    assert np.abs(means - 1.0).max() <= 1e-3
+
+
+def test_uniform_flow_through_an_empty_box_under_the_modern_bundle():
+    """The bundle, shift included, for t* 20: the count within 0.5 %, the mean density within 0.1 % (measured to
+    t* 50: the count at most 0.33 % off, at t* 7.7, and 0.08 % at the end; with beta 0.07 it drifts to -0.46 %)."""
+    counts, means = empty_box(20.0, **MODERN, numerics=dict(BUNDLES["modern"]["numerics"]))
+    assert np.abs(counts / counts[0] - 1).max() <= 0.005, (counts.min(), counts.max())
     assert np.abs(means - 1.0).max() <= 1e-3
 
 
@@ -212,9 +220,11 @@ def test_uniform_flow_through_an_empty_box_paper_buffers():
 
 def box_density_error(buffer_mass: str, beta: float, t_end: float) -> float:
     """The largest |rho - rho0| / rho0 of the fluid over a run of uniform flow through the empty 4 x 2 D box
-    (D/dx 10) under the modern scheme, stopping early once it passes 0.5."""
-    case = derive({"re": 60.0, "resolution": 10, "domain": "rectangle", "side": 4.0, "t_end": t_end, "beta": beta,
-                   **MODERN, "numerics": dict(BUNDLES["modern"]["numerics"], buffer_mass=buffer_mass)})
+    (D/dx 10) under the modern scheme's buffers (no shift: it is the buffers' mass that is measured), stopping early
+    once it passes 0.5."""
+    case = derive({"re": 60.0, "resolution": 10, "domain": "rectangle", "side": 4.0, "t_end": t_end,
+                   **dict(MODERN, regularisation="none"), "beta": beta,
+                   "numerics": dict(BUNDLES["modern"]["numerics"], buffer_mass=buffer_mass)})
     run = cylinder_run(case, body=False)
     p, s = run.scene.particles, run.backend.solver
     worst = 0.0
@@ -283,8 +293,10 @@ def pulse_run(open_boundary: str, side: float):
     """A right-going acoustic pulse, p' = A exp(-((x - x0)/w)^2), u' = p'/(rho0 Cs), in a uniform stream
     through an empty box of length ``side`` D (D/dx 10): a function advancing the run to a time and
     returning the pressure profile (fluid pressure averaged over y in bins of 2 dx from the inlet),
-    the bins, the run's outlet threshold and A."""
-    cfg = dict(MODERN, start="impulsive", open_boundary=open_boundary, re=60.0, resolution=10,
+    the bins, the run's outlet threshold and A.  The modern scheme's pieces without the shift and with the paper's
+    background pressure: the outlet is what is measured."""
+    cfg = dict(MODERN, regularisation="none", beta=0.07, start="impulsive", open_boundary=open_boundary, re=60.0,
+               resolution=10,
                domain="rectangle", side=side, t_end=1.0, numerics=dict(BUNDLES["modern"]["numerics"]))
     case = derive(cfg)
     run = cylinder_run(case, body=False)

@@ -5,7 +5,8 @@ open_boundary: characteristic
 density: delta
 integrator: kdk
 start: ramp
-regularisation: none
+regularisation: shift
+beta: 0.0
 numerics:
   c_visc: 0.125
   delta_form: antuono

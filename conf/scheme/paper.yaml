@@ -6,3 +6,4 @@ density: paper
 integrator: paper
 start: impulsive
 regularisation: none
+beta: 0.07

@@ -86,6 +86,10 @@ def method_variant(row) -> str:
                 and isinstance(value, int | float) else value == default)
         if not same:
             changed.append(f"{key}={value:g}" if isinstance(value, float) else f"{key}={value}")
+    beta = row.get("beta")
+    if label.startswith("modern") and isinstance(beta, int | float) and math.isfinite(beta) and beta != BUNDLES[
+            "modern"]["beta"]:
+        changed.append(f"beta={beta:g}")  # the modern bundle runs without a background pressure
     return ", ".join(changed) or "paper"
 
 
