@@ -64,9 +64,9 @@ def taylor_green(n: int, **settings) -> Solver:
     rho = 1.0 + p / CS**2
     # the paper's modified Verlet as these tests measured it: an Euler step every 40 steps, Eq. (15)'s
     # 0.125, no density filter (the cylinder's defaults differ; a keyword overrides any of them)
-    settings = {"euler_period": 40, "c_visc": 0.125, "density_filter": "none", **settings}
+    settings = {"euler_period": 40, "c_visc": 0.125, "density_filter": "none", "p0": 0.5 * U * U, **settings}
     s = SolverSettings(kernel="quintic", viscosity="morris", eos="background", h=1.1 * dx, cs=CS, nu=NU,
-                       rho0=1.0, p0=0.5 * U * U, **settings)
+                       rho0=1.0, **settings)
     m = len(pos)
     return Solver(s, Box((0.0, 0.0), (1.0, 1.0), (True, True)),
                   Particles(pos=pos, vel=vel, rho=rho, mass=np.full(m, dx * dx), kind=np.full(m, FLUID)))
@@ -161,6 +161,11 @@ def test_modern_scheme_with_regularisation_shift_decay_rate_until_amplitude_halv
     """regularisation=shift (the delta+-SPH shift inside kick-drift-kick's drift): measured 0.997-0.998 of the
     analytic rate up to T_HALF without the Taylor correction and 0.992-0.995 with it (docs/numerics.md)."""
     check(decay_rates(50, T_HALF, regularisation="shift", shift_correction=correction, **MODERN), tol=0.01)
+
+
+def test_modern_bundle_without_background_pressure_decay_rate_until_amplitude_halves_50x50():
+    """The modern bundle's pieces with its beta 0 (no background pressure: the shift alone keeps the order)."""
+    check(decay_rates(50, T_HALF, regularisation="shift", p0=0.0, **MODERN), tol=0.01)
 
 
 @pytest.mark.slow
