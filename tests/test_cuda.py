@@ -99,7 +99,7 @@ def histories(cfg: dict, t_end: float):
 
 #: without the shift: its rules switch where a buffer particle enters a support or a shift's sign turns, and there
 #: the last bits pick a side, so with it the two engines part at round-off's pace times those switches
-NO_SHIFT = MODERN
+NO_SHIFT = {**MODERN, "regularisation": "none", "beta": 0.07}
 VARIANTS = {"paper": {}, "modern": NO_SHIFT,
             "modern, buffers keeping their volume": {
                 **NO_SHIFT, "numerics": dict(MODERN["numerics"], buffer_mass="volume")}}

@@ -14,8 +14,8 @@ def force_history(eos: str, beta: float, steps: int = 60) -> np.ndarray:
     """(Fx, Fy) on the cylinder over ``steps`` steps of a short channel (Re 20, D/dx 8) under the modern scheme
     with the shift."""
     bundle = {k: v for k, v in BUNDLES["modern"].items() if k != "numerics"}
-    case = derive({"scene": "channel", "re": 20.0, "resolution": 8, "t_end": 1.0, "eos": eos, "beta": beta,
-                   **bundle, "regularisation": "shift", "numerics": dict(BUNDLES["modern"]["numerics"]),
+    case = derive({"scene": "channel", "re": 20.0, "resolution": 8, "t_end": 1.0, **bundle, "eos": eos, "beta": beta,
+                   "regularisation": "shift", "numerics": dict(BUNDLES["modern"]["numerics"]),
                    "channel": {"length": 5.0}})
     run = cylinder_run(case)
     out = []
