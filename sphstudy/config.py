@@ -141,7 +141,7 @@ _RANGES = {
         "ramp_time": (float, 0.0, True, None), "outlet_sigma": (float, 0.0, False, None),
         "relax_sweeps": (int, 1, False, None), "relax_radius": (float, 0.0, True, None),
         "perturb_amplitude": (float, 0.0, False, 1.0), "perturb_start": (float, 0.0, False, None),
-        "perturb_time": (float, 0.0, True, None),
+        "perturb_time": (float, 0.0, True, None), "tvf_pb": (float, 0.0, False, None),
     },
     "steady": {
         "t_min": (float, 0.0, False, None), "window": (float, 0.0, True, None), "tol": (float, 0.0, True, 1.0),
@@ -276,6 +276,12 @@ def validate(cfg) -> dict:
         if merged["integrator"] == "kdk_one_search":
             raise ConfigError("integrator", merged["integrator"], "is not available with backend=cuda (the device "
                               "step searches once per sum); use kdk or paper, or backend=numba")
+        if merged["regularisation"] in CUDA_REFUSES["regularisation"]:
+            raise ConfigError("regularisation", merged["regularisation"], "is not available with backend=cuda (the "
+                              "device step has no transport velocity); use shift or none, or backend=numba")
+    if merged["regularisation"] == "tvf" and merged["integrator"] not in KDK_INTEGRATORS:
+        raise ConfigError("regularisation", merged["regularisation"], "advects with the transport velocity over a "
+                          f"kick-drift-kick step; integrator={merged['integrator']} is not one: use integrator=kdk")
     alpha = _number(merged, "alpha")
     if alpha <= 0:
         raise ConfigError("alpha", alpha, "h/dx must be > 0")

@@ -128,7 +128,8 @@ KDK_INTEGRATORS = ("kdk", "kdk_one_search")
 
 #: scheme options backend=cuda does not have: setting -> refused values (checked by sphstudy.config before any
 #: compute and by sphstudy.solver.cuda_backend); the numerics keys among them are checked in the numerics section
-CUDA_REFUSES = {"shifting": ("fickian",), "integrator": ("kdk_one_search",), "kernel_correction": ("all",)}
+CUDA_REFUSES = {"shifting": ("fickian",), "integrator": ("kdk_one_search",), "kernel_correction": ("all",),
+                "regularisation": ("tvf",)}
 
 STARTS = Registry(
     "start",
@@ -142,12 +143,15 @@ STARTS = Registry(
 
 REGULARISATIONS = Registry(
     "regularisation",
-    {"none": 0, "shift": 1},
+    {"none": 0, "shift": 1, "tvf": 2},
     {
         "none": "the particles move with the flow (paper Section 2)",
         "shift": "delta+-SPH particle shifting inside each step's drift (Sun, Colagrossi, Marrone & Zhang 2017), "
                  "the buffers as neighbours, no shift into a wall or a buffer; numerics.shift_coef, "
                  "numerics.shift_correction",
+        "tvf": "transport-velocity formulation (Adami, Hu & Adams 2013): the particles advect with a velocity "
+               "corrected by a background pressure, numerics.tvf_pb, and the momentum carries the extra stress; "
+               "kick-drift-kick integrators only",
     },
 )
 

@@ -95,6 +95,9 @@ class Numerics:
     # the kernel gradient of the pressure and viscous terms: "none" is the plain grad W; "all" the renormalised
     # gradient of Bonet & Lok (1999) on every fluid particle (sphstudy.solver.correction; docs/numerics.md)
     kernel_correction: str = "none"
+    # regularisation=tvf: the background pressure p_b that drives the transport velocity, in rho0 Cs^2; 16 keeps
+    # Taylor-Green within 1 %, Adami et al. 2013's 1 decays 1.4-1.9x too fast here, 32 overshoots (docs/numerics.md)
+    tvf_pb: float = 16.0
     # a cross-stream push that breaks the wake's symmetry so that a run which must shed gets there (scene=stream):
     # a uniform body force makes the fluid's cross-stream velocity perturb_amplitude U sin^2(pi s),
     # s = (t* - perturb_start) / perturb_time, and returns it to rest; 0 (the default) is no push

@@ -35,6 +35,9 @@ BAD = [
     ("scene=channel numerics.perturb_amplitude=0.1", "numerics.perturb_amplitude"),
     ("numerics.kernel_correction=some", "numerics.kernel_correction"),
     ("backend=cuda numerics.kernel_correction=all", "numerics.kernel_correction"),
+    ("scheme=paper regularisation=tvf", "regularisation"), ("scheme=modern backend=cuda regularisation=tvf",
+                                                            "regularisation"),
+    ("scheme=modern regularisation=tvf numerics.tvf_pb=-1", "numerics.tvf_pb"),
 ]
 
 

@@ -100,7 +100,7 @@ def histories(cfg: dict, t_end: float):
 #: without the shift: its rules switch where a buffer particle enters a support or a shift's sign turns, and there
 #: the last bits pick a side, so with it the two engines part at round-off's pace times those switches
 NO_SHIFT = {**MODERN, "regularisation": "none", "beta": 0.07}
-VARIANTS = {"paper": {}, "modern": NO_SHIFT,
+VARIANTS = {"paper": {}, "modern": pytest.param(NO_SHIFT, marks=pytest.mark.slow),  # the next one has each piece
             "modern, buffers keeping their volume": {
                 **NO_SHIFT, "numerics": dict(MODERN["numerics"], buffer_mass="volume")}}
 SHIFTED = {"modern with the shift": {**MODERN, "regularisation": "shift"},
@@ -110,12 +110,11 @@ SHIFTED = {"modern with the shift": {**MODERN, "regularisation": "shift"},
            "paper with the shift": {"regularisation": "shift"}}
 
 
-@pytest.mark.parametrize("scheme", list(VARIANTS))
-def test_the_drag_history_of_a_cylinder_agrees_over_two_hundred_steps(scheme):
+@pytest.mark.parametrize("cfg", list(VARIANTS.values()), ids=list(VARIANTS))
+def test_the_drag_history_of_a_cylinder_agrees_over_two_hundred_steps(cfg):
     """Buffers, the summation filter (paper) or the Adami wall, characteristic buffers (with their mass fixed
     or following their density), delta-SPH, the ramp and kick-drift-kick (modern): every piece of the step,
     over t* 1.4 (204 and 227 steps)."""
-    cfg = VARIANTS[scheme]
     cpu, gpu = histories(cfg, 1.4)
     assert cpu.steps > 200
     scale = np.max(np.abs(cpu.series["cd"]))
@@ -149,7 +148,7 @@ def test_the_shifted_drag_history_agrees_over_two_hundred_steps():
     assert np.max(np.abs(np.subtract(cpu.series["cd"], gpu.series["cd"]))) < 1e-4 * scale
 
 
-@pytest.mark.parametrize("regularisation", ["none", "shift"])
+@pytest.mark.parametrize("regularisation", [pytest.param("none", marks=pytest.mark.slow), "shift"])
 def test_the_channel_scene_with_probes_agrees(regularisation):
     """Parabolic inflow between Adami walls, the characteristic outlet across a profile, and the probes; with the
     shift beside walls and buffers."""

@@ -168,6 +168,18 @@ def test_modern_bundle_without_background_pressure_decay_rate_until_amplitude_ha
     check(decay_rates(50, T_HALF, regularisation="shift", p0=0.0, **MODERN), tol=0.01)
 
 
+def test_transport_velocity_decay_rate_until_amplitude_halves_50x50():
+    """regularisation=tvf at its default p_b = 16 rho0 Cs^2, no rest pressure: measured 0.997-1.009 of the analytic
+    rate; at Adami et al.'s p_b = rho0 Cs^2 1.42-1.91, at 8 1.017-1.064 (docs/numerics.md)."""
+    check(decay_rates(50, T_HALF, regularisation="tvf", p0=0.0, **MODERN), tol=0.01)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("regularisation", ["shift", "tvf"])
+def test_regularised_decay_rate_without_background_pressure_100x100(regularisation):
+    check(decay_rates(100, T_HALF, regularisation=regularisation, p0=0.0, **MODERN), tol=0.01)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("correction", ["none", "taylor"])
 def test_modern_scheme_with_regularisation_shift_decay_rate_until_amplitude_halves_100x100(correction):

@@ -221,7 +221,8 @@ class NumbaBackend:
         p.n = n
         for name, fill in s.PER_PARTICLE.items():
             arr = getattr(s, name)
-            arr[:n] = d[f"solver_{name}"]
+            key = f"solver_{name}"
+            arr[:n] = d[key] if key in d else fill  # a checkpoint of a run whose scheme never wrote it
             arr[n:] = fill
         s.rhs_current = bool(d["rhs_current"])
         s.body_accel[:] = d["body_accel"]

@@ -1,99 +1,24 @@
-"""The Numba backend's Python face: settings and the time step sequence (the particle arrays, Particles and
-Box, are in sphstudy.solver.particles and imported here too)."""
+"""The Numba backend's Python face: the time step sequence (its settings, SolverSettings, are in
+sphstudy.solver.settings, and the particle arrays, Particles and Box, in sphstudy.solver.particles; both are
+imported here too)."""
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import numpy as np
 
 from .. import registry
-from ..registry import BOUNDARY, DEAD, DENSITIES, EOS, FLUID, INTEGRATORS, KERNELS, REGULARISATIONS, VISCOSITIES, WALLS
-from ..schema import Numerics
+from ..registry import BOUNDARY, DEAD, EOS, FLUID, KERNELS, VISCOSITIES, WALLS
 from .cells import CELL_REACH, build_cells, cell_grid, gather_sorted
-from .correction import KERNEL_CORRECTIONS, correct_accelerations
-from .filters import BODY_DENSITY, FILTERS, boundary_fluid_average, kernel_sum_density
+from .correction import correct_accelerations
+from .filters import boundary_fluid_average, kernel_sum_density
 from .forces import body_force_sums, uniform_pressure_accel
 from .integrator import kdk_density, kdk_drift, kdk_kick, max_fluid_norm, time_step, verlet_update
-from .kernels import SUPPORT
 from .particles import Box, Particles  # noqa: F401 - re-exported: callers import them from core
 from .physics import pressure
-from .shifting import R_CLUMP, SHIFT_CORRECTIONS, SHIFT_WALL_RULES, SHIFTS, apply_shift, delta_plus_shift, fickian_shift
+from .settings import SolverSettings, solver_settings  # noqa: F401 - re-exported: callers import them from core
+from .shifting import R_CLUMP, SHIFT_WALL_RULES, apply_shift, delta_plus_shift, fickian_shift
 from .step import BLOCK, pair_sums
+from .transport import transport_step
 from .walls import adami_wall_state
-
-#: the numerical defaults of a run (sphstudy.config.Numerics), the one source of them
-_NUM = Numerics()
-
-@dataclass(frozen=True)
-class SolverSettings:
-    """Physical and numerical values a run needs; names are the registries' public names.  The numerical
-    defaults are those of a cylinder run (sphstudy.config.Numerics) and the scheme pieces default to the
-    paper's (sphstudy.schemes)."""
-
-    kernel: str
-    viscosity: str
-    eos: str
-    h: float
-    cs: float
-    nu: float
-    rho0: float = 1.0
-    p0: float = 0.0
-    beta_max: float = _NUM.beta_max
-    euler_period: int = _NUM.euler_period
-    c_cfl: float = _NUM.c_cfl
-    c_visc: float = _NUM.c_visc
-    c_force: float = _NUM.c_force
-    body_accel: tuple[float, float] = (0.0, 0.0)
-    dt_fixed: float = 0.0  # > 0: use this step instead of Eqs. (14)-(16)
-    density_filter: str = _NUM.density_filter  # with density="paper" (sphstudy.solver.filters)
-    density_filter_period: int = _NUM.density_filter_period
-    body_density: str = _NUM.body_density  # or "fluid_average" (sphstudy.solver.filters.BODY_DENSITY)
-    # particle shifting (sphstudy.solver.shifting), not in the paper: "fickian" shifts FLUID particles
-    # every step by D = shift_coef h |u|max dt times the concentration gradient (Sun et al. 2017)
-    shifting: str = _NUM.shifting
-    shift_coef: float = _NUM.shift_coef
-    shift_cap: float = 0.1  # largest shift per step, in units of h
-    wall: str = "paper"  # sphstudy.registry.WALLS
-    density: str = "paper"  # sphstudy.registry.DENSITIES: "delta" adds delta-SPH diffusion, no filter
-    delta_coef: float = _NUM.delta_coef
-    delta_form: str = _NUM.delta_form  # "molteni" or "antuono" (kick-drift-kick only; sphstudy.solver.step)
-    integrator: str = "paper"  # sphstudy.registry.INTEGRATORS
-    # sphstudy.registry.REGULARISATIONS: "shift" moves the fluid by the delta+-SPH shift inside each step's drift
-    regularisation: str = "none"
-    shift_correction: str = _NUM.shift_correction  # regularisation=shift: "taylor" carries rho and u along the shift
-    shift_wall: str = _NUM.shift_wall  # regularisation=shift next to a wall (sphstudy.solver.shifting.SHIFT_WALL_RULES)
-    kernel_correction: str = _NUM.kernel_correction  # "all": Bonet-Lok gradients (sphstudy.solver.correction)
-
-    def __post_init__(self):
-        for slot, reg in (("kernel", KERNELS), ("viscosity", VISCOSITIES), ("eos", EOS), ("wall", WALLS),
-                          ("density", DENSITIES), ("integrator", INTEGRATORS), ("regularisation", REGULARISATIONS)):
-            reg.code(getattr(self, slot))
-        if self.h <= 0 or self.cs <= 0 or self.nu < 0 or self.rho0 <= 0:
-            raise ValueError(f"need h > 0, cs > 0, nu >= 0, rho0 > 0; got {self}")
-        if self.euler_period < 1:
-            raise ValueError(f"euler_period={self.euler_period} must be >= 1")
-        for name, allowed in (("density_filter", FILTERS), ("body_density", BODY_DENSITY), ("shifting", SHIFTS),
-                              ("shift_correction", SHIFT_CORRECTIONS), ("shift_wall", SHIFT_WALL_RULES),
-                              ("kernel_correction", KERNEL_CORRECTIONS)):
-            if getattr(self, name) not in allowed:
-                raise ValueError(f"{name}={getattr(self, name)!r} is not known; allowed: {', '.join(allowed)}")
-        if self.shifting != "none" and self.regularisation != "none":
-            raise ValueError(f"shifting={self.shifting!r} and regularisation={self.regularisation!r} both shift the "
-                             "particles; use one")
-        if self.shift_coef < 0 or self.shift_cap < 0:
-            raise ValueError(f"need shift_coef >= 0 and shift_cap >= 0; got {self.shift_coef}, {self.shift_cap}")
-        if self.density_filter_period < 1:
-            raise ValueError(f"density_filter_period={self.density_filter_period} must be >= 1")
-        if self.delta_coef < 0:
-            raise ValueError(f"delta_coef={self.delta_coef} must be >= 0")
-
-    @property
-    def support(self) -> float:
-        return float(SUPPORT[KERNELS.code(self.kernel)] * self.h)
-
-    @property
-    def mu(self) -> float:
-        return self.rho0 * self.nu
 
 
 class Solver:
@@ -112,10 +37,10 @@ class Solver:
 
     #: per-particle arrays of the solver, with the value of an unused row
     PER_PARTICLE = {"vel_prev": 0.0, "rho_prev": 0.0, "acc_p": 0.0, "acc_v": 0.0, "acc": 0.0, "drho": 0.0,
-                    "min_r2": np.inf, "acc_uniform": 0.0, "grad_rho": 0.0}
+                    "min_r2": np.inf, "acc_uniform": 0.0, "grad_rho": 0.0, "tvf_acc": 0.0}
     #: the arrays that carry state from one step to the next (checkpointed): the Verlet history, and
     #: for kick-drift-kick the right-hand side of the last step, which the next step's first kick uses
-    STATE = ("vel_prev", "rho_prev", "acc_p", "acc_v", "acc", "drho", "min_r2", "acc_uniform", "grad_rho")
+    STATE = ("vel_prev", "rho_prev", "acc_p", "acc_v", "acc", "drho", "min_r2", "acc_uniform", "grad_rho", "tvf_acc")
 
     def __init__(self, settings: SolverSettings, box: Box, particles: Particles):
         self.settings = settings
@@ -146,6 +71,7 @@ class Solver:
         self.min_r2 = np.full(cap, np.inf)
         self.acc_uniform = np.zeros((cap, 2))  # the rest pressure's part of acc_p on BOUNDARY particles
         self.grad_rho = np.zeros((cap, 2))  # renormalised density gradient of delta_form="antuono", particle order
+        self.tvf_acc = np.zeros((cap, 2))  # regularisation=tvf: the extra stress's acceleration (solver.transport)
         self._no_grad = np.zeros((0, 2))  # the full pass reads no gradients
         # the neighbour lists of pair_sums's list_mode: none, and those kdk_one_search keeps
         self._no_lists = (np.zeros((0, 0), dtype=np.uint32), np.zeros((0, 0)), np.zeros((0, 0)),
@@ -207,6 +133,8 @@ class Solver:
         if s.kernel_correction == "all":
             correct_accelerations(s, sorted_fields, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic,
                                   self._len, self.codes, self.wall_code, order, self.acc_p, self.acc_v)
+        if s.regularisation == "tvf":
+            self.acc_p[: p.n] += self.tvf_acc[: p.n]
         if self.wall_code == 0 and s.body_density == "fluid_average":
             # the wall density follows the fluid beside it (one step behind the pair sums, which used
             # the fields gathered above); Eq. (1) must then not move it
@@ -370,11 +298,14 @@ class Solver:
         """``regularisation=shift``: the delta+-SPH shift of the FLUID particles at the end of the drift, before the
         right-hand side at the new positions (sphstudy.solver.shifting.delta_plus_shift; Sun et al. 2017), D =
         shift_coef h |u|max dt.  With ``shift_correction="taylor"`` rho and u are carried along the shift to first
-        order, and with ``history`` (modified Verlet) the step's history moves with them."""
+        order, and with ``history`` (modified Verlet) the step's history moves with them.  ``regularisation=tvf``:
+        the transport-velocity step of sphstudy.solver.transport (Adami, Hu & Adams 2013)."""
         s, p = self.settings, self.p
-        found = self._shift_pass() if s.regularisation == "shift" else None
+        found = self._shift_pass() if s.regularisation != "none" else None
         if found is None:
             return
+        if s.regularisation == "tvf":
+            return transport_step(self, found)
         fluid, coef_d, order, cell_start, cell_sorted, (fields, skind, wall) = found
         taylor = s.shift_correction == "taylor"
         delta_plus_shift(fields, skind, wall, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic,
@@ -431,20 +362,3 @@ class Solver:
         """(Fx_p, Fy_p, Fx_v, Fy_v, Fx_uniform, Fy_uniform) of the last right-hand side, in one pass."""
         return body_force_sums(self.p.body, self.p.kind, self.p.mass, self.acc_p, self.acc_v, self.acc_uniform,
                                self.p.n)
-
-
-def solver_settings(case) -> SolverSettings:
-    """The solver's settings of a derived case (``sphstudy.config.Case``): physics from the case, numerics
-    from its ``numerics`` section, the scheme pieces from their slots."""
-    num = case.numerics
-    return SolverSettings(
-        kernel=case.kernel, viscosity=case.viscosity, eos=case.eos, h=case.h, cs=case.cs, nu=case.nu,
-        rho0=case.rho0, p0=case.p0, beta_max=num["beta_max"], euler_period=int(num["euler_period"]),
-        c_cfl=num["c_cfl"], c_visc=num["c_visc"], c_force=num["c_force"],
-        density_filter=num["density_filter"], density_filter_period=int(num["density_filter_period"]),
-        body_density=num["body_density"], shifting=num["shifting"], shift_coef=float(num["shift_coef"]),
-        wall=case.config["wall"], density=case.config["density"], delta_coef=float(num["delta_coef"]),
-        delta_form=num["delta_form"], integrator=case.config["integrator"],
-        regularisation=case.config["regularisation"], shift_correction=num["shift_correction"],
-        shift_wall=num["shift_wall"], kernel_correction=num["kernel_correction"],
-    )
