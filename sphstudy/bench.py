@@ -1,6 +1,6 @@
 """Benchmark of the time step of each scheme: ``python -m sphstudy.bench``.
 
-Times ``Solver.step()`` (sphstudy.solver.core) in a periodic unit box: cell-list rebuild,
+Times ``Solver.step()`` (sphstudy.solver.numba.core) in a periodic unit box: cell-list rebuild,
 continuity (paper Eq. (1)), momentum (Eq. (2)) with pressure and the Morris et al. (1997)
 viscosity (Eq. (6)), the ``background`` equation of state (Eq. (5)), time-step choice and the
 update.  ``--schemes``: ``paper`` is modified Verlet (Monaghan 1994) with the summation filter
@@ -68,7 +68,7 @@ def make_solver(kernel: str, n_target: int, seed: int = 0, scheme: str = "paper"
     """Jittered periodic lattice of about ``n_target`` particles (n = round(sqrt(n_target)))."""
     import numpy as np
 
-    from .solver.core import Box, Particles, Solver, SolverSettings
+    from .solver.numba.core import Box, Particles, Solver, SolverSettings
 
     n1 = max(int(round(n_target ** 0.5)), 8)
     dx = 1.0 / n1
@@ -106,7 +106,7 @@ def _status_kb(field: str) -> int:
 
 
 class _Timed:
-    """Wraps a function of sphstudy.solver.core and adds its wall time to a counter."""
+    """Wraps a function of sphstudy.solver.numba.core and adds its wall time to a counter."""
 
     def __init__(self, fn):
         self.fn = fn
@@ -124,7 +124,7 @@ def time_kernel_size(kernel: str, n_target: int, threads: list[int], steps: int,
     """Rate and neighbour-search share for one (kernel, N, scheme) at each thread count."""
     import numba
 
-    from .solver import core
+    from .solver.numba import core
 
     sol = make_solver(kernel, n_target, scheme=scheme)
     n = sol.p.n
@@ -174,7 +174,7 @@ def time_passes(kernel: str, n_target: int, repeat: int, calls: int = 5) -> list
     interleaved in every repeat so that a loaded machine slows them alike; best of ``repeat``."""
     import numpy as np
 
-    from .solver import core
+    from .solver.numba import core
 
     sol = make_solver(kernel, n_target, scheme="modern")
     for _ in range(3):
@@ -220,7 +220,7 @@ def numba_threads() -> int:
 def _child_start(kernel: str) -> dict:
     """Import plus first step of a small box (compiles or loads the cache)."""
     t0 = time.perf_counter()
-    from .solver import core  # noqa: F401  (the import is part of what is timed)
+    from .solver.numba import core  # noqa: F401  (the import is part of what is timed)
 
     t1 = time.perf_counter()
     sol = make_solver(kernel, 1600)

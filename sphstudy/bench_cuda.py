@@ -1,7 +1,7 @@
 """Benchmark of backend=cuda's step: ``python -m sphstudy.bench --backend cuda``.
 
 The box of ``sphstudy.bench`` (a jittered periodic lattice, Morris viscosity, the background EOS, each scheme's
-step), held by :class:`sphstudy.solver.cuda_backend.CudaBackend`.  Each row times ``--steps`` steps after two
+step), held by :class:`sphstudy.solver.cuda.backend.CudaBackend`.  Each row times ``--steps`` steps after two
 warm-up steps (the first compiles every kernel), ending with a device synchronisation.
 
 Columns:
@@ -33,8 +33,8 @@ def device_bytes(backend) -> int:
 
 def make_backend(make_solver, kernel: str, n_target: int, scheme: str, precision: str):
     """The benchmark box of ``make_solver`` (sphstudy.bench.make_solver), on the device."""
-    from .solver.core import Particles
-    from .solver.cuda_backend import CudaBackend
+    from .solver.cuda.backend import CudaBackend
+    from .solver.numba.core import Particles
 
     sol = make_solver(kernel, n_target, scheme=scheme)
     p = sol.p
@@ -75,7 +75,7 @@ def run(make_solver, kernels, sizes, schemes, precisions, steps: int, repeat: in
     """Print a row per kernel, size, scheme and precision; ``make_solver`` builds the box (sphstudy.bench)."""
     import json
 
-    from .solver.cuda_backend import require_device
+    from .solver.cuda.backend import require_device
 
     require_device()
     head = (f"{'kernel':<9} {'scheme':<7} {'prec':<7} {'N':>8} {'rate [M/s]':>10} {'median':>7} {'transfer':>8} "

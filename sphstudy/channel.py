@@ -20,7 +20,7 @@ from .config import Case
 from .registry import BOUNDARY
 from .scene import CylinderScene, StreamScene, cylinder_rings, fluid_lattice
 from .solver.boundaries import PROFILES
-from .solver.core import Box, Particles
+from .solver.numba.core import Box, Particles
 
 
 def wall_rows(length: float, height: float, dx: float, layers: int, rho0: float) -> Particles:

@@ -77,7 +77,7 @@ class CostMeter:
 
     def __init__(self, case, kdk: bool, report=print):
         self.case = case
-        self.kdk = kdk  # kick-drift-kick: the time step follows Cs + |u|max (sphstudy.solver.core.Solver.choose_dt)
+        self.kdk = kdk  # kick-drift-kick: the time step follows Cs + |u|max (solver.numba.core.Solver.choose_dt)
         self.report = report
         self.samples = 0
         self.start = None

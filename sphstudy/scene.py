@@ -30,7 +30,7 @@ import numpy as np
 from .config import Case
 from .registry import BOUNDARY, EOS, FLUID, INFLOW, KERNELS, OUTFLOW
 from .solver.boundaries import perturbation_velocity, ramp_velocity
-from .solver.core import Box, Particles
+from .solver.numba.core import Box, Particles
 from .solver.packing import relax_fluid
 
 

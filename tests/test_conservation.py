@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from sphstudy.registry import FLUID, VISCOSITIES
-from sphstudy.solver.core import Box, Particles, Solver, SolverSettings
+from sphstudy.solver.numba.core import Box, Particles, Solver, SolverSettings
 
 N_SIDE = 20
 STEPS = 1000

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from sphstudy.registry import FLUID, VISCOSITIES
-from sphstudy.solver.core import Box, Particles, Solver, SolverSettings
+from sphstudy.solver.numba.core import Box, Particles, Solver, SolverSettings
 from sphstudy.solver.reference import eos_pressure, kernel
 
 N_SIDE = 16

@@ -17,9 +17,9 @@ from sphstudy.registry import DEAD, EOS, KERNELS, VISCOSITIES
 from sphstudy.run import cylinder_run, run_case
 from sphstudy.schemes import BUNDLES
 from sphstudy.solver.backend import Backend, NumbaBackend
-from sphstudy.solver.core import Particles, Solver
-from sphstudy.solver.cuda_backend import CudaBackend
-from sphstudy.solver.cuda_cells import SIMULATED
+from sphstudy.solver.cuda.backend import CudaBackend
+from sphstudy.solver.cuda.cells import SIMULATED
+from sphstudy.solver.numba.core import Particles, Solver
 
 #: the smallest cylinder case the validation allows (196 particles; Wendland C2, whose support of 2 h keeps
 #: the simulator's neighbour loops short)
@@ -232,7 +232,7 @@ def test_the_config_refuses_what_the_device_step_lacks_before_any_compute(tmp_pa
         validate({"backend": "cuda", "numerics": {"shifting": "fickian"}})
     with pytest.raises(ConfigError, match="numerics.precision"):
         validate({"numerics": {"precision": "float32"}})
-    import sphstudy.solver.cuda_backend as cb
+    import sphstudy.solver.cuda.backend as cb
     from sphstudy.job import execute
 
     monkeypatch.setattr(cb, "available", lambda: False)

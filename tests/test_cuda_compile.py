@@ -59,8 +59,8 @@ class _Recorder:
 def launches(monkeypatch):
     from numba.cuda.simulator.kernel import FakeCUDAKernel
 
-    import sphstudy.solver.cuda_backend as backend
-    import sphstudy.solver.cuda_cells as cells
+    import sphstudy.solver.cuda.backend as backend
+    import sphstudy.solver.cuda.cells as cells
 
     seen: dict = {}
     for module in (backend, cells):

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from _lattice import lattice
 
-from sphstudy.solver.core import Box, Particles, Solver, SolverSettings
+from sphstudy.solver.numba.core import Box, Particles, Solver, SolverSettings
 
 
 @pytest.mark.parametrize("kernel", ["cubic", "wendland", "quintic"])

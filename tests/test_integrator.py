@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from sphstudy.registry import FLUID
-from sphstudy.solver.core import Box, Particles, Solver, SolverSettings
+from sphstudy.solver.numba.core import Box, Particles, Solver, SolverSettings
 
 N_SIDE = 16
 T_END = 0.4

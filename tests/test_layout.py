@@ -6,7 +6,7 @@ from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "sphstudy"
 
-#: the longest module allowed, in lines; the compiled pair loop (solver/step.py) is the one module near it
+#: the longest module allowed, in lines; the compiled pair loop (solver/numba/step.py) is the one module near it
 MAX_LINES = 450
 
 
@@ -74,8 +74,22 @@ def test_every_module_says_its_job_and_stays_small():
 
 
 def test_the_engine_does_not_import_the_config_layer():
-    """The solver is handed its settings (sphstudy.solver.core.SolverSettings); it reads no run config."""
+    """The solver is handed its settings (sphstudy.solver.settings.SolverSettings); it reads no run config."""
     known = modules()
     for name, path in known.items():
         if name.startswith("sphstudy.solver"):
             assert "sphstudy.config" not in imported(name, path, known), name
+
+
+def test_the_physics_is_written_once_beside_the_engines():
+    """The engines (solver/numba/, solver/cuda/) compile the physics of solver/'s modules; those modules import
+    neither engine, except the backend interface, which picks one."""
+    known = modules()
+    engines = ("sphstudy.solver.numba", "sphstudy.solver.cuda")
+    for name, path in known.items():
+        if name.count(".") == 2 and name.startswith("sphstudy.solver.") and name != "sphstudy.solver.backend":
+            if name in engines:
+                continue
+            assert not {d for d in imported(name, path, known) if d.startswith(engines)}, name
+    for name in (n for n in known if n.startswith("sphstudy.solver.cuda.")):  # nor does one engine the other
+        assert not {d for d in imported(name, known[name], known) if d.startswith("sphstudy.solver.numba")}, name

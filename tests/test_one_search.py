@@ -1,5 +1,5 @@
 """integrator=kdk_one_search: the density rate and the acceleration at the same positions from one neighbour
-search (sphstudy.solver.step.pair_sums's list modes, sphstudy.solver.core.Solver.step).
+search (sphstudy.solver.numba.step.pair_sums's list modes, sphstudy.solver.numba.core.Solver.step).
 
 The sums over kept neighbour lists must equal the sums over a fresh search, walls, periodic images and the
 four viscosities included; a block whose list overflows must repeat its pass with more room; and the step
@@ -12,7 +12,7 @@ import pytest
 
 from sphstudy.config import ConfigError, derive
 from sphstudy.registry import BOUNDARY, FLUID
-from sphstudy.solver.core import Box, Particles, Solver, SolverSettings
+from sphstudy.solver.numba.core import Box, Particles, Solver, SolverSettings
 
 N_SIDE = 20
 LAYERS = 4

@@ -10,7 +10,7 @@ from sphstudy.config import ConfigError, derive
 from sphstudy.registry import FLUID, KERNELS
 from sphstudy.scene import relaxed_start
 from sphstudy.solver.cells import build_cells, gather_sorted
-from sphstudy.solver.core import CELL_REACH, cell_grid
+from sphstudy.solver.numba.core import CELL_REACH, cell_grid
 from sphstudy.solver.shifting import R_CLUMP, fickian_shift
 
 SWEEPS = 1500

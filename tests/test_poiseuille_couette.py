@@ -6,7 +6,7 @@ Couette: upper plate moving at V0 = 2.5e-5 m/s from t = 0.
 The plates are BOUNDARY particles, four layers (covering the quintic spline's support 3.3 dx),
 the wall surface half a spacing from the first layer, outward normal into the fluid, depth
 below the surface; the no-slip condition is the mirrored artificial velocity of Morris et al.
-(1997) (sphstudy.solver.step.pair_sums).  Quintic spline, h = 1.1 dx, Morris viscosity, Eq. (6),
+(1997) (sphstudy.solver.numba.step.pair_sums).  Quintic spline, h = 1.1 dx, Morris viscosity, Eq. (6),
 linear EOS, Eq. (4).  The SPH velocity of every fluid particle is compared with the series
 solutions (Morris et al. 1997, Eqs. (21)-(22)) at t = 0.0225, 0.045, 0.1125, 0.225 s (within 2% of
 the peak velocity) and at t = 1 s, steady state (within 1%).
@@ -32,7 +32,7 @@ import numpy as np
 import pytest
 
 from sphstudy.registry import BOUNDARY, FLUID
-from sphstudy.solver.core import Box, Particles, Solver, SolverSettings
+from sphstudy.solver.numba.core import Box, Particles, Solver, SolverSettings
 
 L = 1e-3
 NU = 1e-6

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from sphstudy.registry import BOUNDARY, DEAD, EOS, FLUID, INFLOW, KERNELS, OUTFLOW, VISCOSITIES
-from sphstudy.solver.core import Box, Particles, Solver, SolverSettings
+from sphstudy.solver.numba.core import Box, Particles, Solver, SolverSettings
 from sphstudy.solver.reference import reference_rhs
 
 DX = 0.1

@@ -18,8 +18,8 @@ from sphstudy.config import Numerics, derive
 from sphstudy.registry import BOUNDARY, DEAD, FLUID, INFLOW, OUTFLOW
 from sphstudy.run import cylinder_run, lift_growing, run_case, steady_state
 from sphstudy.schemes import BUNDLES, scheme_group_text
-from sphstudy.solver.core import SolverSettings
 from sphstudy.solver.forces import body_force_sums
+from sphstudy.solver.numba.core import SolverSettings
 from sphstudy.solver.physics import pressure
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -399,7 +399,7 @@ def test_renormalised_delta_sph_leaves_a_smooth_density_field_alone():
     volumes m / rho vary with the field);
     the renormalised form (Antuono et al. 2010), once a density pass has given it the gradients, is
     more than 30 times smaller there."""
-    from sphstudy.solver.core import Box, Particles, Solver
+    from sphstudy.solver.numba.core import Box, Particles, Solver
 
     n, eps = 24, 0.05
     dx = 1.0 / n

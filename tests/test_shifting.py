@@ -4,7 +4,7 @@ import pytest
 from _lattice import lattice
 
 from sphstudy.registry import BOUNDARY, FLUID, INFLOW, OUTFLOW
-from sphstudy.solver.core import Box, Particles, Solver, SolverSettings
+from sphstudy.solver.numba.core import Box, Particles, Solver, SolverSettings
 
 
 def make(pos, dx, kind=None, **kw):

@@ -43,7 +43,7 @@ import numpy as np
 import pytest
 
 from sphstudy.registry import FLUID
-from sphstudy.solver.core import Box, Particles, Solver, SolverSettings
+from sphstudy.solver.numba.core import Box, Particles, Solver, SolverSettings
 
 U = 1.0
 NU = 0.01  # Re = 100

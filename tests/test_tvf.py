@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from sphstudy.registry import FLUID
-from sphstudy.solver.core import Box, Particles, Solver, SolverSettings
+from sphstudy.solver.numba.core import Box, Particles, Solver, SolverSettings
 from sphstudy.solver.reference import kernel
 
 N_SIDE = 16

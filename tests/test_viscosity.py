@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from sphstudy.registry import FLUID, VISCOSITIES
-from sphstudy.solver.core import Box, Particles, Solver, SolverSettings
+from sphstudy.solver.numba.core import Box, Particles, Solver, SolverSettings
 
 NU = 0.01
 K = 2 * np.pi

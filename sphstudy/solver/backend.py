@@ -15,7 +15,7 @@ import numpy as np
 
 from ..registry import DEAD, FLUID, INFLOW, OUTFLOW
 from .boundaries import characteristic_state, impose_profile, impose_velocity, update_buffers
-from .core import Box, Particles, Solver, SolverSettings, solver_settings
+from .numba.core import Box, Particles, Solver, SolverSettings, solver_settings
 from .probes import ring_force, shepard_probe
 
 
@@ -78,7 +78,7 @@ class Backend(Protocol):
 
 
 class NumbaBackend:
-    """The CPU engine: :class:`sphstudy.solver.core.Solver` (Numba, threads over particles) on host arrays."""
+    """The CPU engine: :class:`sphstudy.solver.numba.core.Solver` (Numba, threads over particles) on host arrays."""
 
     name = "numba"
 
@@ -234,12 +234,12 @@ class NumbaBackend:
 
 
 class _CudaEngine:
-    """``backend=cuda`` (sphstudy.solver.cuda_backend.CudaBackend), imported when a run asks for it: numba-cuda's
+    """``backend=cuda`` (sphstudy.solver.cuda.backend.CudaBackend), imported when a run asks for it: numba-cuda's
     import is not free, and a CPU run has no use for it."""
 
     @staticmethod
     def load():
-        from .cuda_backend import CudaBackend
+        from .cuda.backend import CudaBackend
 
         return CudaBackend
 
@@ -254,7 +254,7 @@ BACKENDS = {"numba": NumbaBackend, "cuda": _CudaEngine()}
 def check_available(name: str) -> None:
     """Raise RuntimeError, naming the backend and what it needs, where ``backend=name`` cannot run here."""
     if name == "cuda":
-        from .cuda_backend import require_device
+        from .cuda.backend import require_device
 
         require_device()
 

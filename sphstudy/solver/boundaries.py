@@ -30,7 +30,7 @@ def inflow_row(i, j, pos, vel, rho, vel_prev, rho_prev, mass, kind, normal, dept
                rho_in, profile_code, y0, height, keep_volume):
     """Row j: the new INFLOW particle buffer_width upstream of particle i, which entered the fluid
     (``update_buffers``, whose docstring gives the rule), every field written.  Plain Python, compiled for the
-    CPU (``nb.njit``) and the GPU (``cuda.jit(device=True)``, sphstudy.solver.cuda_update)."""
+    CPU (``nb.njit``) and the GPU (``cuda.jit(device=True)``, sphstudy.solver.cuda.update)."""
     pos[j, 0] = pos[i, 0] - buffer_width
     pos[j, 1] = pos[i, 1]
     u_new = u_in * inflow_factor(profile_code, pos[i, 1], y0, height)
@@ -59,7 +59,7 @@ def characteristic_row(i, pos, vel, rho, kind, y_lo, width, u_in, eos_code, rho0
     """Buffer particle i's velocity and density from the bins' state (the last pass of
     ``characteristic_state``, whose docstring gives the rules), its mass scaled with the density where
     ``keep_volume``.  Plain Python, compiled for the CPU (``nb.njit``) and the GPU (``cuda.jit(device=True)``,
-    sphstudy.solver.cuda_update)."""
+    sphstudy.solver.cuda.update)."""
     nbins = state.shape[0]
     bin_ = min(max(int((pos[i, 1] - y_lo) / width * nbins), 0), nbins - 1)
     if kind[i] == INFLOW:

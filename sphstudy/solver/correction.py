@@ -15,7 +15,7 @@ fluid's on it).  The pair terms take the pair's mean L_ab = (L_a + L_b) / 2 in p
 
 which keeps each pair's force antisymmetric: momentum is conserved as without the correction.  Continuity,
 paper Eq. (1), keeps the plain gradient.  The pass overwrites acc_p and acc_v of ``pair_sums``
-(sphstudy.solver.step) with the same pair rules (walls, buffers), at the cost of two more neighbour walks.
+(sphstudy.solver.numba.step) with the same pair rules (walls, buffers), at the cost of two more neighbour walks.
 """
 from __future__ import annotations
 
@@ -172,7 +172,7 @@ def corrected_pair_sums(fields, skind, wall, cell_start, cell_sorted, ncell, rea
                         visc_code, h, support, mu, beta_max, wall_code, lmat, order, acc_p, acc_v):
     """Paper Eq. (2) with the renormalised gradient L_ab grad_a W_ab (the module's docstring) for every FLUID and
     BOUNDARY particle, into acc_p and acc_v (particle order), the arguments as ``pair_sums``'s
-    (sphstudy.solver.step) and ``lmat`` from ``correction_matrices``."""
+    (sphstudy.solver.numba.step) and ``lmat`` from ``correction_matrices``."""
     for a in nb.prange(fields.shape[0]):
         _corrected_row(a, fields, skind, wall, cell_start, cell_sorted, ncell[0], ncell[1], reach, periodic[0],
                        periodic[1], box_len[0], box_len[1], kernel_code, visc_code, h, support, mu, beta_max,

@@ -31,7 +31,7 @@ def kernel_sum_density_row(a, fields, skind, cell_start, cell_sorted, nx, ny, re
                            kernel_code, h, support, order, rho_out, normalise, target_kind, source_kind):
     """One cell-ordered particle a of ``kernel_sum_density`` (its docstring gives the rule), with the grid as
     scalars: written once as plain Python, compiled for the CPU (``nb.njit``) and for the GPU
-    (``cuda.jit(device=True)``, sphstudy.solver.cuda_sph)."""
+    (``cuda.jit(device=True)``, sphstudy.solver.cuda.sph)."""
     if skind[a] != target_kind:
         return
     inv_h = 1.0 / h

@@ -32,7 +32,7 @@ def uniform_pressure_row(a, fields, skind, cell_start, cell_sorted, nx, ny, reac
                          kernel_code, h, support, order, p_rest, acc_out):
     """One cell-ordered particle a of ``uniform_pressure_accel`` (its docstring gives the rule), with the grid as
     scalars: written once as plain Python, compiled for the CPU (``nb.njit``) and for the GPU
-    (``cuda.jit(device=True)``, sphstudy.solver.cuda_sph)."""
+    (``cuda.jit(device=True)``, sphstudy.solver.cuda.sph)."""
     if skind[a] != BOUNDARY:
         return
     inv_h = 1.0 / h

@@ -81,7 +81,7 @@ def kdk_kick(vel, acc, kind, n, half_dt):
 @nb.njit(cache=True, parallel=True)
 def kdk_density(rho, drho, kind, n, dt):
     """The density update of kick-drift-kick: rho += dt D for FLUID and BOUNDARY particles, D evaluated at
-    the new positions with the half-step velocity (sphstudy.solver.step.pair_sums, density_only), so that density
+    the new positions with the half-step velocity (sphstudy.solver.numba.step.pair_sums, density_only), so that density
     and velocity advance in turn, as positions and velocities do (symplectic for the acoustic waves)."""
     for i in nb.prange(n):
         k = kind[i]

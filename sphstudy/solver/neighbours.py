@@ -1,6 +1,6 @@
-"""Where the pair loops (sphstudy.solver.step, and cuda_sph on the GPU) find a particle's neighbours: the candidate
-ranges of the cells around it, or the neighbour list a pass at the same positions kept (``pair_sums``'s
-``list_mode`` 2, of ``integrator=kdk_one_search``).
+"""Where the pair loops (sphstudy.solver.numba.step, and sphstudy.solver.cuda.sph on the GPU) find a particle's
+neighbours: the candidate ranges of the cells around it, or the neighbour list a pass at the same positions kept
+(``pair_sums``'s ``list_mode`` 2, of ``integrator=kdk_one_search``).
 
 On the CPU they are inlined into the loop (``inline="always"``, at Numba's IR level), where a call to a compiled
 function that takes arrays would update their reference counts at every call. Writing the lists stays written
@@ -56,7 +56,7 @@ def cell_row(ccx, ccy, oy, nx, ny, reach, per_x, per_y, lx, ly, cell_start):
     contiguous in cell order, so the row is one range [lo, hi), or two where it wraps around a periodic x
     axis (the second, [lo2, hi2), shifted by shift_x2); shift_y is added to the candidates' y across a
     periodic y edge; a row off a closed edge is not usable.  Plain Python, compiled for the CPU's pair loop
-    (``cell_segments``) and the GPU's (sphstudy.solver.cuda_sph)."""
+    (``cell_segments``) and the GPU's (sphstudy.solver.cuda.sph)."""
     jy = ccy + oy
     shift_y = 0.0
     if jy < 0:

@@ -23,8 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .cells import build_cells, gather_sorted
-from .core import CELL_REACH, cell_grid
+from .cells import CELL_REACH, build_cells, cell_grid, gather_sorted
 from .shifting import R_CLUMP, apply_shift, fickian_shift
 
 FLUID, BOUNDARY = 0, 1

@@ -12,7 +12,7 @@ recorded in docs/numerics.md ("Misprints of the paper"):
 The kernels here are an independent implementation (the printed piecewise forms, with explicit
 branches), not the truncated-power forms of ``sphstudy.solver.kernels``.
 
-Interaction rules (as ``sphstudy.solver.step.pair_sums``, paper Sections 2.4.1-2.4.2):
+Interaction rules (as ``sphstudy.solver.numba.step.pair_sums``, paper Sections 2.4.1-2.4.2):
 
 * FLUID particles feel every live particle (fluid, boundary, inflow, outflow);
 * BOUNDARY particles feel only FLUID particles (they carry Eqs. (1) and (2) so that the force on

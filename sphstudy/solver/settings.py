@@ -46,7 +46,7 @@ class SolverSettings:
     wall: str = "paper"  # sphstudy.registry.WALLS
     density: str = "paper"  # sphstudy.registry.DENSITIES: "delta" adds delta-SPH diffusion, no filter
     delta_coef: float = _NUM.delta_coef
-    delta_form: str = _NUM.delta_form  # "molteni" or "antuono" (kick-drift-kick only; sphstudy.solver.step)
+    delta_form: str = _NUM.delta_form  # "molteni" or "antuono" (kick-drift-kick only; sphstudy.solver.numba.step)
     integrator: str = "paper"  # sphstudy.registry.INTEGRATORS
     # sphstudy.registry.REGULARISATIONS: "shift" (delta+-SPH) or "tvf" (transport velocity) in each step's drift
     regularisation: str = "none"

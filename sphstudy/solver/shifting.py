@@ -156,7 +156,7 @@ def delta_plus_shift_row(a, fields, skind, wall, cell_start, cell_sorted, nx, ny
     exact for a linear field up to walls: ``out_drho``, ``out_dvel`` (particle order; zero without ``taylor``).
 
     Written once as plain Python with the grid as scalars, compiled for the CPU (``delta_plus_shift``) and for the
-    GPU (sphstudy.solver.cuda_sph.delta_plus_shift_kernel).
+    GPU (sphstudy.solver.cuda.sph.delta_plus_shift_kernel).
     """
     if skind[a] != FLUID:
         return

@@ -167,7 +167,7 @@ def tvf_stress_accel(fields, skind, cell_start, cell_sorted, ncell, reach, perio
 
 
 def transport_step(solver, found) -> None:
-    """``regularisation=tvf`` at the end of a kick-drift-kick drift (sphstudy.solver.core.Solver.regularise):
+    """``regularisation=tvf`` at the end of a kick-drift-kick drift (sphstudy.solver.numba.core.Solver.regularise):
     move the FLUID particles by the transport correction and keep the extra stress's acceleration (``tvf_acc``)
     for the right-hand side at the new positions.  ``found`` is Solver._shift_pass's tuple."""
     from .cells import CELL_REACH

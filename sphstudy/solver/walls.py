@@ -38,7 +38,7 @@ def adami_wall_row(a, fields, skind, wall, cell_start, cell_sorted, nx, ny, reac
                    kernel_code, h, support, eos_code, rho0, cs, p0, accel_x, accel_y, order, rho_out):
     """One cell-ordered particle a of ``adami_wall_state`` (its docstring gives the rule), with the grid as
     scalars: written once as plain Python, compiled for the CPU (``nb.njit``) and for the GPU
-    (``cuda.jit(device=True)``, sphstudy.solver.cuda_sph)."""
+    (``cuda.jit(device=True)``, sphstudy.solver.cuda.sph)."""
     if skind[a] != BOUNDARY:
         return
     inv_h = 1.0 / h
@@ -100,7 +100,7 @@ def adami_wall_state(fields, skind, wall, cell_start, cell_sorted, ncell, reach,
 
     ``fields``/``skind``/``wall`` are the cell-ordered arrays of gather_sorted: the density, P / rho^2 and
     volume columns of the BOUNDARY rows are replaced by the extrapolated values, and ``wall[:, 0:2]`` gets
-    u~_w, the wall velocity of the viscous term (sphstudy.solver.step.pair_sums with wall_code 1);
+    u~_w, the wall velocity of the viscous term (sphstudy.solver.numba.step.pair_sums with wall_code 1);
     ``rho_out`` (particle order) gets rho_w.  (accel_x, accel_y) is g - a_w: the body force on the fluid
     (the walls are fixed).  A wall particle with no fluid in its support takes rho0 and its own velocity.
     """

@@ -17,10 +17,10 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .cells import MASS, P_RHO2, RHO, VOL, VX, VY, X, Y
-from .kernels import SIGMA, grad_factor, shape
-from .neighbours import cell_segments, read_list
-from .physics import viscous_pair
+from ..cells import MASS, P_RHO2, RHO, VOL, VX, VY, X, Y
+from ..kernels import SIGMA, grad_factor, shape
+from ..neighbours import cell_segments, read_list
+from ..physics import viscous_pair
 
 FLUID, BOUNDARY, INFLOW, OUTFLOW, DEAD = 0, 1, 2, 3, 4
 

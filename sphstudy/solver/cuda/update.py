@@ -1,6 +1,6 @@
 """The CUDA backend's per-row kernels: time integration, the right-hand side's assembly, the reductions that
 give the step its scalars (dt, the force on the body, the diagnostics), the probes and the open-boundary
-buffers (numba-cuda kernels, one thread per particle row; sphstudy.solver.cuda_backend).
+buffers (numba-cuda kernels, one thread per particle row; sphstudy.solver.cuda.backend).
 
 Each is the device form of a CPU function and names it; the buffer kernels call the same scalar inflow
 profile and inverse EOS (sphstudy.solver.boundaries, sphstudy.solver.walls).  Reductions add within a block in
@@ -12,10 +12,10 @@ import math
 
 from numba import cuda, float64
 
-from .boundaries import characteristic_row, inflow_factor, inflow_row
-from .integrator import wrapped
-from .kernels import SIGMA, shape
-from .physics import pressure
+from ..boundaries import characteristic_row, inflow_factor, inflow_row
+from ..integrator import wrapped
+from ..kernels import SIGMA, shape
+from ..physics import pressure
 
 FLUID, BOUNDARY, INFLOW, OUTFLOW, DEAD = 0, 1, 2, 3, 4
 

@@ -13,14 +13,14 @@ import math
 
 from numba import cuda
 
-from .cells import MASS, P_RHO2, RHO, VOL, VX, VY, X, Y
-from .filters import kernel_sum_density_row
-from .forces import uniform_pressure_row
-from .kernels import SIGMA, grad_factor, shape
-from .neighbours import cell_row
-from .physics import viscous_pair
-from .shifting import delta_plus_shift_row
-from .walls import adami_wall_row
+from ..cells import MASS, P_RHO2, RHO, VOL, VX, VY, X, Y
+from ..filters import kernel_sum_density_row
+from ..forces import uniform_pressure_row
+from ..kernels import SIGMA, grad_factor, shape
+from ..neighbours import cell_row
+from ..physics import viscous_pair
+from ..shifting import delta_plus_shift_row
+from ..walls import adami_wall_row
 
 FLUID, BOUNDARY, INFLOW, OUTFLOW, DEAD = 0, 1, 2, 3, 4
 
@@ -175,7 +175,7 @@ def pair_sums_kernel(fields, skind, wall, cell_start, cell_sorted, nx, ny, reach
                      kernel_code, visc_code, h, support, mu, beta_max, wall_code, delta_hc, density_only,
                      grad_sorted, grad_out, renormalise, order, acc_p, acc_v, drho, min_r2):
     """Continuity, paper Eq. (1), and momentum, paper Eq. (2), of one particle: the device form of
-    sphstudy.solver.step.pair_sums (its docstring gives the wall, delta-SPH and density-only rules), with the
+    sphstudy.solver.numba.step.pair_sums (its docstring gives the wall, delta-SPH and density-only rules), with the
     same outputs in particle order."""
     for a in range(cuda.grid(1), cell_start[nx * ny], cuda.gridsize(1)):
         _pair_sums_one(a, fields, skind, wall, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,

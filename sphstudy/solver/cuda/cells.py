@@ -1,5 +1,5 @@
 """The CUDA backend's data movement on the device: prefix sums, the cell list by sort, the gather into cell
-order, row compaction and the block reductions (numba-cuda kernels; sphstudy.solver.cuda_backend).
+order, row compaction and the block reductions (numba-cuda kernels; sphstudy.solver.cuda.backend).
 
 The cell list is the CPU backend's (sphstudy.solver.cells.build_cells) built in parallel: the particles are
 counted into cells with atomics, an exclusive prefix sum of the counts gives each cell's first slot, the
@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 from numba import config, cuda, int64
 
-from .cells import MASS, P_RHO2, RHO, VOL, VX, VY, X, Y
-from .physics import pressure
+from ..cells import MASS, P_RHO2, RHO, VOL, VX, VY, X, Y
+from ..physics import pressure
 
 FLUID, BOUNDARY, INFLOW, OUTFLOW, DEAD = 0, 1, 2, 3, 4
 

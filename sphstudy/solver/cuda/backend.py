@@ -1,15 +1,14 @@
 """``backend=cuda``: the whole step on the GPU with numba-cuda, behind sphstudy.solver.backend.Backend.
 
 The particle arrays live on the device from the start of a run to its end.  A step is the CPU backend's sequence
-(sphstudy.solver.core.Solver.step: modified Verlet or kick-drift-kick, the paper's wall or Adami's, continuity with
-the summation filter or delta-SPH, regularisation=shift; numerics.shifting=fickian is refused) as kernel launches:
-the cell list by sort and the gather (sphstudy.solver.cuda_cells), the neighbour sums (sphstudy.solver.cuda_sph),
-the updates, reductions and buffers (sphstudy.solver.cuda_update), the shift (sphstudy.solver.cuda_shift).  Per
-step only scalars cross to the host: |a|max and |u|max for dt, the six force sums on the body, the buffers' counts
-and the few numbers of the characteristic bins.  The arrays cross only for snapshots, checkpoints (in the CPU
-backend's layout, so a run checkpointed by one backend resumes on the other) and the force's circle integral.
-Under ``NUMBA_ENABLE_CUDASIM=1`` the same kernels run in numba's CUDA simulator on the CPU, which is how the
-test suite checks this backend against the numba one on a machine without a GPU.
+(sphstudy.solver.numba.core.Solver.step, less what CUDA_REFUSES names) as kernel launches: the cell list by sort and
+the gather (sphstudy.solver.cuda.cells), the neighbour sums (sphstudy.solver.cuda.sph), the updates, reductions and
+buffers (sphstudy.solver.cuda.update), the shift (sphstudy.solver.cuda.shift).  Per step only scalars cross to the
+host: |a|max and |u|max for dt, the six force sums on the body, the buffers' counts and the few numbers of the
+characteristic bins.  The arrays cross only for snapshots, checkpoints (in the CPU backend's layout, so a run
+checkpointed by one backend resumes on the other) and the force's circle integral.  Under ``NUMBA_ENABLE_CUDASIM=1``
+the same kernels run in numba's CUDA simulator on the CPU, which is how the test suite checks this backend against
+the numba one on a machine without a GPU.
 """
 from __future__ import annotations
 
@@ -19,11 +18,15 @@ import time
 import numpy as np
 from numba import cuda
 
-from ..registry import CUDA_REFUSES, DEAD, EOS, FLUID, KERNELS, VISCOSITIES, WALLS
-from . import cuda_shift
-from .boundaries import characteristic_update
-from .core import CELL_REACH, Box, Particles, SolverSettings, cell_grid, solver_settings
-from .cuda_cells import (
+from ...registry import CUDA_REFUSES, DEAD, EOS, FLUID, KERNELS, VISCOSITIES, WALLS
+from ..boundaries import characteristic_update
+from ..cells import CELL_REACH, cell_grid
+from ..integrator import time_step
+from ..particles import Box, Particles
+from ..physics import pressure
+from ..settings import SolverSettings, solver_settings
+from . import shift as cuda_shift
+from .cells import (
     THREADS,
     CellList,
     Scan,
@@ -35,8 +38,8 @@ from .cuda_cells import (
     scatter_kept1,
     scatter_kept2,
 )
-from .cuda_sph import adami_wall_kernel, kernel_sum_density_kernel, pair_sums_kernel, uniform_pressure_kernel
-from .cuda_update import (
+from .sph import adami_wall_kernel, kernel_sum_density_kernel, pair_sums_kernel, uniform_pressure_kernel
+from .update import (
     assemble_rhs,
     body_sums_kernel,
     buffer_append,
@@ -56,14 +59,12 @@ from .cuda_update import (
     verlet_kernel,
     zero_wall_drho,
 )
-from .integrator import time_step
-from .physics import pressure
 
 BOUNDARY = 1
 #: numerics.precision: the storage of the floating-point particle arrays on the device
 PRECISION = {"float64": np.float64, "float32": np.float32}
 #: every per-particle array on the device, with the value of an unused row: the particles' fields
-#: (sphstudy.solver.core.Particles.FIELDS) then the solver's (Solver.PER_PARTICLE)
+#: (sphstudy.solver.numba.core.Particles.FIELDS) then the solver's (Solver.PER_PARTICLE)
 ROWS = {"pos": 0.0, "vel": 0.0, "rho": 0.0, "mass": 0.0, "kind": DEAD, "normal": 0.0, "depth": 0.0, "body": False,
         "vel_prev": 0.0, "rho_prev": 0.0, "acc_p": 0.0, "acc_v": 0.0, "acc": 0.0, "drho": 0.0, "min_r2": math.inf,
         "acc_uniform": 0.0, "grad_rho": 0.0, "shift": 0.0, "shift_drho": 0.0, "shift_dvel": 0.0}
@@ -203,7 +204,7 @@ class CudaBackend:
         self.cells.build(self.d, self.n, self.codes[2], s.rho0, s.cs, s.p0)
 
     def compute_rhs(self) -> None:
-        """Eqs. (1)-(2) at the current state (sphstudy.solver.core.Solver.compute_rhs)."""
+        """Eqs. (1)-(2) at the current state (sphstudy.solver.numba.core.Solver.compute_rhs)."""
         s, d, c, n = self.settings, self.d, self.cells, self.n
         grid = (blocks(n), THREADS)
         self._build_cells()

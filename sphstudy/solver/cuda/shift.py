@@ -1,17 +1,17 @@
 """The CUDA backend's particle shift and force diagnostic: ``regularisation=shift`` at the end of the drift (the
-device form of sphstudy.solver.core.Solver.regularise, from the row function the CPU compiles too,
+device form of sphstudy.solver.numba.core.Solver.regularise, from the row function the CPU compiles too,
 sphstudy.solver.shifting.delta_plus_shift_row) and the circle integral of the force on the host
 (sphstudy.solver.probes.ring_force)."""
 from __future__ import annotations
 
 from numba import cuda
 
-from .cuda_cells import THREADS, blocks
-from .cuda_sph import delta_plus_shift_kernel
-from .cuda_update import fluid_max_norms
-from .integrator import wrapped
-from .probes import ring_force as ring_force_host
-from .shifting import R_CLUMP, SHIFT_WALL_RULES
+from ..integrator import wrapped
+from ..probes import ring_force as ring_force_host
+from ..shifting import R_CLUMP, SHIFT_WALL_RULES
+from .cells import THREADS, blocks
+from .sph import delta_plus_shift_kernel
+from .update import fluid_max_norms
 
 FLUID = 0
 #: the shift's per-particle rows of a CudaBackend (its ROWS), not checkpointed: name -> trailing shape

@@ -5,20 +5,20 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import registry
-from ..registry import BOUNDARY, DEAD, EOS, FLUID, KERNELS, VISCOSITIES, WALLS
-from .cells import CELL_REACH, build_cells, cell_grid, gather_sorted
-from .correction import correct_accelerations
-from .filters import boundary_fluid_average, kernel_sum_density
-from .forces import body_force_sums, uniform_pressure_accel
-from .integrator import kdk_density, kdk_drift, kdk_kick, max_fluid_norm, time_step, verlet_update
-from .particles import Box, Particles  # noqa: F401 - re-exported: callers import them from core
-from .physics import pressure
-from .settings import SolverSettings, solver_settings  # noqa: F401 - re-exported: callers import them from core
-from .shifting import R_CLUMP, SHIFT_WALL_RULES, apply_shift, delta_plus_shift, fickian_shift
+from ... import registry
+from ...registry import BOUNDARY, DEAD, EOS, FLUID, KERNELS, VISCOSITIES, WALLS
+from ..cells import CELL_REACH, build_cells, cell_grid, gather_sorted
+from ..correction import correct_accelerations
+from ..filters import boundary_fluid_average, kernel_sum_density
+from ..forces import body_force_sums, uniform_pressure_accel
+from ..integrator import kdk_density, kdk_drift, kdk_kick, max_fluid_norm, time_step, verlet_update
+from ..particles import Box, Particles  # noqa: F401 - re-exported: callers import them from core
+from ..physics import pressure
+from ..settings import SolverSettings, solver_settings  # noqa: F401 - re-exported: callers import them from core
+from ..shifting import R_CLUMP, SHIFT_WALL_RULES, apply_shift, delta_plus_shift, fickian_shift
+from ..transport import transport_step
+from ..walls import adami_wall_state
 from .step import BLOCK, pair_sums
-from .transport import transport_step
-from .walls import adami_wall_state
 
 
 class Solver:
@@ -152,7 +152,7 @@ class Solver:
 
     def continuity(self, keep_lists: bool = False):
         """Evaluate d rho / dt alone (Eq. (1), with delta-SPH if set) at the current state into drho
-        (sphstudy.solver.step.pair_sums with density_only).  With ``keep_lists`` the pass also keeps each
+        (sphstudy.solver.numba.step.pair_sums with density_only).  With ``keep_lists`` the pass also keeps each
         particle's neighbours and kernel gradients and returns (cells, lists) for ``compute_rhs`` at the
         same positions."""
         s, p = self.settings, self.p
@@ -185,7 +185,7 @@ class Solver:
         return (cells, lists) if keep_lists else None
 
     def _neighbour_lists(self, n_sorted: int):
-        """The arrays of ``pair_sums``'s list_mode (sphstudy.solver.step): (index, F, d2W/dr2, start, count,
+        """The arrays of ``pair_sums``'s list_mode (sphstudy.solver.numba.step): (index, F, d2W/dr2, start, count,
         overflow), room for ``_list_room`` neighbours a particle on average in each block; kept from one step
         to the next (fresh pages would cost a fault each)."""
         nblock = (n_sorted + BLOCK - 1) // BLOCK
@@ -240,8 +240,8 @@ class Solver:
         elif self.kdk:
             # kick-drift-kick: v += dt/2 a^n; x += dt/2 v; rho += dt D(x^n+1/2, v^n+1/2); x += dt/2 v; a^n+1
             # from the new x and rho; v += dt/2 a^n+1.  The density advances from the half-step state before
-            # the pressure is evaluated (sphstudy.solver.step.pair_sums, density_only, says why), at the midpoint so
-            # that it is second order; a^n+1 starts the next step.
+            # the pressure is evaluated (sphstudy.solver.numba.step.pair_sums, density_only, says why), at the midpoint
+            # so that it is second order; a^n+1 starts the next step.
             if not self.rhs_current:
                 self.compute_rhs()
             self.choose_dt()
