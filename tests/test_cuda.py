@@ -281,3 +281,14 @@ def test_the_gpu_benchmark_prints_a_row_per_kernel_scheme_and_precision(capsys):
     assert [(r["scheme"], r["precision"]) for r in rows] == [("paper", "float64"), ("paper", "float32"),
                                                            ("modern", "float64"), ("modern", "float32")]
     assert all(r["rate"] > 0 and 0 <= r["transfer_share"] < 1 and r["N"] == 400 for r in rows)
+
+
+def test_the_start_push_agrees():
+    """numerics.perturb_amplitude on the device: the uniform cross-stream body force of the push (set through the
+    backend's body acceleration each step) moves both engines' lift alike over the push and after it."""
+    pushed = {"numerics": {**NO_SHIFT["numerics"], "perturb_amplitude": 0.2, "perturb_start": 0.1,
+                           "perturb_time": 0.3}}
+    cpu, gpu = histories({**NO_SHIFT, **pushed}, 0.5)
+    assert np.abs(cpu.series["cl"]).max() > 0.05  # the push shows in the lift
+    scale = np.max(np.abs(cpu.series["cl"]))
+    assert np.max(np.abs(np.subtract(cpu.series["cl"], gpu.series["cl"]))) < 1e-9 * scale
