@@ -61,7 +61,8 @@ DEFAULT_SCHEMES = ("paper", "modern", "modern_shift", "modern_one_search")
 #: integrator=kdk_one_search (one neighbour search per step)
 _MODERN = {"density": "delta", "integrator": "kdk", "c_visc": 0.125, "delta_form": "antuono"}
 SCHEME_SETTINGS = {"paper": {}, "modern": _MODERN, "modern_shift": {**_MODERN, "regularisation": "shift"},
-                   "modern_one_search": {**_MODERN, "integrator": "kdk_one_search"}}
+                   "modern_one_search": {**_MODERN, "integrator": "kdk_one_search"},
+                   "modern_tvf": {**_MODERN, "regularisation": "tvf"}}
 
 
 def make_solver(kernel: str, n_target: int, seed: int = 0, scheme: str = "paper"):

@@ -251,3 +251,43 @@ def test_one_shift_at_a_time():
     with pytest.raises(ValueError, match="regularisation"):
         SolverSettings(kernel="quintic", viscosity="morris", eos="background", h=0.1, cs=10.0, nu=0.01,
                        shifting="fickian", regularisation="shift")
+
+
+@pytest.mark.parametrize("taylor,wall_rule", [(False, "free"), (True, "no_inward")])
+def test_the_numba_walk_equals_the_row_function(taylor, wall_rule):
+    """The numba engine's block walk of the shift (sphstudy.solver.numba.shift_pass) and the row function the CUDA
+    engine runs (sphstudy.solver.shifting.delta_plus_shift_row, here on the CPU) give the same shift, Taylor changes
+    included, beside a wall and both buffers of half the fluid's particle density, across the periodic edges."""
+    from sphstudy.solver.cells import CELL_REACH, build_cells, gather_sorted
+    from sphstudy.solver.numba.shift_pass import delta_plus_shift
+    from sphstudy.solver.shifting import R_CLUMP, SHIFT_WALL_RULES, delta_plus_shift_by_rows
+
+    n, dx = 24, 1.0 / 24
+    fluid = lattice(n, dx, jitter=0.15)
+    fluid[:, 0] = fluid[:, 0] * 0.6 + 0.2
+    fluid[:, 1] = fluid[:, 1] * 0.8 + 0.2
+    ys = (np.arange(n) + 0.5) * dx
+    inflow, in_kind = _sparse_layer(INFLOW, 0.2 - (np.arange(4) + 0.5) * dx, ys, dx)
+    outflow, out_kind = _sparse_layer(OUTFLOW, 0.8 + (np.arange(4) + 0.5) * dx, ys, dx)
+    wall, wall_kind = _sparse_layer(BOUNDARY, 0.2 + (np.arange(14) + 0.5) * dx, 0.2 - (np.arange(4) + 0.5) * dx, dx)
+    pos = np.vstack([fluid, inflow, outflow, wall])
+    kind = np.r_[np.full(len(fluid), FLUID), in_kind, out_kind, wall_kind]
+    solver = make(pos, dx, kind=kind, regularisation="shift")
+    s, p = solver.settings, solver.p
+    p.normal[: p.n][kind == BOUNDARY] = (0.0, 1.0)
+    rng = np.random.default_rng(2)
+    p.rho[: p.n] = 1.0 + 0.01 * rng.standard_normal(p.n)
+    p.vel[: p.n] = rng.normal(0.0, 0.1, (p.n, 2))
+    order, cell_start, cell_sorted, _ = build_cells(p.pos, p.kind, p.n, solver._lo, solver._ncell, solver._cell_size)
+    sorted_fields = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth, solver.codes[2],
+                                  s.rho0, s.cs, s.p0)
+    outs = []
+    for walk in (delta_plus_shift, delta_plus_shift_by_rows):
+        out = (np.zeros((p.n, 2)), np.zeros(p.n), np.zeros((p.n, 2)))
+        walk(*sorted_fields, cell_start, cell_sorted, solver._ncell, CELL_REACH, solver._periodic, solver._len,
+             solver.codes[0], s.h, s.support, order, 0.05 * dx * dx, R_CLUMP, s.rho0, 0.1 * s.h, taylor,
+             SHIFT_WALL_RULES.index(wall_rule), *out)
+        outs.append(out)
+    assert np.abs(outs[1][0]).max() > 1e-4 * dx and (not taylor or np.abs(outs[1][1]).max() > 0)
+    for fast, rows in zip(outs[0], outs[1], strict=True):
+        assert np.abs(fast - rows).max() <= 1e-12 * max(np.abs(rows).max(), 1e-300)

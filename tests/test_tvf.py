@@ -35,7 +35,7 @@ def periodic_box(jitter=0.1, seed=3, flow=1.0, tvf_pb=1.0, uniform=False) -> Sol
 
 def reference_tvf(solver: Solver):
     """(delta r, extra-stress acceleration) of one transport step, pair by pair with the minimum image,
-    from the printed quintic kernel (sphstudy.solver.reference) and the formulas of sphstudy.solver.transport."""
+    from the printed quintic kernel (sphstudy.solver.reference) and the formulas of sphstudy.solver.numba.transport."""
     s, p = solver.settings, solver.p
     n = p.n
     pos, vel, rho, mass = p.pos[:n], p.vel[:n], p.rho[:n], p.mass[:n]

@@ -50,7 +50,7 @@ class SolverSettings:
     integrator: str = "paper"  # sphstudy.registry.INTEGRATORS
     # sphstudy.registry.REGULARISATIONS: "shift" (delta+-SPH) or "tvf" (transport velocity) in each step's drift
     regularisation: str = "none"
-    tvf_pb: float = _NUM.tvf_pb  # regularisation=tvf: background pressure p_b in rho0 Cs^2 (solver.transport)
+    tvf_pb: float = _NUM.tvf_pb  # regularisation=tvf: background pressure p_b in rho0 Cs^2 (solver.numba.transport)
     shift_correction: str = _NUM.shift_correction  # regularisation=shift: "taylor" carries rho and u along the shift
     shift_wall: str = _NUM.shift_wall  # regularisation=shift next to a wall (sphstudy.solver.shifting.SHIFT_WALL_RULES)
     kernel_correction: str = _NUM.kernel_correction  # "all": Bonet-Lok gradients (sphstudy.solver.correction)

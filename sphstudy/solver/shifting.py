@@ -155,8 +155,9 @@ def delta_plus_shift_row(a, fields, skind, wall, cell_start, cell_sorted, nx, ny
     grad phi_a = M_a^-1 sum_b V_b (phi_b - phi_a) grad_a W_ab, M_a = sum_b V_b (x_b - x_a) (x) grad_a W_ab, so it is
     exact for a linear field up to walls: ``out_drho``, ``out_dvel`` (particle order; zero without ``taylor``).
 
-    Written once as plain Python with the grid as scalars, compiled for the CPU (``delta_plus_shift``) and for the
-    GPU (sphstudy.solver.cuda.sph.delta_plus_shift_kernel).
+    Written once as plain Python with the grid as scalars, compiled for the GPU
+    (sphstudy.solver.cuda.sph.delta_plus_shift_kernel) and for the CPU (``delta_plus_shift_by_rows``); its pair weight
+    and result are the functions the numba engine's walk calls too.
     """
     if skind[a] != FLUID:
         return
@@ -212,9 +213,7 @@ def delta_plus_shift_row(a, fields, skind, wall, cell_start, cell_sorted, nx, ny
                 f, d1, _d2 = shape(kernel_code, q)
                 f_grad = norm_f * d1 / q  # (1/r) dW/dr: grad_a W_ab = f_grad (x_a - x_b)
                 vol_b = fields[b, VOL]
-                ratio = sigma * f * inv_w0
-                ratio2 = ratio * ratio
-                weight = vol_b * (1.0 + r_clump * ratio2 * ratio2) * f_grad
+                weight = shift_weight(f, f_grad, vol_b, sigma, inv_w0, r_clump)
                 sx_sum += weight * rx
                 sy_sum += weight * ry
                 if taylor and kind_b != BOUNDARY_KIND:
@@ -231,9 +230,37 @@ def delta_plus_shift_row(a, fields, skind, wall, cell_start, cell_sorted, nx, ny
                     guy += cw * d_u * ry
                     gvx += cw * d_v * rx
                     gvy += cw * d_v * ry
+    dx, dy, d_rho, d_u, d_v = shift_result(sx_sum, sy_sum, coef_d, wall_r2 < math.inf and wall_rule == 1, wnx, wny,
+                                           near_in, near_out, cap, taylor, m00, m01, m11, grx, gry, gux, guy, gvx,
+                                           gvy)
+    i = order[a]
+    out_shift[i, 0] = dx
+    out_shift[i, 1] = dy
+    out_drho[i] = d_rho
+    out_dvel[i, 0] = d_u
+    out_dvel[i, 1] = d_v
+
+
+@nb.njit(cache=True, inline="always")
+def shift_weight(f, f_grad, vol_b, sigma, inv_w0, r_clump):
+    """The pair's weight V_b [1 + R (W_ab / W(dx_a))^4] (1/r) dW/dr of the delta+-SPH shift (Sun et al. 2017,
+    Eq. (31)); W_ab / W(dx_a) = sigma f / W(dx_a).  Shared by both engines' walks."""
+    ratio = sigma * f * inv_w0
+    ratio2 = ratio * ratio
+    return vol_b * (1.0 + r_clump * ratio2 * ratio2) * f_grad
+
+
+@nb.njit(cache=True, inline="always")
+def shift_result(sx_sum, sy_sum, coef_d, no_inward, wnx, wny, near_in, near_out, cap, taylor, m00, m01, m11, grx, gry,
+                 gux, guy, gvx, gvy):
+    """(delta x, delta y, delta rho, delta u, delta v) of one particle from its sums (``delta_plus_shift_row``):
+    delta r = -D sum, less its component into the nearest wall with ``no_inward`` (normal (wnx, wny) into the
+    fluid), less an upstream part beside the inlet and a downstream part beside the outlet, capped at ``cap``;
+    with ``taylor`` the first-order change of rho and u along it from the renormalised gradients.  Shared by both
+    engines' walks."""
     dx = -coef_d * sx_sum
     dy = -coef_d * sy_sum
-    if wall_r2 < math.inf and wall_rule == 1:
+    if no_inward:
         into = dx * wnx + dy * wny
         if into < 0.0:
             dx -= into * wnx
@@ -246,39 +273,38 @@ def delta_plus_shift_row(a, fields, skind, wall, cell_start, cell_sorted, nx, ny
     if size > cap:
         dx *= cap / size
         dy *= cap / size
-    i = order[a]
-    out_shift[i, 0] = dx
-    out_shift[i, 1] = dy
-    out_drho[i] = 0.0
-    out_dvel[i, 0] = 0.0
-    out_dvel[i, 1] = 0.0
-    if taylor:
-        # M^-1 applied to each gradient sum; a support too thin to invert (det <= 0.01 of a full one's 1) keeps
-        # the plain sums, as the renormalised delta-SPH term does
-        det = m00 * m11 - m01 * m01
-        if det > 1e-2:
-            i00 = m11 / det
-            i01 = -m01 / det
-            i10 = i01
-            i11 = m00 / det
-        else:
-            i00 = 1.0
-            i01 = 0.0
-            i10 = 0.0
-            i11 = 1.0
-        # M_ij = sum V (x_b - x_a)_i (grad W)_j, so grad phi = M^-T g: component j = sum_i (M^-1)_ij g_i
-        out_drho[i] = dx * (i00 * grx + i10 * gry) + dy * (i01 * grx + i11 * gry)
-        out_dvel[i, 0] = dx * (i00 * gux + i10 * guy) + dy * (i01 * gux + i11 * guy)
-        out_dvel[i, 1] = dx * (i00 * gvx + i10 * gvy) + dy * (i01 * gvx + i11 * gvy)
+    if not taylor:
+        return dx, dy, 0.0, 0.0, 0.0
+    # M^-1 applied to each gradient sum; a support too thin to invert (det <= 0.01 of a full one's 1) keeps
+    # the plain sums, as the renormalised delta-SPH term does
+    det = m00 * m11 - m01 * m01
+    if det > 1e-2:
+        i00 = m11 / det
+        i01 = -m01 / det
+        i10 = i01
+        i11 = m00 / det
+    else:
+        i00 = 1.0
+        i01 = 0.0
+        i10 = 0.0
+        i11 = 1.0
+    # M_ij = sum V (x_b - x_a)_i (grad W)_j, so grad phi = M^-T g: component j = sum_i (M^-1)_ij g_i
+    d_rho = dx * (i00 * grx + i10 * gry) + dy * (i01 * grx + i11 * gry)
+    d_u = dx * (i00 * gux + i10 * guy) + dy * (i01 * gux + i11 * guy)
+    d_v = dx * (i00 * gvx + i10 * gvy) + dy * (i01 * gvx + i11 * gvy)
+    return dx, dy, d_rho, d_u, d_v
 
 
 _delta_plus_shift_row_cpu = nb.njit(cache=True, error_model="numpy")(delta_plus_shift_row)
 
 
 @nb.njit(cache=True, parallel=True)
-def delta_plus_shift(fields, skind, wall, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h,
-                     support, order, coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift, out_drho, out_dvel):
-    """The delta+-SPH shift of ``regularisation=shift`` for every FLUID particle (``delta_plus_shift_row``)."""
+def delta_plus_shift_by_rows(fields, skind, wall, cell_start, cell_sorted, ncell, reach, periodic, box_len,
+                             kernel_code, h, support, order, coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift,
+                             out_drho, out_dvel):
+    """``delta_plus_shift_row`` for every particle on the CPU, one call per particle as the CUDA engine runs it: the
+    reference that the numba engine's faster walk (sphstudy.solver.numba.shift_pass.delta_plus_shift) is tested
+    against."""
     for a in nb.prange(fields.shape[0]):
         _delta_plus_shift_row_cpu(a, fields, skind, wall, cell_start, cell_sorted, ncell[0], ncell[1], reach,
                                   periodic[0], periodic[1], box_len[0], box_len[1], kernel_code, h, support, order,

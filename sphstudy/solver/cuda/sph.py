@@ -234,7 +234,7 @@ def delta_plus_shift_kernel(fields, skind, wall, cell_start, cell_sorted, nx, ny
                             kernel_code, h, support, order, coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift,
                             out_drho, out_dvel):
     """The delta+-SPH shift of one FLUID particle (Sun et al. 2017): the device form of
-    sphstudy.solver.shifting.delta_plus_shift."""
+    sphstudy.solver.numba.shift_pass.delta_plus_shift."""
     for a in range(cuda.grid(1), cell_start[nx * ny], cuda.gridsize(1)):
         _delta_plus_shift_one(a, fields, skind, wall, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,
                               kernel_code, h, support, order, coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift,

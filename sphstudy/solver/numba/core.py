@@ -15,10 +15,11 @@ from ..integrator import kdk_density, kdk_drift, kdk_kick, max_fluid_norm, time_
 from ..particles import Box, Particles  # noqa: F401 - re-exported: callers import them from core
 from ..physics import pressure
 from ..settings import SolverSettings, solver_settings  # noqa: F401 - re-exported: callers import them from core
-from ..shifting import R_CLUMP, SHIFT_WALL_RULES, apply_shift, delta_plus_shift, fickian_shift
-from ..transport import transport_step
+from ..shifting import R_CLUMP, SHIFT_WALL_RULES, apply_shift, fickian_shift
 from ..walls import adami_wall_state
+from .shift_pass import delta_plus_shift
 from .step import BLOCK, pair_sums
+from .transport import transport_step
 
 
 class Solver:
@@ -71,7 +72,7 @@ class Solver:
         self.min_r2 = np.full(cap, np.inf)
         self.acc_uniform = np.zeros((cap, 2))  # the rest pressure's part of acc_p on BOUNDARY particles
         self.grad_rho = np.zeros((cap, 2))  # renormalised density gradient of delta_form="antuono", particle order
-        self.tvf_acc = np.zeros((cap, 2))  # regularisation=tvf: the extra stress's acceleration (solver.transport)
+        self.tvf_acc = np.zeros((cap, 2))  # regularisation=tvf: the extra stress (solver.numba.transport)
         self._no_grad = np.zeros((0, 2))  # the full pass reads no gradients
         # the neighbour lists of pair_sums's list_mode: none, and those kdk_one_search keeps
         self._no_lists = (np.zeros((0, 0), dtype=np.uint32), np.zeros((0, 0)), np.zeros((0, 0)),
@@ -296,10 +297,10 @@ class Solver:
 
     def regularise(self, history: bool = False) -> None:
         """``regularisation=shift``: the delta+-SPH shift of the FLUID particles at the end of the drift, before the
-        right-hand side at the new positions (sphstudy.solver.shifting.delta_plus_shift; Sun et al. 2017), D =
+        right-hand side at the new positions (sphstudy.solver.numba.shift_pass.delta_plus_shift; Sun et al. 2017), D =
         shift_coef h |u|max dt.  With ``shift_correction="taylor"`` rho and u are carried along the shift to first
         order, and with ``history`` (modified Verlet) the step's history moves with them.  ``regularisation=tvf``:
-        the transport-velocity step of sphstudy.solver.transport (Adami, Hu & Adams 2013)."""
+        the transport-velocity step of sphstudy.solver.numba.transport (Adami, Hu & Adams 2013)."""
         s, p = self.settings, self.p
         found = self._shift_pass() if s.regularisation != "none" else None
         if found is None:

@@ -1,0 +1,180 @@
+"""The numba engine's walk for the delta+-SPH shift of ``regularisation=shift`` (the physics: the pair weight and
+the per-particle result of sphstudy.solver.shifting, which the CUDA engine's walk calls too).
+
+Laid out as the pair loop is (sphstudy.solver.numba.step): a block of sorted particles per work item, the
+candidates of the current cell copied once and shared by its particles, then per particle three short loops
+(neighbours inside the support appended without a branch, the kernel values one loop per kernel so that each
+vectorises, the sums).  A walk cell by cell calling the shared row function per particle
+(sphstudy.solver.shifting.delta_plus_shift_row, the CUDA form) cost 3.4 times a pair pass at 20k particles on one
+thread, more than both pair passes of the step together."""
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from ..cells import MASS, RHO, VOL, VX, VY, X, Y
+from ..kernels import SIGMA, shape
+from ..neighbours import cell_segments
+from ..shifting import BOUNDARY_KIND, FLUID, INFLOW, OUTFLOW, shift_result, shift_weight
+from .step import BLOCK, FASTMATH
+
+
+@nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _shift_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,
+                 kernel_code, h, support, order, coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift, out_drho,
+                 out_dvel):
+    """The shift of the FLUID particles a0 <= a < a1 of cell order (one work item); see ``delta_plus_shift``."""
+    inv_h = 1.0 / h
+    sigma = SIGMA[kernel_code, 1] * inv_h * inv_h
+    norm_f = sigma * inv_h * inv_h
+    support2 = support * support
+    nseg_max = 2 * (2 * reach + 1)
+    seg_lo = np.empty(nseg_max, dtype=np.int64)
+    seg_hi = np.empty(nseg_max, dtype=np.int64)
+    seg_sx = np.empty(nseg_max)
+    seg_sy = np.empty(nseg_max)
+    room = 256
+    start = a0
+    while start < a1:
+        # scratch arrays are (re)allocated only here: a cell with more candidates than ``room`` ends the particle
+        # loop, which resumes at that particle with arrays twice as long
+        cx = np.empty(room)
+        cy = np.empty(room)
+        cb = np.empty(room, dtype=np.int64)
+        nbr = np.empty(room, dtype=np.int64)
+        nr2 = np.empty(room)
+        wf = np.empty(room)
+        fg = np.empty(room)
+        cur = -1
+        ncand = 0
+        resume = -1
+        for a in range(start, a1):
+            if skind[a] != FLUID:
+                continue
+            c = cell_sorted[a]
+            if c != cur:
+                ns = cell_segments(c, nx, ny, reach, per_x, per_y, lx, ly, cell_start, seg_lo, seg_hi, seg_sx, seg_sy)
+                ncand = 0
+                for s in range(ns):
+                    ncand += seg_hi[s] - seg_lo[s]
+                if ncand > room:
+                    resume = a
+                    break
+                cur = c
+                k = 0
+                for s in range(ns):
+                    shx = seg_sx[s]
+                    shy = seg_sy[s]
+                    for b in range(seg_lo[s], seg_hi[s]):
+                        cx[k] = fields[b, X] + shx
+                        cy[k] = fields[b, Y] + shy
+                        cb[k] = b
+                        k += 1
+            xa = fields[a, X]
+            ya = fields[a, Y]
+            m = 0
+            for k in range(ncand):
+                rx = xa - cx[k]
+                ry = ya - cy[k]
+                r2 = rx * rx + ry * ry
+                nbr[m] = k
+                nr2[m] = r2
+                m += (r2 < support2) & (r2 != 0.0)
+            # W and (1/r) dW/dr, one loop per kernel (as the pair loop's pass 2)
+            if kernel_code == 3:
+                for j in range(m):
+                    q = math.sqrt(nr2[j]) * inv_h
+                    f, d1, _d2 = shape(kernel_code, q)
+                    wf[j] = f
+                    fg[j] = norm_f * d1 / q
+            elif kernel_code == 2:
+                for j in range(m):
+                    q = math.sqrt(nr2[j]) * inv_h
+                    f, d1, _d2 = shape(kernel_code, q)
+                    wf[j] = f
+                    fg[j] = norm_f * d1 / q
+            else:
+                for j in range(m):
+                    q = math.sqrt(nr2[j]) * inv_h
+                    f, d1, _d2 = shape(kernel_code, q)
+                    wf[j] = f
+                    fg[j] = norm_f * d1 / q
+            w0 = sigma * shape(kernel_code, math.sqrt(fields[a, MASS] / rho0) * inv_h)[0]
+            inv_w0 = 1.0 / w0 if w0 > 0.0 else 0.0
+            sx_sum = 0.0
+            sy_sum = 0.0
+            for j in range(m):
+                k = nbr[j]
+                weight = shift_weight(wf[j], fg[j], fields[cb[k], VOL], sigma, inv_w0, r_clump)
+                sx_sum += weight * (xa - cx[k])
+                sy_sum += weight * (ya - cy[k])
+            near_in = False
+            near_out = False
+            wall_r2 = math.inf
+            wnx = 0.0
+            wny = 0.0
+            for j in range(m):
+                b = cb[nbr[j]]
+                kind_b = skind[b]
+                if kind_b == INFLOW:
+                    near_in = True
+                elif kind_b == OUTFLOW:
+                    near_out = True
+                elif kind_b != FLUID and nr2[j] < wall_r2:
+                    wall_r2 = nr2[j]
+                    wnx = wall[b, 0]
+                    wny = wall[b, 1]
+            m00 = m01 = m11 = grx = gry = gux = guy = gvx = gvy = 0.0
+            if taylor:
+                rho_a = fields[a, RHO]
+                vxa = fields[a, VX]
+                vya = fields[a, VY]
+                for j in range(m):
+                    k = nbr[j]
+                    b = cb[k]
+                    if skind[b] == BOUNDARY_KIND:
+                        continue
+                    rx = xa - cx[k]
+                    ry = ya - cy[k]
+                    cw = fields[b, VOL] * fg[j]
+                    m00 -= cw * rx * rx
+                    m01 -= cw * rx * ry
+                    m11 -= cw * ry * ry
+                    d_rho = fields[b, RHO] - rho_a
+                    d_u = fields[b, VX] - vxa
+                    d_v = fields[b, VY] - vya
+                    grx += cw * d_rho * rx
+                    gry += cw * d_rho * ry
+                    gux += cw * d_u * rx
+                    guy += cw * d_u * ry
+                    gvx += cw * d_v * rx
+                    gvy += cw * d_v * ry
+            dx, dy, d_rho, d_u, d_v = shift_result(sx_sum, sy_sum, coef_d, wall_r2 < math.inf and wall_rule == 1, wnx,
+                                                   wny, near_in, near_out, cap, taylor, m00, m01, m11, grx, gry, gux,
+                                                   guy, gvx, gvy)
+            i = order[a]
+            out_shift[i, 0] = dx
+            out_shift[i, 1] = dy
+            out_drho[i] = d_rho
+            out_dvel[i, 0] = d_u
+            out_dvel[i, 1] = d_v
+        if resume < 0:
+            break
+        start = resume
+        room *= 2
+
+
+@nb.njit(cache=True, parallel=True)
+def delta_plus_shift(fields, skind, wall, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h,
+                     support, order, coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift, out_drho, out_dvel):
+    """The delta+-SPH shift of ``regularisation=shift`` for every FLUID particle, written to ``out_shift`` (and, with
+    ``taylor``, ``out_drho`` and ``out_dvel``) in particle order: the formula of
+    sphstudy.solver.shifting.delta_plus_shift_row (Sun, Colagrossi, Marrone & Zhang 2017, Eq. (31)), walked by
+    blocks of sorted particles.  Rows of other kinds are left as they are."""
+    n = fields.shape[0]
+    for blk in nb.prange((n + BLOCK - 1) // BLOCK):
+        _shift_block(blk * BLOCK, min(n, (blk + 1) * BLOCK), fields, skind, wall, cell_start, cell_sorted, ncell[0],
+                     ncell[1], reach, periodic[0], periodic[1], box_len[0], box_len[1], kernel_code, h, support,
+                     order, coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift, out_drho, out_dvel)
