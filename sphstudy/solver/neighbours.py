@@ -129,3 +129,40 @@ def cell_segments(c, nx, ny, reach, per_x, per_y, lx, ly, cell_start, seg_lo, se
             seg_sy[ns] = shift_y
             ns += 1
     return ns
+
+
+@nb.njit(inline="always")
+def cell_candidates(c, fields, nx, ny, reach, per_x, per_y, lx, ly, cell_start, seg_lo, seg_hi, seg_sx, seg_sy, cx, cy,
+                    cb):
+    """Copy the candidates of the cells around cell c (``cell_segments``) into cx, cy (positions, shifted across
+    periodic edges) and cb (sorted index), in the order of the pair loop's sums; returns their number, or -1 where
+    they do not fit the arrays (the caller grows them).  The shift's and the transport velocity's walks share it."""
+    ns = cell_segments(c, nx, ny, reach, per_x, per_y, lx, ly, cell_start, seg_lo, seg_hi, seg_sx, seg_sy)
+    ncand = 0
+    for s in range(ns):
+        ncand += seg_hi[s] - seg_lo[s]
+    if ncand > cx.shape[0]:
+        return -1
+    k = 0
+    for s in range(ns):
+        for b in range(seg_lo[s], seg_hi[s]):
+            cx[k] = fields[b, X] + seg_sx[s]
+            cy[k] = fields[b, Y] + seg_sy[s]
+            cb[k] = b
+            k += 1
+    return ncand
+
+
+@nb.njit(inline="always")
+def within_support(xa, ya, cx, cy, ncand, support2, nbr, nr2):
+    """The candidates k with 0 < r^2 < support^2 from (xa, ya), appended to nbr (k) and nr2 (r^2) without a branch;
+    returns their number."""
+    m = 0
+    for k in range(ncand):
+        rx = xa - cx[k]
+        ry = ya - cy[k]
+        r2 = rx * rx + ry * ry
+        nbr[m] = k
+        nr2[m] = r2
+        m += (r2 < support2) & (r2 != 0.0)
+    return m

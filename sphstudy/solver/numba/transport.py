@@ -36,7 +36,7 @@ import numpy as np
 
 from ..cells import CELL_REACH, MASS, RHO, VOL, VX, VY, X, Y
 from ..kernels import SIGMA, shape
-from ..neighbours import cell_segments
+from ..neighbours import cell_candidates, within_support
 from ..shifting import apply_shift
 from .step import BLOCK, FASTMATH
 
@@ -78,31 +78,15 @@ def _tvf_block(mode, a0, a1, fields, skind, cell_start, cell_sorted, nx, ny, rea
                 continue
             c = cell_sorted[a]
             if c != cur:
-                ns = cell_segments(c, nx, ny, reach, per_x, per_y, lx, ly, cell_start, seg_lo, seg_hi, seg_sx, seg_sy)
-                ncand = 0
-                for s in range(ns):
-                    ncand += seg_hi[s] - seg_lo[s]
-                if ncand > room:
+                ncand = cell_candidates(c, fields, nx, ny, reach, per_x, per_y, lx, ly, cell_start, seg_lo, seg_hi,
+                                        seg_sx, seg_sy, cx, cy, cb)
+                if ncand < 0:
                     resume = a
                     break
                 cur = c
-                k = 0
-                for s in range(ns):
-                    for b in range(seg_lo[s], seg_hi[s]):
-                        cx[k] = fields[b, X] + seg_sx[s]
-                        cy[k] = fields[b, Y] + seg_sy[s]
-                        cb[k] = b
-                        k += 1
             xa = fields[a, X]
             ya = fields[a, Y]
-            m = 0
-            for k in range(ncand):
-                rx = xa - cx[k]
-                ry = ya - cy[k]
-                r2 = rx * rx + ry * ry
-                nbr[m] = k
-                nr2[m] = r2
-                m += (r2 < support2) & (r2 != 0.0)
+            m = within_support(xa, ya, cx, cy, ncand, support2, nbr, nr2)
             for j in range(m):
                 q = math.sqrt(nr2[j]) * inv_h
                 fg[j] = norm_f * shape(kernel_code, q)[1] / q  # (1/r) dW/dr: grad_a W_ab = fg (x_a - x_b)
