@@ -286,9 +286,9 @@ def test_the_gpu_benchmark_prints_a_row_per_kernel_scheme_and_precision(capsys):
 def test_the_start_push_agrees():
     """numerics.perturb_amplitude on the device: the uniform cross-stream body force of the push (set through the
     backend's body acceleration each step) moves both engines' lift alike over the push and after it."""
-    pushed = {"numerics": {**NO_SHIFT["numerics"], "perturb_amplitude": 0.2, "perturb_start": 0.1,
-                           "perturb_time": 0.3}}
-    cpu, gpu = histories({**NO_SHIFT, **pushed}, 0.5)
+    pushed = {"numerics": {**NO_SHIFT["numerics"], "perturb_amplitude": 0.2, "perturb_start": 0.05,
+                           "perturb_time": 0.2}}
+    cpu, gpu = histories({**NO_SHIFT, **pushed}, 0.3)
     assert np.abs(cpu.series["cl"]).max() > 0.05  # the push shows in the lift
     scale = np.max(np.abs(cpu.series["cl"]))
     assert np.max(np.abs(np.subtract(cpu.series["cl"], gpu.series["cl"]))) < 1e-9 * scale

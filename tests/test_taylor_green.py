@@ -201,8 +201,18 @@ def velocity_error(n: int, **settings) -> float:
 
 
 @pytest.mark.slow
-def test_regularised_velocity_error_converges_in_dx():
+@pytest.mark.parametrize("p0", [0.5 * U * U, 0.0])
+def test_regularised_velocity_error_converges_in_dx(p0):
     """regularisation=shift: the velocity error at T_HALF falls with dx at an observed order above 1.3 from 50 x 50
-    to 100 x 100 (measured 0.0081 and 0.0026, order 1.64); without the shift it does not fall (0.39 and 0.42)."""
-    errors = [velocity_error(n, regularisation="shift", **MODERN) for n in (50, 100)]
+    to 100 x 100 (measured 0.0081 and 0.0026, order 1.64; without a background pressure, the bundle's, 0.0077 and
+    0.0022, order 1.79); without the shift it does not fall (0.39 and 0.42)."""
+    errors = [velocity_error(n, regularisation="shift", p0=p0, **MODERN) for n in (50, 100)]
+    assert np.log2(errors[0] / errors[1]) > 1.3, errors
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="the transport velocity's error does not fall with dx: measured 0.0060 at "
+                                       "50 x 50 and 0.0092 at 100 x 100 (docs/numerics.md)")
+def test_transport_velocity_error_converges_in_dx():
+    errors = [velocity_error(n, regularisation="tvf", p0=0.0, **MODERN) for n in (50, 100)]
     assert np.log2(errors[0] / errors[1]) > 1.3, errors
