@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 from _lattice import lattice
 
+from sphstudy.registry import BOUNDARY, FLUID
 from sphstudy.solver.numba.core import Box, Particles, Solver, SolverSettings
 
 
@@ -104,3 +105,40 @@ def test_body_density_fluid_average_matches_a_numpy_shepard_average(kernel):
     assert np.all(averaged.drho[wall] == 0.0)
     np.testing.assert_array_equal(got[fluid], rho[fluid])
     np.testing.assert_allclose(averaged.drho[fluid], plain.drho[fluid], rtol=1e-13, atol=1e-14)
+
+
+@pytest.mark.parametrize("normalise,target,source", [(False, FLUID, -1), (True, FLUID, -1), (True, BOUNDARY, FLUID)])
+def test_the_numba_walk_gives_the_row_functions_bits(normalise, target, source):
+    """The numba engine's block walk of the kernel sums (sphstudy.solver.numba.density_pass) and the row function the
+    CUDA engine runs (sphstudy.solver.filters.kernel_sum_density_row, here on the CPU) agree to the last bit: the
+    summation, the Shepard filter and the wall's fluid average, on a jittered box with a wall layer, periodic across
+    the stream as the stream scene is; where a periodic edge crosses a row of cells (x here, in neither scene) the
+    two walks add a row's two pieces in another order, a difference of one unit in the last place."""
+    from sphstudy.solver.cells import CELL_REACH, build_cells, gather_sorted
+    from sphstudy.solver.filters import kernel_sum_density_by_rows
+    from sphstudy.solver.numba.density_pass import kernel_sum_density
+
+    rng = np.random.default_rng(4)
+    n1 = 24
+    dx = 1.0 / n1
+    g = (np.arange(n1) + 0.5) * dx
+    gx, gy = np.meshgrid(g, g)
+    pos = (np.c_[gx.ravel(), gy.ravel()] + rng.uniform(-0.2, 0.2, (n1 * n1, 2)) * dx) % 1.0
+    kind = np.where(pos[:, 1] < 4 * dx, BOUNDARY, FLUID).astype(np.int8)
+    n = len(pos)
+    s = SolverSettings(kernel="quintic", viscosity="morris", eos="linear", h=1.2 * dx, cs=10.0, nu=0.01)
+    solver = Solver(s, Box((0.0, 0.0), (1.0, 1.0), (False, True)),
+                    Particles(pos=pos, vel=np.zeros((n, 2)), rho=1.0 + 0.01 * rng.standard_normal(n),
+                              mass=dx * dx * (1.0 + 0.1 * rng.uniform(-1, 1, n)), kind=kind))
+    p = solver.p
+    order, cell_start, cell_sorted, _ = build_cells(p.pos, p.kind, p.n, solver._lo, solver._ncell, solver._cell_size)
+    fields, skind, _wall = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth, 1, s.rho0,
+                                         s.cs, s.p0)
+    outs = []
+    for walk in (kernel_sum_density, kernel_sum_density_by_rows):
+        out = np.full(p.n, -1.0)
+        walk(fields, skind, cell_start, cell_sorted, solver._ncell, CELL_REACH, solver._periodic, solver._len, 3,
+             s.h, s.support, order, out, normalise, target, source)
+        outs.append(out)
+    assert (outs[1][kind == target] > 0.5).all() and (outs[1][kind != target] == -1.0).all()
+    np.testing.assert_array_equal(outs[0], outs[1])

@@ -68,14 +68,13 @@ _kernel_sum_density_row_cpu = nb.njit(cache=True)(kernel_sum_density_row)
 
 
 @nb.njit(cache=True, parallel=True)
-def kernel_sum_density(fields, skind, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h,
-                       support, order, rho_out, normalise=True, target_kind=FLUID, source_kind=-1):
-    """Density of every ``target_kind`` particle from a kernel sum over its neighbours of
-    ``source_kind`` (-1: every live kind, the particle itself included), written to ``rho_out`` in
-    particle order: the Shepard-normalised average sum_b m_b W_ab / sum_b V_b W_ab (Colagrossi and
-    Landrini 2003) with ``normalise``, else the plain summation sum_b m_b W_ab (Monaghan 1992).  A
-    normalised target with no source in its support keeps its density.  ``fields``/``skind`` are the
-    cell-ordered arrays of gather_sorted."""
+def kernel_sum_density_by_rows(fields, skind, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h,
+                               support, order, rho_out, normalise=True, target_kind=FLUID, source_kind=-1):
+    """``kernel_sum_density_row`` for every ``target_kind`` particle on the CPU, one call per particle as the CUDA
+    engine runs it: the reference that the numba engine's walk (sphstudy.solver.numba.density_pass) is tested
+    against.  The rule: the density from a kernel sum over the neighbours of ``source_kind`` (-1: every live
+    kind, the particle itself included), the Shepard-normalised average sum_b m_b W_ab / sum_b V_b W_ab (Colagrossi
+    and Landrini 2003) with ``normalise``, else the plain summation sum_b m_b W_ab (Monaghan 1992)."""
     n = fields.shape[0]
     for a in nb.prange(n):
         if skind[a] == target_kind:  # as well as in the row: most rows of a boundary average are not targets
@@ -84,24 +83,11 @@ def kernel_sum_density(fields, skind, cell_start, cell_sorted, ncell, reach, per
                                         order, rho_out, normalise, target_kind, source_kind)
 
 
-#: how BOUNDARY particles get their density: "continuity" integrates Eq. (1) on the fixed particles
-#: (the paper, Section 2.4.1); "fluid_average" sets it each step to the Shepard average of the
-#: neighbouring fluid densities (the extrapolated wall pressure of Adami et al. 2012, without the
-#: acceleration term: the body is fixed and there is no gravity)
+#: how BOUNDARY particles get their density: "continuity" integrates Eq. (1) on the fixed particles (the paper,
+#: Section 2.4.1); "fluid_average" sets it each step to the Shepard average of the neighbouring fluid densities
+#: (the extrapolated wall pressure of Adami et al. 2012, without the acceleration term: the body is fixed and there
+#: is no gravity).  Why: integrated by Eq. (1), a fixed particle sees fluid on one side only, so the one-sided sum
+#: rho_b sum_f V_f v_bf . grad W does not vanish where the flow accelerates along the wall, and nothing pulls the
+#: density back (measured at D/dx 12, Re 60: the body's outer ring at the shoulders drifted to rho - rho0 = -0.04
+#: by t* 11, eight times the physical -0.005, and fluid crowded into the gap).
 BODY_DENSITY = ("continuity", "fluid_average")
-
-
-def boundary_fluid_average(fields, skind, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h,
-                           support, order, rho_out):
-    """rho_b = sum_f m_f W_bf / sum_f (m_f / rho_f) W_bf over the FLUID neighbours f of each BOUNDARY
-    particle b, written to ``rho_out`` in particle order (Shepard 1968; the wall value of Adami et al.
-    2012, J. Comput. Phys. 231, Eq. (27) with p replaced by rho through the linear EOS and no body
-    acceleration).  A boundary particle with no fluid within its support keeps its density.
-
-    Why: integrated by Eq. (1), a fixed particle sees fluid on one side only, so the one-sided sum
-    rho_b sum_f V_f v_bf . grad W does not vanish where the flow accelerates along the wall, and nothing
-    pulls the density back (measured at D/dx 12, Re 60: the body's outer ring at the shoulders drifted
-    to rho - rho0 = -0.04 by t* 11, eight times the physical -0.005, and fluid crowded into the gap).
-    """
-    kernel_sum_density(fields, skind, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h,
-                       support, order, rho_out, True, BOUNDARY, FLUID)

@@ -205,7 +205,8 @@ _kernel_sum_density_one = cuda.jit(device=True)(kernel_sum_density_row)
 def kernel_sum_density_kernel(fields, skind, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly, kernel_code,
                               h, support, order, rho_out, normalise, target_kind, source_kind):
     """The kernel-sum density of one ``target_kind`` particle (Monaghan 1992; Shepard-normalised with
-    ``normalise``, Colagrossi & Landrini 2003): the device form of sphstudy.solver.filters.kernel_sum_density."""
+    ``normalise``, Colagrossi & Landrini 2003): the device form of
+    sphstudy.solver.numba.density_pass.kernel_sum_density."""
     for a in range(cuda.grid(1), cell_start[nx * ny], cuda.gridsize(1)):
         _kernel_sum_density_one(a, fields, skind, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,
                                 kernel_code, h, support, order, rho_out, normalise, target_kind, source_kind)

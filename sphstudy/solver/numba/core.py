@@ -9,7 +9,6 @@ from ... import registry
 from ...registry import BOUNDARY, DEAD, EOS, FLUID, KERNELS, VISCOSITIES, WALLS
 from ..cells import CELL_REACH, build_cells, cell_grid, gather_sorted
 from ..correction import correct_accelerations
-from ..filters import boundary_fluid_average, kernel_sum_density
 from ..forces import body_force_sums, uniform_pressure_accel
 from ..integrator import kdk_density, kdk_drift, kdk_kick, max_fluid_norm, time_step, verlet_update
 from ..particles import Box, Particles  # noqa: F401 - re-exported: callers import them from core
@@ -17,6 +16,7 @@ from ..physics import pressure
 from ..settings import SolverSettings, solver_settings  # noqa: F401 - re-exported: callers import them from core
 from ..shifting import R_CLUMP, SHIFT_WALL_RULES, apply_shift, fickian_shift
 from ..walls import adami_wall_state
+from .density_pass import boundary_fluid_average, kernel_sum_density
 from .shift_pass import delta_plus_shift
 from .step import BLOCK, pair_sums
 from .transport import transport_step

@@ -87,9 +87,19 @@ def _tvf_block(mode, a0, a1, fields, skind, cell_start, cell_sorted, nx, ny, rea
             xa = fields[a, X]
             ya = fields[a, Y]
             m = within_support(xa, ya, cx, cy, ncand, support2, nbr, nr2)
-            for j in range(m):
-                q = math.sqrt(nr2[j]) * inv_h
-                fg[j] = norm_f * shape(kernel_code, q)[1] / q  # (1/r) dW/dr: grad_a W_ab = fg (x_a - x_b)
+            # (1/r) dW/dr: grad_a W_ab = fg (x_a - x_b); one loop per kernel, so that each vectorises
+            if kernel_code == 3:
+                for j in range(m):
+                    q = math.sqrt(nr2[j]) * inv_h
+                    fg[j] = norm_f * shape(kernel_code, q)[1] / q
+            elif kernel_code == 2:
+                for j in range(m):
+                    q = math.sqrt(nr2[j]) * inv_h
+                    fg[j] = norm_f * shape(kernel_code, q)[1] / q
+            else:
+                for j in range(m):
+                    q = math.sqrt(nr2[j]) * inv_h
+                    fg[j] = norm_f * shape(kernel_code, q)[1] / q
             vol_a2 = fields[a, VOL] * fields[a, VOL]
             i = order[a]
             if mode == DISPLACEMENT:
