@@ -1,14 +1,14 @@
 """``regularisation=tvf``: the transport-velocity formulation of Adami, Hu & Adams (2013, J. Comput. Phys. 241).
 
 The particles advect with a transport velocity u~ = u + du~ instead of u.  Over a kick-drift-kick step the
-correction is driven by a constant background pressure p_b (Adami et al. 2013, Eqs. (13) and (16)),
+correction is driven by a constant background pressure p_b (Adami et al. 2013, their transport velocity),
 
     du~_a = (dt / 2) a~_a,   a~_a = -(p_b / m_a) sum_b (V_a^2 + V_b^2) grad_a W_ab,
 
 so the particle moves by delta r_a = dt du~_a more than the flow moves it: down the gradient of the particle
 concentration, which keeps the arrangement near-isotropic where the flow stretches it.  Because the particle
 no longer moves with the fluid, the momentum equation carries the divergence of the extra stress
-A = rho u (x) (u~ - u) (Adami et al. 2013, Eqs. (7) and (9)),
+A = rho u (x) (u~ - u) (Adami et al. 2013, their momentum equation),
 
     (du/dt)_a += (1 / m_a) sum_b (V_a^2 + V_b^2) (A_a + A_b) / 2 . grad_a W_ab,
 
@@ -171,7 +171,7 @@ def _tvf_walk(mode, fields, skind, cell_start, cell_sorted, ncell, reach, period
 def tvf_displacement(fields, skind, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h, support,
                      order, coef, cap, out_shift):
     """delta r_a = -(coef / m_a) sum_b (V_a^2 + V_b^2) grad_a W_ab for every FLUID particle a, coef = p_b dt^2 / 2
-    (Adami, Hu & Adams 2013, Eq. (13) over one kick-drift-kick step), with the buffer rules and the cap of the
+    (Adami, Hu & Adams 2013, over one kick-drift-kick step), with the buffer rules and the cap of the
     module's docstring; written to ``out_shift`` in particle order (cell-ordered inputs of gather_sorted)."""
     _tvf_walk(DISPLACEMENT, fields, skind, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h,
               support, order, coef, cap, np.zeros((0, 2)), 0.0, out_shift)
@@ -181,7 +181,7 @@ def tvf_stress_accel(fields, skind, cell_start, cell_sorted, ncell, reach, perio
                      support, order, shift_sorted, inv_dt, out_acc):
     """For every FLUID and BOUNDARY particle a, from the displacements delta r (``shift_sorted``, cell order; zero
     off the fluid), the acceleration of the extra stress A = rho u (x) du~, du~ = delta r / dt,
-    (1 / m_a) sum_b (V_a^2 + V_b^2) (A_a + A_b) / 2 . grad_a W_ab (Adami, Hu & Adams 2013, Eq. (7)), written to
+    (1 / m_a) sum_b (V_a^2 + V_b^2) (A_a + A_b) / 2 . grad_a W_ab (Adami, Hu & Adams 2013), written to
     ``out_acc`` in particle order."""
     _tvf_walk(STRESS, fields, skind, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h,
               support, order, 0.0, 0.0, shift_sorted, inv_dt, out_acc)
