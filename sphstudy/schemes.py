@@ -31,10 +31,17 @@ BUNDLES = {
 def scheme_label(config: dict) -> str:
     """'paper' or 'modern' where a run's slots and the bundle's settings are those of one bundle, else
     the nearer bundle with the pieces set away from it, e.g. 'modern-wall' (the modern scheme with the
-    paper's wall) or 'paper+density' (the paper's scheme with delta-SPH)."""
+    paper's wall) or 'paper+density' (the paper's scheme with delta-SPH); a piece set to a value of neither
+    bundle carries it, e.g. 'modern-regularisation=tvf'."""
+    def value(slot):
+        return config.get(slot, BUNDLES["paper"][slot])
+
     def distance(name):
-        bundle = BUNDLES[name]
-        return [slot for slot in SCHEME_SLOTS if config.get(slot, BUNDLES["paper"][slot]) != bundle[slot]]
+        return [slot for slot in SCHEME_SLOTS if value(slot) != BUNDLES[name][slot]]
+
+    def piece(slot):
+        ours = {BUNDLES["paper"][slot], BUNDLES["modern"][slot]}
+        return slot if value(slot) in ours else f"{slot}={value(slot)}"
 
     off_paper, off_modern = distance("paper"), distance("modern")
     if not off_paper:
@@ -42,8 +49,8 @@ def scheme_label(config: dict) -> str:
     if not off_modern:
         return "modern"
     if len(off_modern) < len(off_paper):
-        return "modern-" + "-".join(off_modern)
-    return "paper+" + "+".join(off_paper)
+        return "modern-" + "-".join(piece(slot) for slot in off_modern)
+    return "paper+" + "+".join(piece(slot) for slot in off_paper)
 
 
 def scheme_group_text(name: str) -> str:

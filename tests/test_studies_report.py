@@ -227,6 +227,10 @@ def test_method_variant_names_the_options_away_from_the_paper():
     assert report.method_variant(dict(paper_row, **modern)) == "modern, delta_form=molteni"
     assert report.method_variant(dict(paper_row, **dict(modern, wall="paper"), delta_form="antuono")) == "modern-wall"
     assert report.method_variant(dict(paper_row, density="delta")) == "paper+density"
+    # a piece set to a value of neither bundle says which: the transport velocity is not the paper's none
+    tvf = dict(paper_row, **dict(modern, regularisation="tvf"), delta_form="antuono")
+    assert report.method_variant(tvf) == "modern-regularisation=tvf"
+    assert report.method_variant(dict(tvf, tvf_pb=8.0)) == "modern-regularisation=tvf, tvf_pb=8"
     assert report.method_variant(dict(paper_row, density="delta", surface_clearance=0.25)) == (
         "paper+density, surface_clearance=0.25")
 
