@@ -166,3 +166,17 @@ def within_support(xa, ya, cx, cy, ncand, support2, nbr, nr2):
         nr2[m] = r2
         m += (r2 < support2) & (r2 != 0.0)
     return m
+
+
+@nb.njit(inline="always")
+def segment_scratch(reach):
+    """The arrays ``cell_segments`` fills (seg_lo, seg_hi, seg_sx, seg_sy): room for two ranges a row of cells."""
+    nseg = 2 * (2 * reach + 1)
+    return np.empty(nseg, dtype=np.int64), np.empty(nseg, dtype=np.int64), np.empty(nseg), np.empty(nseg)
+
+
+@nb.njit(inline="always")
+def candidate_scratch(room):
+    """The arrays ``cell_candidates`` and ``within_support`` fill (cx, cy, cb, nbr, nr2), for ``room`` candidates."""
+    index = np.empty(room, dtype=np.int64)
+    return np.empty(room), np.empty(room), index, np.empty(room, dtype=np.int64), np.empty(room)

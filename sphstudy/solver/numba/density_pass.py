@@ -17,7 +17,7 @@ import numpy as np
 from ..cells import MASS, RHO, VOL, X, Y
 from ..filters import BOUNDARY, FLUID
 from ..kernels import SIGMA, shape
-from ..neighbours import cell_candidates
+from ..neighbours import candidate_scratch, cell_candidates, segment_scratch
 from .step import BLOCK
 
 
@@ -28,19 +28,11 @@ def _density_block(a0, a1, fields, skind, cell_start, cell_sorted, nx, ny, reach
     inv_h = 1.0 / h
     sigma = SIGMA[kernel_code, 1] * inv_h * inv_h
     support2 = support * support
-    nseg_max = 2 * (2 * reach + 1)
-    seg_lo = np.empty(nseg_max, dtype=np.int64)
-    seg_hi = np.empty(nseg_max, dtype=np.int64)
-    seg_sx = np.empty(nseg_max)
-    seg_sy = np.empty(nseg_max)
+    seg_lo, seg_hi, seg_sx, seg_sy = segment_scratch(reach)
     room = 256
     start = a0
     while start < a1:
-        cx = np.empty(room)
-        cy = np.empty(room)
-        cb = np.empty(room, dtype=np.int64)
-        nbr = np.empty(room, dtype=np.int64)
-        nr2 = np.empty(room)
+        cx, cy, cb, nbr, nr2 = candidate_scratch(room)
         wk = np.empty(room)
         cur = -1
         ncand = 0

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..cells import MASS, RHO, VOL, VX, VY, X, Y
 from ..kernels import SIGMA, shape
-from ..neighbours import cell_candidates, within_support
+from ..neighbours import candidate_scratch, cell_candidates, segment_scratch, within_support
 from ..shifting import BOUNDARY_KIND, FLUID, INFLOW, OUTFLOW, shift_result, shift_weight
 from .step import BLOCK, FASTMATH
 
@@ -30,21 +30,13 @@ def _shift_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, r
     sigma = SIGMA[kernel_code, 1] * inv_h * inv_h
     norm_f = sigma * inv_h * inv_h
     support2 = support * support
-    nseg_max = 2 * (2 * reach + 1)
-    seg_lo = np.empty(nseg_max, dtype=np.int64)
-    seg_hi = np.empty(nseg_max, dtype=np.int64)
-    seg_sx = np.empty(nseg_max)
-    seg_sy = np.empty(nseg_max)
+    seg_lo, seg_hi, seg_sx, seg_sy = segment_scratch(reach)
     room = 256
     start = a0
     while start < a1:
         # scratch arrays are (re)allocated only here: a cell with more candidates than ``room`` ends the particle
         # loop, which resumes at that particle with arrays twice as long
-        cx = np.empty(room)
-        cy = np.empty(room)
-        cb = np.empty(room, dtype=np.int64)
-        nbr = np.empty(room, dtype=np.int64)
-        nr2 = np.empty(room)
+        cx, cy, cb, nbr, nr2 = candidate_scratch(room)
         wf = np.empty(room)
         fg = np.empty(room)
         cur = -1
