@@ -188,9 +188,11 @@ def time_passes(kernel: str, n_target: int, repeat: int, calls: int = 5) -> list
     scratch = {name: np.zeros_like(getattr(sol, name)) for name in ("acc_p", "acc_v", "drho", "min_r2", "grad_rho")}
     lists = sol._neighbour_lists(order.shape[0])
 
+    sh, sreach, reach = sol.sorted_h(order)
+
     def call(density_only, delta, renormalise, list_mode):
-        core.pair_sums(*fields, cell_start, cell_sorted, sol._ncell, core.CELL_REACH, sol._periodic, sol._len,
-                       sol.codes[0], sol.codes[1], s.h, s.support, s.mu, s.beta_max, sol.wall_code,
+        core.pair_sums(*fields, cell_start, cell_sorted, sol._ncell, reach, sol._periodic, sol._len,
+                       sol.codes[0], sol.codes[1], s.h, s.support, sh, sreach, s.mu, s.beta_max, sol.wall_code,
                        sol.delta_hc if delta else 0.0, density_only, grad if density_only else sol._no_grad,
                        scratch["grad_rho"], renormalise, order, scratch["acc_p"], scratch["acc_v"], scratch["drho"],
                        scratch["min_r2"], list_mode, *(lists if list_mode else sol._no_lists))

@@ -2,6 +2,8 @@
 walk over a particle's neighbourhood folded across periodic edges."""
 from __future__ import annotations
 
+import math
+
 import numba as nb
 import numpy as np
 
@@ -56,6 +58,22 @@ def grid_neighbour(c, ox, oy, nx, ny, lx, ly, per_x, per_y):
     jy, sy, ok_y = periodic_cell(cy + oy, ny, ly, per_y)
     jx, sx, ok_x = periodic_cell(cx + ox, nx, lx, per_x)
     return jy * nx + jx, sx, sy, ok_x and ok_y
+
+
+@nb.njit(cache=True)
+def sorted_smoothing(order, h, kappa, cell_size, h_max):
+    """Per-particle smoothing lengths in cell order, and the reach of each particle's pairs in cells: a pair's
+    support is kappa (h_a + h_b) / 2 (sphstudy.solver.numba.step.pair_sums), at most kappa (h_a + h_max) / 2, so
+    particle a scans ceil(that / cell) cells each way.  Returns (sh, sreach)."""
+    n = order.shape[0]
+    sh = np.empty(n)
+    sreach = np.empty(n, dtype=np.int64)
+    cell = min(cell_size[0], cell_size[1])
+    for k in range(n):
+        ha = h[order[k]]
+        sh[k] = ha
+        sreach[k] = int(math.ceil(0.5 * kappa * (ha + h_max) / cell * (1.0 - 1e-12)))
+    return sh, sreach
 
 
 #: columns of the cell-ordered field array made by gather_sorted

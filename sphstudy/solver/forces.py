@@ -71,19 +71,24 @@ _uniform_pressure_row_cpu = nb.njit(cache=True)(uniform_pressure_row)
 
 @nb.njit(cache=True)
 def uniform_pressure_accel(fields, skind, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h,
-                           support, order, p_rest, acc_out):
+                           support, sh, sreach, order, p_rest, acc_out):
     """a0_b = - sum_f m_f p_rest (1 / rho_b^2 + 1 / rho_f^2) grad_b W_bf for every BOUNDARY particle b
     over its FLUID neighbours f, the neighbours that Eq. (2) gives a fixed particle (paper Eq. (2) with
     P = p_rest; kernel gradients of Eqs. (10)-(13)), written to ``acc_out`` in particle order.
 
     ``fields``/``skind`` are the cell-ordered arrays of gather_sorted; ``p_rest`` is the EOS pressure at
     rho0 (P0 for Eq. (5)).  Serial: only the body's few hundred particles do work.
+    With per-particle smoothing lengths (``sh``, ``sreach``; empty: all ``h``) each sums with its own h.
     """
+    kappa = support / h
     for a in range(fields.shape[0]):
         # the kind test here as well as in the row: a call for every row would cost more than the sums
         if skind[a] == BOUNDARY:
-            _uniform_pressure_row_cpu(a, fields, skind, cell_start, cell_sorted, ncell[0], ncell[1], reach,
-                                      periodic[0], periodic[1], box_len[0], box_len[1], kernel_code, h, support,
+            h_a = sh[a] if sh.shape[0] > 0 else h
+            reach_a = sreach[a] if sh.shape[0] > 0 else reach
+            support_a = kappa * h_a if sh.shape[0] > 0 else support
+            _uniform_pressure_row_cpu(a, fields, skind, cell_start, cell_sorted, ncell[0], ncell[1], reach_a,
+                                      periodic[0], periodic[1], box_len[0], box_len[1], kernel_code, h_a, support_a,
                                       order, p_rest, acc_out)
 
 

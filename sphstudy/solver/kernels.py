@@ -79,6 +79,20 @@ def grad_factor(code, q):
     return shape(code, q)[1] / q
 
 
+@nb.njit(inline="always")
+def mixed_gradients(code, ha, ch, nbr, nr2, m, need_d2, fg, d2):
+    """F = (1/r) dW/dr (into fg) and, with ``need_d2``, d2W/dr2 (into d2) of the m pairs of a neighbour list at
+    h_ab = (h_a + h_b) / 2 (the candidates' h in ``ch``, indexed by ``nbr``; 2D): the pair's kernel of the pair
+    loop with a smoothing length per particle, symmetric in a and b (Vacondio et al. 2013)."""
+    for j in range(m):
+        inv_hab = 2.0 / (ha + ch[nbr[j]])
+        norm_ab = SIGMA[code, 1] * inv_hab * inv_hab * inv_hab * inv_hab
+        q = math.sqrt(nr2[j]) * inv_hab
+        fg[j] = norm_ab * grad_factor(code, q)
+        if need_d2:
+            d2[j] = norm_ab * shape(code, q)[2]
+
+
 @nb.njit(cache=True)
 def kernel_w(code, r, h, dim):
     """W(r, h), dW/dr and d2W/dr2 for kernel ``code`` in ``dim`` dimensions (paper Eqs. (10)-(13))."""

@@ -29,6 +29,7 @@ class Particles:
     normal: np.ndarray = None  # outward surface normal of BOUNDARY particles
     depth: np.ndarray = None  # depth of BOUNDARY particles below the surface
     body: np.ndarray = None  # True for particles whose force is reported (the cylinder)
+    h: np.ndarray = None  # smoothing length of each particle (refinement); 0 takes the run's h
     n: int = -1
 
     def __post_init__(self):
@@ -41,6 +42,8 @@ class Particles:
             self.depth = np.zeros(cap)
         if self.body is None:
             self.body = np.zeros(cap, dtype=bool)
+        if self.h is None:
+            self.h = np.zeros(cap)
         self.kind = self.kind.astype(np.int8)
 
     @classmethod
@@ -71,7 +74,7 @@ class Particles:
             new[:cap] = old
             setattr(self, name, new)
 
-    FIELDS = ("pos", "vel", "rho", "mass", "kind", "normal", "depth", "body")
+    FIELDS = ("pos", "vel", "rho", "mass", "kind", "normal", "depth", "body", "h")
 
     def compact(self, keep: np.ndarray) -> None:
         """Drop the rows where ``keep`` (over the first n rows) is False; every field of a freed row is

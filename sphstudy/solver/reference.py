@@ -209,7 +209,7 @@ def minimum_image(dx: np.ndarray, length: np.ndarray, periodic: np.ndarray) -> n
     return out
 
 
-def reference_rhs(pos, vel, rho, mass, kind, normal, depth, settings, box):
+def reference_rhs(pos, vel, rho, mass, kind, normal, depth, settings, box, h=None):
     """Pressure acceleration, viscous acceleration and d rho / dt of every particle (2D).
 
     Continuity, paper Eq. (1):  d rho_a / dt = rho_a sum_b (m_b / rho_b) (v_a - v_b) . grad_a W_ab.
@@ -219,7 +219,8 @@ def reference_rhs(pos, vel, rho, mass, kind, normal, depth, settings, box):
     Eqs. (6)-(9) (``viscous_term``); mu_a = mu_b = rho0 nu.  Body forces are not included.
 
     Arguments are the first-n rows of the particle arrays; ``settings`` is a SolverSettings and
-    ``box`` a Box.  Returns (acc_p, acc_v, drho) with shapes (n, 2), (n, 2), (n,).
+    ``box`` a Box.  Returns (acc_p, acc_v, drho) with shapes (n, 2), (n, 2), (n,).  ``h``: a smoothing length per
+    particle; a pair then takes the kernel at h_ab = (h_a + h_b) / 2 (Vacondio et al. 2013).
     """
     pos = np.asarray(pos, dtype=float)
     vel = np.asarray(vel, dtype=float)
@@ -233,7 +234,7 @@ def reference_rhs(pos, vel, rho, mass, kind, normal, depth, settings, box):
     s = settings
     length = np.asarray(box.length, dtype=float)
     periodic = np.asarray(box.periodic, dtype=bool)
-    radius = kernel_support(s.kernel) * s.h
+    hs = np.full(pos.shape[0], s.h) if h is None else np.asarray(h, dtype=float)
     mu = s.mu
     pressure = eos_pressure(s.eos, rho, s.rho0, s.cs, s.p0)
 
@@ -246,14 +247,15 @@ def reference_rhs(pos, vel, rho, mass, kind, normal, depth, settings, box):
         # all pairs: separations to every particle, then the pair terms for those in the support
         x_all = minimum_image(pos[a] - pos, length, periodic)
         r_all = np.hypot(x_all[:, 0], x_all[:, 1])
-        for b in np.flatnonzero((r_all < radius) & (r_all > 0.0)):
+        h_ab = 0.5 * (hs[a] + hs)
+        for b in np.flatnonzero((r_all < kernel_support(s.kernel) * h_ab) & (r_all > 0.0)):
             if b == a or kind[b] == DEAD:
                 continue
             if kind[a] == BOUNDARY and kind[b] != FLUID:
                 continue  # boundary particles see only the fluid
             x_ab = x_all[b]
             r = float(r_all[b])
-            _, dw, d2w = kernel(s.kernel, r, s.h, dim)
+            _, dw, d2w = kernel(s.kernel, r, float(h_ab[b]), dim)
             grad_w = x_ab / r * dw  # grad_a W_ab
             v_ab = vel[a] - vel[b]
             drho[a] += rho[a] * mass[b] / rho[b] * np.dot(v_ab, grad_w)  # Eq. (1)

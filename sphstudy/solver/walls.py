@@ -95,7 +95,7 @@ _adami_wall_row_cpu = nb.njit(cache=True)(adami_wall_row)
 
 @nb.njit(cache=True, parallel=True)
 def adami_wall_state(fields, skind, wall, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h,
-                     support, eos_code, rho0, cs, p0, accel_x, accel_y, order, rho_out):
+                     support, sh, sreach, eos_code, rho0, cs, p0, accel_x, accel_y, order, rho_out):
     """Set the wall state of Adami et al. (2012), Eqs. (22), (23), (27), (28), on every BOUNDARY row.
 
     ``fields``/``skind``/``wall`` are the cell-ordered arrays of gather_sorted: the density, P / rho^2 and
@@ -103,10 +103,16 @@ def adami_wall_state(fields, skind, wall, cell_start, cell_sorted, ncell, reach,
     u~_w, the wall velocity of the viscous term (sphstudy.solver.numba.step.pair_sums with wall_code 1);
     ``rho_out`` (particle order) gets rho_w.  (accel_x, accel_y) is g - a_w: the body force on the fluid
     (the walls are fixed).  A wall particle with no fluid in its support takes rho0 and its own velocity.
+    With per-particle smoothing lengths (``sh``, ``sreach`` of sphstudy.solver.cells.sorted_smoothing; empty: all
+    ``h``) each wall particle averages over its own support, kappa h_w.
     """
     n = fields.shape[0]
+    kappa = support / h
     for a in nb.prange(n):
         if skind[a] == BOUNDARY:  # as well as in the row: a call for every fluid row would cost more than the sums
-            _adami_wall_row_cpu(a, fields, skind, wall, cell_start, cell_sorted, ncell[0], ncell[1], reach,
-                                periodic[0], periodic[1], box_len[0], box_len[1], kernel_code, h, support, eos_code,
-                                rho0, cs, p0, accel_x, accel_y, order, rho_out)
+            h_a = sh[a] if sh.shape[0] > 0 else h
+            reach_a = sreach[a] if sh.shape[0] > 0 else reach
+            support_a = kappa * h_a if sh.shape[0] > 0 else support
+            _adami_wall_row_cpu(a, fields, skind, wall, cell_start, cell_sorted, ncell[0], ncell[1], reach_a,
+                                periodic[0], periodic[1], box_len[0], box_len[1], kernel_code, h_a, support_a,
+                                eos_code, rho0, cs, p0, accel_x, accel_y, order, rho_out)

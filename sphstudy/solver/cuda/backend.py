@@ -63,8 +63,8 @@ from .update import (
 BOUNDARY = 1
 #: numerics.precision: the storage of the floating-point particle arrays on the device
 PRECISION = {"float64": np.float64, "float32": np.float32}
-#: every per-particle array on the device, with the value of an unused row: the particles' fields
-#: (sphstudy.solver.numba.core.Particles.FIELDS) then the solver's (Solver.PER_PARTICLE)
+FIELDS = tuple(name for name in Particles.FIELDS if name != "h")  # the device runs one smoothing length
+#: every per-particle array on the device, with the value of an unused row: FIELDS, then Solver.PER_PARTICLE's
 ROWS = {"pos": 0.0, "vel": 0.0, "rho": 0.0, "mass": 0.0, "kind": DEAD, "normal": 0.0, "depth": 0.0, "body": False,
         "vel_prev": 0.0, "rho_prev": 0.0, "acc_p": 0.0, "acc_v": 0.0, "acc": 0.0, "drho": 0.0, "min_r2": math.inf,
         "acc_uniform": 0.0, "grad_rho": 0.0, "shift": 0.0, "shift_drho": 0.0, "shift_dvel": 0.0}
@@ -146,7 +146,7 @@ class CudaBackend:
         self.cell_size = length / ncell
         self.n = particles.n
         cap = particles.pos.shape[0]
-        host = {name: getattr(particles, name) for name in Particles.FIELDS}
+        host = {name: getattr(particles, name) for name in FIELDS}
         host.update(vel_prev=particles.vel.copy(), rho_prev=particles.rho.copy(), acc_p=np.zeros((cap, 2)),
                     acc_v=np.zeros((cap, 2)), acc=np.zeros((cap, 2)), drho=np.zeros(cap), min_r2=np.full(cap, np.inf),
                     acc_uniform=np.zeros((cap, 2)), grad_rho=np.zeros((cap, 2)))
@@ -423,7 +423,7 @@ class CudaBackend:
     def state(self) -> dict:
         """The CPU backend's checkpoint layout (NumbaBackend.state), so either backend resumes it."""
         rows = self._host_rows(ROWS)
-        out = {name: rows[name] for name in Particles.FIELDS}
+        out = {name: rows[name] for name in FIELDS}
         out.update({f"solver_{name}": rows[name] for name in SOLVER_STATE}, solver_tvf_acc=np.zeros(rows["vel"].shape))
         out.update(rhs_current=np.array(self.rhs_current), body_accel=self.body_accel.copy(),
                    clock=np.array([self.time, self.steps, self.dt], dtype=float))
@@ -431,7 +431,7 @@ class CudaBackend:
 
     def restore(self, d) -> None:
         n = len(d["pos"])
-        host = {name: np.asarray(d[name]) for name in Particles.FIELDS}
+        host = {name: np.asarray(d[name]) for name in FIELDS}
         host.update({name: np.asarray(d[f"solver_{name}"]) for name in SOLVER_STATE})
         host["kind"] = host["kind"].astype(np.int8)
         self._allocate(host, max(self.capacity, n + 1))

@@ -7,12 +7,13 @@ import numpy as np
 
 from ... import registry
 from ...registry import BOUNDARY, DEAD, EOS, FLUID, KERNELS, VISCOSITIES, WALLS
-from ..cells import CELL_REACH, build_cells, cell_grid, gather_sorted
+from ..cells import CELL_REACH, build_cells, cell_grid, gather_sorted, sorted_smoothing
 from ..correction import correct_accelerations
 from ..forces import body_force_sums, uniform_pressure_accel
 from ..integrator import kdk_density, kdk_drift, kdk_kick, max_fluid_norm, time_step, verlet_update
 from ..particles import Box, Particles  # noqa: F401 - re-exported: callers import them from core
 from ..physics import pressure
+from ..refinement import daughters_needed, refine
 from ..settings import SolverSettings, solver_settings  # noqa: F401 - re-exported: callers import them from core
 from ..shifting import R_CLUMP, SHIFT_WALL_RULES, apply_shift, fickian_shift
 from ..walls import adami_wall_state
@@ -56,6 +57,7 @@ class Solver:
         self.antuono = settings.density == "delta" and settings.delta_form == "antuono" and self.kdk
         self.filtering = settings.density == "paper" and settings.density_filter != "none"
         self.body_accel = np.asarray(settings.body_accel, dtype=float).copy()  # the run may change it (ramp)
+        self._no_h = (np.zeros(0), np.zeros(0, dtype=np.int64))  # sorted_h of a run with one smoothing length
         self._lo = np.asarray(box.lo, dtype=float)
         self._len = np.asarray(box.length, dtype=float)
         self._periodic = np.asarray(box.periodic, dtype=np.bool_)
@@ -81,10 +83,39 @@ class Solver:
         self._list_room = 0
         self._shift = None  # shift_particles allocates it: the default run needs no such array
         self.rhs_current = False  # acc / drho hold the right-hand side of the present state
+        self.regions = None  # sphstudy.solver.refinement.Regions: split and merge after every step
+        self.refined = (0, 0)  # (splits, merges) of the run so far
+        self.smoothing_changed()
         self.time = 0.0
         self.steps = 0
         self.dt = 0.0
         self.dt_criterion = ""
+
+    def smoothing_changed(self) -> None:
+        """Take the particles' smoothing lengths (``Particles.h``; a row of 0 takes the run's h) after they were set or
+        changed (refinement's split and merge): the pair walks take per-pair h_ab where any live particle's h differs
+        from the run's, dt follows the smallest h, and a periodic axis must hold the cells the largest pairs reach."""
+        s, p = self.settings, self.p
+        hs = p.h[: p.n]
+        hs[hs == 0.0] = s.h
+        live = hs[p.kind[: p.n] != DEAD]
+        self.variable_h = bool(np.any(live != s.h))
+        self.h_min = float(live.min()) if self.variable_h else s.h
+        self.h_max = float(live.max()) if self.variable_h else s.h
+        reach = int(np.ceil(s.support / s.h * self.h_max / self._cell_size.min() * (1.0 - 1e-12)))
+        for d in range(2):
+            if self.variable_h and self._periodic[d] and self._ncell[d] < 2 * reach + 1:
+                raise ValueError(f"periodic axis {d} of length {self._len[d]} is shorter than 2 {reach} + 1 cells of "
+                                 f"{self._cell_size[d]:.4g}: the largest smoothing length ({self.h_max:.4g}) needs it")
+
+    def sorted_h(self, order):
+        """(sh, sreach, reach) of the pair walks at this cell order (sphstudy.solver.cells.sorted_smoothing): empty
+        arrays and CELL_REACH where every particle has the run's h."""
+        if not self.variable_h:
+            return self._no_h[0], self._no_h[1], CELL_REACH
+        sh, sreach = sorted_smoothing(order, self.p.h, self.settings.support / self.settings.h, self._cell_size,
+                                      self.h_max)
+        return sh, sreach, int(sreach.max()) if sreach.shape[0] else CELL_REACH
 
     def resize(self) -> None:
         """Grow the solver's per-particle arrays to the particle arrays' capacity, keeping their rows."""
@@ -119,17 +150,18 @@ class Solver:
         order, cell_start, cell_sorted, _ = cells
         sorted_fields = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
                                       e_code, s.rho0, s.cs, s.p0)
+        sh, sreach, reach = self.sorted_h(order)
         if self.wall_code == 1:
             adami_wall_state(*sorted_fields, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic,
-                             self._len, k_code, s.h, s.support, e_code, s.rho0, s.cs, s.p0,
+                             self._len, k_code, s.h, s.support, sh, sreach, e_code, s.rho0, s.cs, s.p0,
                              float(self.body_accel[0]), float(self.body_accel[1]), order, p.rho)
         list_mode = 0 if lists is None else 2
-        pair_sums(*sorted_fields, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic,
-                  self._len, k_code, v_code, s.h, s.support, s.mu, s.beta_max, self.wall_code,
+        pair_sums(*sorted_fields, cell_start, cell_sorted, self._ncell, reach, self._periodic,
+                  self._len, k_code, v_code, s.h, s.support, sh, sreach, s.mu, s.beta_max, self.wall_code,
                   self.delta_hc if lists is None else 0.0, False, self._no_grad, self.grad_rho, False, order,
                   self.acc_p, self.acc_v, self.drho, self.min_r2, list_mode, *(lists or self._no_lists))
         uniform_pressure_accel(sorted_fields[0], sorted_fields[1], cell_start, cell_sorted, self._ncell, CELL_REACH,
-                               self._periodic, self._len, k_code, s.h, s.support, order,
+                               self._periodic, self._len, k_code, s.h, s.support, sh, sreach, order,
                                pressure(e_code, s.rho0, s.rho0, s.cs, s.p0), self.acc_uniform)
         if s.kernel_correction == "all":
             correct_accelerations(s, sorted_fields, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic,
@@ -162,20 +194,21 @@ class Solver:
         sorted_fields = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
                                       self.codes[2], s.rho0, s.cs, s.p0)
         grad = self.grad_rho[order] if self.antuono else np.zeros((order.shape[0], 2))
+        sh, sreach, reach = self.sorted_h(order)
         lists = None
         if not keep_lists:
-            pair_sums(*sorted_fields, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic, self._len,
-                      self.codes[0], self.codes[1], s.h, s.support, s.mu, s.beta_max, self.wall_code, self.delta_hc,
-                      True, grad, self.grad_rho, self.antuono, order, self.acc_p, self.acc_v, self.drho, self.min_r2,
-                      0, *self._no_lists)
+            pair_sums(*sorted_fields, cell_start, cell_sorted, self._ncell, reach, self._periodic, self._len,
+                      self.codes[0], self.codes[1], s.h, s.support, sh, sreach, s.mu, s.beta_max, self.wall_code,
+                      self.delta_hc, True, grad, self.grad_rho, self.antuono, order, self.acc_p, self.acc_v, self.drho,
+                      self.min_r2, 0, *self._no_lists)
         else:
             # a block whose row overflows repeats the pass with more room (rare: the room is 1.3 times the
             # mean neighbour count of a uniform lattice)
             while True:
                 lists = self._neighbour_lists(order.shape[0])
                 lists[-1][:] = 0
-                pair_sums(*sorted_fields, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic,
-                          self._len, self.codes[0], self.codes[1], s.h, s.support, s.mu, s.beta_max,
+                pair_sums(*sorted_fields, cell_start, cell_sorted, self._ncell, reach, self._periodic,
+                          self._len, self.codes[0], self.codes[1], s.h, s.support, sh, sreach, s.mu, s.beta_max,
                           self.wall_code, self.delta_hc, True, grad, self.grad_rho, self.antuono, order, self.acc_p,
                           self.acc_v, self.drho, self.min_r2, 1, *lists)
                 if not lists[-1].any():
@@ -212,7 +245,7 @@ class Solver:
             return
         amax = max_fluid_norm(self.acc, self.p.kind, self.p.n)
         signal = s.cs + (max_fluid_norm(self.p.vel, self.p.kind, self.p.n) if self.kdk else 0.0)
-        self.dt, self.dt_criterion = time_step(s.h, signal, s.nu, amax, s.c_cfl, s.c_visc, s.c_force)
+        self.dt, self.dt_criterion = time_step(self.h_min, signal, s.nu, amax, s.c_cfl, s.c_visc, s.c_force)
 
     def step(self) -> None:
         """Advance one step: modified Verlet (the first step and every ``euler_period``-th are Euler) or
@@ -274,10 +307,34 @@ class Solver:
         if self.settings.shifting != "none":
             self.shift_particles()
             self.rhs_current = False
+        if self.regions is not None:
+            self.refine()
         self.time += self.dt
         self.steps += 1
         if self.filtering and self.steps % self.settings.density_filter_period == 0:
             self.filter_density()
+
+    def refine(self) -> None:
+        """Split and merge the FLUID particles that crossed a level's edge (sphstudy.solver.refinement, Vacondio et al.
+        2013); the rows that merges leave DEAD are compacted away once they are an eighth of the rows."""
+        p = self.p
+        need = daughters_needed(p, self.regions, self.settings.h)
+        if p.pos.shape[0] < p.n + need:
+            p.ensure_capacity(need)
+            self.resize()
+        extra = {name: getattr(self, name) for name in self.PER_PARTICLE}
+        splits, merges = refine(p, self.regions, self.settings.h, extra, self._lo, self._len, self._periodic)
+        if not (splits or merges):
+            return
+        self.refined = (self.refined[0] + splits, self.refined[1] + merges)
+        dead = p.kind[: p.n] == DEAD
+        if np.count_nonzero(dead) * 8 > p.n:
+            self.compact(~dead)
+            p.compact(~dead)
+        # the right-hand side stays current: daughters carry their parent's rates and a merged particle the
+        # mass-weighted mean of its group's (an error of the first kick's half step at the few changed particles,
+        # where a fresh evaluation would cost a pair pass)
+        self.smoothing_changed()
 
     def _shift_pass(self):
         """What both shifts read: the FLUID rows, |u|max over them, a fresh cell list and the fields in its order,
@@ -309,9 +366,11 @@ class Solver:
             return transport_step(self, found)
         fluid, coef_d, order, cell_start, cell_sorted, (fields, skind, wall) = found
         taylor = s.shift_correction == "taylor"
-        delta_plus_shift(fields, skind, wall, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic,
-                         self._len, self.codes[0], s.h, s.support, order, coef_d, R_CLUMP, s.rho0, s.shift_cap * s.h,
-                         taylor, SHIFT_WALL_RULES.index(s.shift_wall), self._shift, self._shift_drho, self._shift_dvel)
+        sh, sreach, reach = self.sorted_h(order)
+        delta_plus_shift(fields, skind, wall, cell_start, cell_sorted, self._ncell, reach, self._periodic,
+                         self._len, self.codes[0], s.h, s.support, sh, sreach, order, coef_d, R_CLUMP, s.rho0,
+                         s.shift_cap * s.h, taylor, SHIFT_WALL_RULES.index(s.shift_wall), self._shift, self._shift_drho,
+                         self._shift_dvel)
         apply_shift(p.pos, p.kind, p.n, self._shift, self._lo, self._len, self._periodic)
         for taken, target, change in ((taylor, p.rho, self._shift_drho), (taylor, p.vel, self._shift_dvel),
                                       (taylor and history, self.rho_prev, self._shift_drho),

@@ -16,20 +16,22 @@ import numpy as np
 
 from ..cells import MASS, RHO, VOL, VX, VY, X, Y
 from ..kernels import SIGMA, shape
-from ..neighbours import candidate_scratch, cell_candidates, segment_scratch, within_support
+from ..neighbours import candidate_scratch, cell_candidates, segment_scratch, within_mixed_support, within_support
 from ..shifting import BOUNDARY_KIND, FLUID, INFLOW, OUTFLOW, shift_result, shift_weight
 from .step import BLOCK, FASTMATH
 
 
 @nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _shift_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,
-                 kernel_code, h, support, order, coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift, out_drho,
-                 out_dvel):
+                 kernel_code, h, support, sh, sreach, order, coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift,
+                 out_drho, out_dvel):
     """The shift of the FLUID particles a0 <= a < a1 of cell order (one work item); see ``delta_plus_shift``."""
     inv_h = 1.0 / h
     sigma = SIGMA[kernel_code, 1] * inv_h * inv_h
     norm_f = sigma * inv_h * inv_h
     support2 = support * support
+    variable_h = sh.shape[0] > 0  # per-particle h: the pair's kernel at h_ab = (h_a + h_b) / 2
+    kappa_q = 0.25 * (support * inv_h) ** 2
     seg_lo, seg_hi, seg_sx, seg_sy = segment_scratch(reach)
     room = 256
     start = a0
@@ -39,25 +41,46 @@ def _shift_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, r
         cx, cy, cb, nbr, nr2 = candidate_scratch(room)
         wf = np.empty(room)
         fg = np.empty(room)
+        ch = np.empty(room if variable_h else 0)
         cur = -1
+        cur_reach = -1
         ncand = 0
         resume = -1
         for a in range(start, a1):
             if skind[a] != FLUID:
                 continue
             c = cell_sorted[a]
-            if c != cur:
-                ncand = cell_candidates(c, fields, nx, ny, reach, per_x, per_y, lx, ly, cell_start, seg_lo, seg_hi,
+            reach_a = sreach[a] if variable_h else reach
+            if c != cur or reach_a != cur_reach:
+                ncand = cell_candidates(c, fields, nx, ny, reach_a, per_x, per_y, lx, ly, cell_start, seg_lo, seg_hi,
                                         seg_sx, seg_sy, cx, cy, cb)
                 if ncand < 0:
                     resume = a
                     break
                 cur = c
+                cur_reach = reach_a
+                if variable_h:
+                    for k in range(ncand):
+                        ch[k] = sh[cb[k]]
             xa = fields[a, X]
             ya = fields[a, Y]
-            m = within_support(xa, ya, cx, cy, ncand, support2, nbr, nr2)
+            h_a = sh[a] if variable_h else h
+            if variable_h:
+                m = within_mixed_support(xa, ya, h_a, cx, cy, ch, cb, skind, ncand, kappa_q, False, nbr, nr2)
+                # W_ab (whole, not its shape: ``sigma`` is then 1) and F_ab at h_ab
+                for j in range(m):
+                    inv_hab = 2.0 / (h_a + ch[nbr[j]])
+                    q = math.sqrt(nr2[j]) * inv_hab
+                    f, d1, _d2 = shape(kernel_code, q)
+                    sigma_ab = SIGMA[kernel_code, 1] * inv_hab * inv_hab
+                    wf[j] = sigma_ab * f
+                    fg[j] = sigma_ab * inv_hab * inv_hab * d1 / q
+            else:
+                m = within_support(xa, ya, cx, cy, ncand, support2, nbr, nr2)
             # W and (1/r) dW/dr, one loop per kernel (as the pair loop's pass 2)
-            if kernel_code == 3:
+            if variable_h:
+                pass
+            elif kernel_code == 3:
                 for j in range(m):
                     q = math.sqrt(nr2[j]) * inv_h
                     f, d1, _d2 = shape(kernel_code, q)
@@ -75,13 +98,19 @@ def _shift_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, r
                     f, d1, _d2 = shape(kernel_code, q)
                     wf[j] = f
                     fg[j] = norm_f * d1 / q
-            w0 = sigma * shape(kernel_code, math.sqrt(fields[a, MASS] / rho0) * inv_h)[0]
+            if variable_h:
+                sigma_a = SIGMA[kernel_code, 1] / (h_a * h_a)
+                w0 = sigma_a * shape(kernel_code, math.sqrt(fields[a, MASS] / rho0) / h_a)[0]
+                sigma_w = 1.0
+            else:
+                w0 = sigma * shape(kernel_code, math.sqrt(fields[a, MASS] / rho0) * inv_h)[0]
+                sigma_w = sigma
             inv_w0 = 1.0 / w0 if w0 > 0.0 else 0.0
             sx_sum = 0.0
             sy_sum = 0.0
             for j in range(m):
                 k = nbr[j]
-                weight = shift_weight(wf[j], fg[j], fields[cb[k], VOL], sigma, inv_w0, r_clump)
+                weight = shift_weight(wf[j], fg[j], fields[cb[k], VOL], sigma_w, inv_w0, r_clump)
                 sx_sum += weight * (xa - cx[k])
                 sy_sum += weight * (ya - cy[k])
             near_in = False
@@ -125,9 +154,11 @@ def _shift_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, r
                     guy += cw * d_u * ry
                     gvx += cw * d_v * rx
                     gvy += cw * d_v * ry
-            dx, dy, d_rho, d_u, d_v = shift_result(sx_sum, sy_sum, coef_d, wall_r2 < math.inf and wall_rule == 1, wnx,
-                                                   wny, near_in, near_out, cap, taylor, m00, m01, m11, grx, gry, gux,
-                                                   guy, gvx, gvy)
+            # D and the cap scale with the particle's own h (Sun et al. 2017: D = C h |u|max dt)
+            scale = h_a * inv_h if variable_h else 1.0
+            dx, dy, d_rho, d_u, d_v = shift_result(sx_sum, sy_sum, coef_d * scale,
+                                                   wall_r2 < math.inf and wall_rule == 1, wnx, wny, near_in, near_out,
+                                                   cap * scale, taylor, m00, m01, m11, grx, gry, gux, guy, gvx, gvy)
             i = order[a]
             out_shift[i, 0] = dx
             out_shift[i, 1] = dy
@@ -142,13 +173,16 @@ def _shift_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, r
 
 @nb.njit(cache=True, parallel=True)
 def delta_plus_shift(fields, skind, wall, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h,
-                     support, order, coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift, out_drho, out_dvel):
+                     support, sh, sreach, order, coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift, out_drho,
+                     out_dvel):
     """The delta+-SPH shift of ``regularisation=shift`` for every FLUID particle, written to ``out_shift`` (and, with
     ``taylor``, ``out_drho`` and ``out_dvel``) in particle order: the formula of
     sphstudy.solver.shifting.delta_plus_shift_row (Sun, Colagrossi, Marrone & Zhang 2017, Eq. (31)), walked by
-    blocks of sorted particles.  Rows of other kinds are left as they are."""
+    blocks of sorted particles.  Rows of other kinds are left as they are.  With per-particle smoothing lengths
+    (``sh``, ``sreach`` of sphstudy.solver.cells.sorted_smoothing; ``reach`` their largest) a pair takes the kernel
+    at h_ab = (h_a + h_b) / 2, W(dx_a) and the particle's D and cap its own h."""
     n = fields.shape[0]
     for blk in nb.prange((n + BLOCK - 1) // BLOCK):
         _shift_block(blk * BLOCK, min(n, (blk + 1) * BLOCK), fields, skind, wall, cell_start, cell_sorted, ncell[0],
                      ncell[1], reach, periodic[0], periodic[1], box_len[0], box_len[1], kernel_code, h, support,
-                     order, coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift, out_drho, out_dvel)
+                     sh, sreach, order, coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift, out_drho, out_dvel)

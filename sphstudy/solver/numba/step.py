@@ -18,8 +18,8 @@ import numba as nb
 import numpy as np
 
 from ..cells import MASS, P_RHO2, RHO, VOL, VX, VY, X, Y
-from ..kernels import SIGMA, grad_factor, shape
-from ..neighbours import cell_segments, read_list
+from ..kernels import SIGMA, grad_factor, mixed_gradients, shape
+from ..neighbours import cell_segments, read_list, within_mixed_support
 from ..physics import viscous_pair
 
 FLUID, BOUNDARY, INFLOW, OUTFLOW, DEAD = 0, 1, 2, 3, 4
@@ -33,9 +33,9 @@ BLOCK = 512
 
 @nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, reach, periodic, box_len,
-                kernel_code, visc_code, h, support, mu, beta_max, wall_code, delta_hc, density_only, grad_sorted,
-                grad_out, renormalise, order, acc_p, acc_v, drho, min_r2, list_mode, lst_b, lst_fg, lst_d2,
-                lst_start, lst_count, overflow):
+                kernel_code, visc_code, h, support, sh, sreach, mu, beta_max, wall_code, delta_hc, density_only,
+                grad_sorted, grad_out, renormalise, order, acc_p, acc_v, drho, min_r2, list_mode, lst_b, lst_fg,
+                lst_d2, lst_start, lst_count, overflow):
     """Eqs. (1) and (2) for the sorted particles a0 <= a < a1 (one parallel work item); ``list_mode`` and the
     kept neighbour lists ``lst_*``: see ``pair_sums``.
 
@@ -56,6 +56,8 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
     norm_f = sigma * inv_h * inv_h
     norm_d2 = sigma * inv_h * inv_h
     support2 = support * support
+    variable_h = sh.shape[0] > 0  # a smoothing length per particle: pairs reach kappa (h_a + h_b) / 2
+    kappa_q = 0.25 * (support * inv_h) ** 2
     # a stored list carries d2W/dr2 for the full pass that will read it
     need_d2 = visc_code >= 2 and (not density_only or list_mode == 1)
     ublk = np.uint64(a0 // BLOCK)
@@ -86,7 +88,8 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
         nr2 = np.empty(cap)
         fg = np.empty(cap)
         d2 = np.zeros(cap)
-        cur = -1
+        ch = np.empty(cap if variable_h else 0)  # the candidates' h
+        cur, cur_reach = -1, -1
         ncand = 0
         all_fluid = True
         resume = -1
@@ -116,8 +119,9 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
                 cur = -1
             else:
                 c = cell_sorted[a]
-                if c != cur:
-                    ns = cell_segments(c, nx, ny, reach, per_x, per_y, lx, ly, cell_start, seg_lo, seg_hi, seg_sx,
+                reach_a = sreach[a] if variable_h else reach  # the cells this particle's pairs reach
+                if c != cur or reach_a != cur_reach:
+                    ns = cell_segments(c, nx, ny, reach_a, per_x, per_y, lx, ly, cell_start, seg_lo, seg_hi, seg_sx,
                                        seg_sy)
                     ncand = 0
                     for s in range(ns):
@@ -125,7 +129,7 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
                     if ncand > cap:
                         resume = a
                         break
-                    cur = c
+                    cur, cur_reach = c, reach_a
                     k = np.uint64(0)
                     kinds_or = 0
                     for s in range(ns):
@@ -138,6 +142,9 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
                             cb[k] = b
                             kinds_or |= skind[b]
                             k += np.uint64(1)
+                    if variable_h:
+                        for j in range(ncand):
+                            ch[j] = sh[cb[j]]
                     all_fluid = kinds_or == FLUID
                 is_fluid_a = kind_a == FLUID
                 xa = fields[a, X]
@@ -146,7 +153,11 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
                 # pass 1: neighbours, 0 < r^2 < support^2 (r = 0 is the particle itself), appended
                 # without a branch; a BOUNDARY particle sees only the fluid
                 m = 0
-                if is_fluid_a:
+                ha = sh[a] if variable_h else h
+                if variable_h:
+                    m = within_mixed_support(xa, ya, ha, cx, cy, ch, cb, skind, ncand, kappa_q, not is_fluid_a, nbr,
+                                             nr2)
+                elif is_fluid_a:
                     for k in range(np.uint64(ncand)):
                         rx = xa - cx[k]
                         ry = ya - cy[k]
@@ -167,7 +178,9 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
                 # (paper Eqs. (10)-(13)).  Inside each branch LLVM knows the value of kernel_code and
                 # folds the other kernels out of the inlined grad_factor, so each loop is branch-free
                 # and vectorises; passing literals instead would compile grad_factor once per kernel.
-                if kernel_code == 3:
+                if variable_h:
+                    mixed_gradients(kernel_code, ha, ch, nbr, nr2, m, need_d2, fg, d2)
+                elif kernel_code == 3:
                     for j in range(m):
                         fg[j] = norm_f * grad_factor(kernel_code, np.sqrt(nr2[j]) * inv_h)
                 elif kernel_code == 2:
@@ -179,7 +192,7 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
                 else:
                     for j in range(m):
                         fg[j] = norm_f * grad_factor(kernel_code, np.sqrt(nr2[j]) * inv_h)
-                if need_d2:
+                if need_d2 and not variable_h:
                     for j in range(m):
                         d2[j] = norm_d2 * shape(kernel_code, np.sqrt(nr2[j]) * inv_h)[2]
                 if list_mode == 1:
@@ -361,7 +374,8 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
             i = order[a]
             # Eq. (1) plus the delta-SPH term delta h Cs sum_b 2 (rho_b - rho_a) (x_ba . grad_a W) / r^2 V_b
             # = -2 delta h Cs sum_b (rho_b - rho_a) F_ab V_b (Molteni & Colagrossi 2009); delta_hc = 0 is Eq. (1)
-            drho[i] = rho_a * sum_div - 2.0 * delta_hc * sum_diff
+            # with per-particle h the diffusion takes the particle's own: delta h_a Cs
+            drho[i] = rho_a * sum_div - 2.0 * (delta_hc * (sh[a] * inv_h) if variable_h else delta_hc) * sum_diff
             if not density_only:
                 acc_p[i, 0] = apx
                 acc_p[i, 1] = apy
@@ -376,7 +390,7 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
 
 @nb.njit(cache=True, parallel=True)
 def pair_sums(fields, skind, wall, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code,
-              visc_code, h, support, mu, beta_max, wall_code, delta_hc, density_only, grad_sorted, grad_out,
+              visc_code, h, support, sh, sreach, mu, beta_max, wall_code, delta_hc, density_only, grad_sorted, grad_out,
               renormalise, order, acc_p, acc_v, drho, min_r2, list_mode, lst_b, lst_fg, lst_d2, lst_start, lst_count,
               overflow):
     """Continuity, paper Eq. (1), and momentum, paper Eq. (2), for every live particle.
@@ -418,6 +432,9 @@ def pair_sums(fields, skind, wall, cell_start, cell_sorted, ncell, reach, period
     ``overflow`` entry (the caller grows the room and repeats).  ``list_mode`` 2 sums over those lists, the
     fields gathered again in the same order (``integrator=kdk_one_search``); 0 takes empty lists.
 
+    ``sh``, ``sreach`` (sphstudy.solver.cells.sorted_smoothing; ``reach`` their largest): a smoothing length per
+    particle, each pair's kernel at h_ab = (h_a + h_b) / 2, antisymmetric (Vacondio et al. 2013); empty: all ``h``.
+
     The parallel loop runs over blocks of particles and only calls ``_pair_block``: the loop
     body the parallel compiler must analyse stays tiny, which keeps the first compile short.
     Writing the results straight to particle order saves a scatter pass (and its compile).
@@ -426,7 +443,7 @@ def pair_sums(fields, skind, wall, cell_start, cell_sorted, ncell, reach, period
     nblock = (n + BLOCK - 1) // BLOCK
     for blk in nb.prange(nblock):
         _pair_block(blk * BLOCK, min(n, (blk + 1) * BLOCK), fields, skind, wall, cell_start, cell_sorted, ncell,
-                    reach, periodic, box_len, kernel_code, visc_code, h, support, mu, beta_max, wall_code,
+                    reach, periodic, box_len, kernel_code, visc_code, h, support, sh, sreach, mu, beta_max, wall_code,
                     delta_hc, density_only, grad_sorted, grad_out, renormalise, order, acc_p, acc_v, drho,
                     min_r2, list_mode, lst_b, lst_fg, lst_d2, lst_start, lst_count, overflow)
 

@@ -1,0 +1,184 @@
+"""Adaptive particle resolution: nested regions in which the particle spacing halves level by level, and the
+particles that change size as they cross a level's edge (Vacondio, Rogers, Stansby, Mignosa & Feldman 2013;
+Chiron, Oger, de Leffe & Le Touze 2018).
+
+Level 0 is the finest, the spacing of the run's ``resolution`` and its h; level k has 2^k that spacing and 2^k
+that h.  ``Regions`` gives, for each level k < levels - 1, the shapes inside which a particle must be level k or
+finer (nested: the shapes of a finer level lie inside those of a coarser one); outside them all a particle is at
+the coarsest level.  A particle's level is read off its smoothing length, k = round(log2(h / h0)).
+
+Split (a FLUID particle one level too coarse): four daughters on the corners of a square of side dx_p / 2 centred
+on the parent (dx_p = sqrt(m / rho), the parent's spacing), so that a parent on its lattice leaves daughters on
+the finer lattice; each takes a quarter of the mass, the parent's velocity and density and half its h.  Mass,
+momentum and the centre of mass are conserved exactly (a quarter is exact in binary floating point).
+
+Merge (FLUID particles one level too fine): four of one level in the same cell of the coarser level's lattice
+(cells 2 dx_k wide from the box's corner) become one at their centre of mass with the sum of their masses, their
+mass-weighted velocity, the density that keeps their volume, rho = sum m / sum (m / rho), and twice their h.
+Mass is conserved exactly and momentum to round-off.  Fewer than four in a cell wait: the pair terms take
+h_ab = (h_a + h_b) / 2 between particles of any two levels (sphstudy.solver.numba.step.pair_sums), so a fine
+particle in a coarse region is still a consistent particle until three more of its level join it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..registry import DEAD, FLUID
+
+
+@dataclass(frozen=True)
+class Regions:
+    """The refinement regions: ``levels`` (1: one spacing everywhere), ``dx0`` the spacing of level 0, and per
+    finer level k = 0 .. levels - 2 its shapes, ``circles[k]`` as (x, y, radius) and ``boxes[k]`` as
+    (x0, y0, x1, y1), in the box's lengths."""
+
+    levels: int
+    dx0: float
+    circles: tuple = ()
+    boxes: tuple = ()
+
+    def __post_init__(self):
+        if not 1 <= self.levels <= 5:
+            raise ValueError(f"refinement levels={self.levels}: allowed 1 to 5")
+        for name in ("circles", "boxes"):
+            if len(getattr(self, name)) not in (0, self.levels - 1):
+                raise ValueError(f"refinement {name}: one tuple of shapes per finer level ({self.levels - 1}), got "
+                                 f"{len(getattr(self, name))}")
+
+    def target_levels(self, pos: np.ndarray) -> np.ndarray:
+        """The level each position must have: the finest k whose shapes hold it, else levels - 1."""
+        target = np.full(pos.shape[0], self.levels - 1, dtype=np.int64)
+        for k in range(self.levels - 2, -1, -1):
+            inside = np.zeros(pos.shape[0], dtype=bool)
+            for x, y, r in self.circles[k] if self.circles else ():
+                inside |= (pos[:, 0] - x) ** 2 + (pos[:, 1] - y) ** 2 < r * r
+            for x0, y0, x1, y1 in self.boxes[k] if self.boxes else ():
+                inside |= (pos[:, 0] >= x0) & (pos[:, 0] < x1) & (pos[:, 1] >= y0) & (pos[:, 1] < y1)
+            target[inside] = k
+        return target
+
+
+def particle_levels(h: np.ndarray, h0: float) -> np.ndarray:
+    """Level of each smoothing length: round(log2(h / h0))."""
+    return np.rint(np.log2(h / h0)).astype(np.int64)
+
+
+def _wrap(pos: np.ndarray, lo: np.ndarray, length: np.ndarray, periodic: np.ndarray) -> None:
+    for d in range(2):
+        if periodic[d]:
+            pos[:, d] = lo[d] + np.mod(pos[:, d] - lo[d], length[d])
+
+
+#: the corners of the daughters' square, in units of dx_p / 4
+_CORNERS = np.array([[-1.0, -1.0], [1.0, -1.0], [-1.0, 1.0], [1.0, 1.0]])
+
+
+def split_rows(p, rows: np.ndarray, extra: dict, lo, length, periodic) -> None:
+    """Split each particle of ``rows`` into four (module docstring): the parent's row takes the first daughter,
+    three new rows at p.n onwards the others.  ``extra``: per-particle arrays besides the particles' (the solver's),
+    whose new rows copy the parent's.  The caller has made room for 3 len(rows) rows."""
+    if rows.size == 0:
+        return
+    n0, count = p.n, rows.size
+    new = n0 + np.arange(3 * count)
+    parent = np.repeat(rows, 3)
+    quarter = 0.25 * np.sqrt(p.mass[rows] / p.rho[rows])
+    for name in p.FIELDS:
+        arr = getattr(p, name)
+        arr[new] = arr[parent]
+    for arr in extra.values():
+        arr[new] = arr[parent]
+    centre = p.pos[rows].copy()
+    p.pos[rows] = centre + _CORNERS[0] * quarter[:, None]
+    offsets = np.tile(_CORNERS[1:], (count, 1)) * np.repeat(quarter, 3)[:, None]
+    p.pos[new] = np.repeat(centre, 3, axis=0) + offsets
+    for target in (rows, new):
+        p.mass[target] = 0.25 * p.mass[target]
+        p.h[target] = 0.5 * p.h[target]
+    p.n = n0 + 3 * count
+    for target in (rows, new):
+        block = p.pos[target]
+        _wrap(block, lo, length, periodic)
+        p.pos[target] = block
+
+
+def merge_groups(p, groups: np.ndarray, extra: dict, lo, length, periodic) -> None:
+    """Merge each row of ``groups`` (shape (g, 4), particle rows of one level in one coarse cell) into its first
+    row (module docstring); the other three become DEAD (the run compacts them away).  Vectors of ``extra`` take
+    the mass-weighted mean, scalars the first row's."""
+    if groups.size == 0:
+        return
+    first = groups[:, 0]
+    m = p.mass[groups]
+    total = m.sum(axis=1)
+    weight = m / total[:, None]
+    # the group's positions relative to its first row, unwrapped across a periodic edge
+    rel = p.pos[groups] - p.pos[first][:, None, :]
+    for d in range(2):
+        if periodic[d]:
+            rel[..., d] -= length[d] * np.rint(rel[..., d] / length[d])
+    centre = p.pos[first] + (weight[..., None] * rel).sum(axis=1)
+    momentum = (m[..., None] * p.vel[groups]).sum(axis=1)
+    volume = (m / p.rho[groups]).sum(axis=1)
+    for arr in extra.values():
+        if arr.ndim == 2:
+            arr[first] = (weight[..., None] * arr[groups]).sum(axis=1)
+    _wrap(centre, lo, length, periodic)
+    p.pos[first] = centre
+    p.vel[first] = momentum / total[:, None]
+    p.mass[first] = total
+    p.rho[first] = total / volume
+    p.h[first] = 2.0 * p.h[first]
+    rest = groups[:, 1:].ravel()
+    p.kind[rest] = DEAD
+    p.body[rest] = False
+
+
+def merge_candidates(p, rows: np.ndarray, levels: np.ndarray, dx0: float, lo) -> np.ndarray:
+    """Groups of four of ``rows`` (particles that must coarsen) of one level in one cell of the next coarser
+    lattice (cells 2 dx_k wide from ``lo``), shape (g, 4); the rest of each cell waits."""
+    if rows.size < 4:
+        return np.zeros((0, 4), dtype=np.int64)
+    lev = levels[rows]
+    width = 2.0 * dx0 * np.exp2(lev)
+    ix = np.floor((p.pos[rows, 0] - lo[0]) / width).astype(np.int64)
+    iy = np.floor((p.pos[rows, 1] - lo[1]) / width).astype(np.int64)
+    order = np.lexsort((rows, iy, ix, lev))
+    key = np.stack([lev[order], ix[order], iy[order]], axis=1)
+    start = np.r_[0, np.flatnonzero(np.any(key[1:] != key[:-1], axis=1)) + 1]
+    counts = np.diff(np.r_[start, len(order)])
+    groups = [rows[order[s: s + 4 * (c // 4)]].reshape(-1, 4) for s, c in zip(start, counts, strict=True) if c >= 4]
+    return np.concatenate(groups) if groups else np.zeros((0, 4), dtype=np.int64)
+
+
+def refine(p, regions: Regions, h0: float, extra: dict, lo, length, periodic) -> tuple[int, int]:
+    """One pass of split and merge over the FLUID particles: those coarser than their position's level split,
+    those finer merge in fours (module docstring).  ``p`` must have room for the daughters
+    (``daughters_needed``).  Returns (splits, merges)."""
+    n = p.n
+    fluid = np.flatnonzero(p.kind[:n] == FLUID)
+    levels = np.zeros(n, dtype=np.int64)
+    levels[fluid] = particle_levels(p.h[fluid], h0)
+    target = regions.target_levels(p.pos[fluid])
+    coarse = fluid[levels[fluid] > target]
+    fine = fluid[levels[fluid] < target]
+    groups = merge_candidates(p, fine, levels, regions.dx0, lo)
+    merge_groups(p, groups, extra, lo, length, periodic)
+    split_rows(p, coarse, extra, lo, length, periodic)
+    return int(coarse.size), int(groups.shape[0])
+
+
+def daughters_needed(p, regions: Regions, h0: float) -> int:
+    """Rows the next ``refine`` appends: three per FLUID particle coarser than its position's level."""
+    fluid = np.flatnonzero(p.kind[: p.n] == FLUID)
+    return 3 * int(np.count_nonzero(particle_levels(p.h[fluid], h0) > regions.target_levels(p.pos[fluid])))
+
+
+def level_counts(p, h0: float, levels: int) -> np.ndarray:
+    """Live particles per level (0 the finest)."""
+    live = p.kind[: p.n] != DEAD
+    lev = np.clip(particle_levels(p.h[: p.n][live], h0), 0, levels - 1)
+    return np.bincount(lev, minlength=levels)
+

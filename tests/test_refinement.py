@@ -1,0 +1,180 @@
+"""Adaptive particle resolution (sphstudy.solver.refinement): pair sums with a smoothing length per particle against
+the NumPy reference, momentum conservation across levels, split and merge conserving mass and momentum, and the
+Taylor-Green vortex decaying at its analytic rate across a refinement interface."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_rhs_reference import DX, assert_close, channel_scene, periodic_scene, settings_for
+from test_taylor_green import RATE, T_HALF, U, check
+
+from sphstudy.registry import DEAD, FLUID, KERNELS
+from sphstudy.solver.numba.core import Particles, Solver
+from sphstudy.solver.reference import reference_rhs
+from sphstudy.solver.refinement import (
+    Regions,
+    level_counts,
+    merge_candidates,
+    merge_groups,
+    particle_levels,
+    split_rows,
+)
+
+#: h of the particles right of the middle, in the run's h: a quintic pair reaches 3 h_ab, which the periodic
+#: 16-cell box holds at 1.5; the other kernels reach 2 h_ab
+RATIO = {"quintic": 1.5, "wendland": 2.0, "cubic": 2.0, "quadratic": 2.0}
+
+
+def mixed_h(fields, s, ratio):
+    """h per particle: the run's h left of the middle, ``ratio`` times it right of it (the body's particles keep h)."""
+    h = np.full(len(fields["pos"]), s.h)
+    h[fields["pos"][:, 0] > 8 * DX] *= ratio
+    return h
+
+
+def solver_rhs(fields, box, s, h):
+    p = Particles(**{k: v.copy() for k, v in fields.items()}, h=h.copy())
+    solver = Solver(s, box, p)
+    assert solver.variable_h
+    solver.compute_rhs()
+    return solver.acc_p[: p.n].copy(), solver.acc_v[: p.n].copy(), solver.drho[: p.n].copy()
+
+
+@pytest.mark.parametrize("kernel", KERNELS.names)
+@pytest.mark.parametrize("viscosity", ["morris", "takeda"])
+def test_pair_sums_with_a_smoothing_length_per_particle_match_the_reference(kernel, viscosity):
+    """Walls, buffers, a rotating disk and dead rows, with two smoothing lengths: the kernel at h_ab everywhere."""
+    fields, box = channel_scene()
+    s = settings_for(kernel, viscosity, "background")
+    h = mixed_h(fields, s, RATIO[kernel])
+    got = solver_rhs(fields, box, s, h)
+    want = reference_rhs(**fields, settings=s, box=box, h=h)
+    for g, w, label in zip(got, want, ("acc_p", "acc_v", "drho"), strict=True):
+        assert_close(g, w, f"{kernel}/{viscosity} {label}")
+    # the mixed smoothing lengths change the sums: the test would see a solver that ignored them
+    uniform = reference_rhs(**fields, settings=s, box=box)
+    assert np.abs(uniform[0] - want[0]).max() > 1e-3 * np.abs(want[0]).max()
+
+
+@pytest.mark.parametrize("kernel", ["cubic", "wendland"])  # the 12-cell periodic height holds 2 h_ab
+def test_pair_forces_conserve_momentum_across_levels(kernel):
+    """Fluid alone in a doubly periodic box with two smoothing lengths: sum_a m_a a_a = 0 (h_ab is symmetric)."""
+    fields, box = periodic_scene()
+    fluid = fields["kind"] == FLUID
+    fields = {k: v[fluid].copy() for k, v in fields.items()}
+    s = settings_for(kernel, "morris", "background")
+    h = mixed_h(fields, s, RATIO[kernel])
+    acc_p, acc_v, _ = solver_rhs(fields, box, s, h)
+    m = fields["mass"][:, None]
+    for acc, label in ((acc_p, "pressure"), (acc_v, "viscous")):
+        total = np.abs((m * acc).sum(axis=0)).max()
+        scale = (m * np.abs(acc)).sum()
+        assert total <= 1e-13 * scale, f"{label}: net force {total:.3e} of {scale:.3e}"
+
+
+def random_fluid(n=200, seed=3):
+    rng = np.random.default_rng(seed)
+    pos = rng.uniform(0.0, 1.0, (n, 2))
+    p = Particles(pos=pos, vel=rng.normal(0.0, 1.0, (n, 2)), rho=1.0 + 0.01 * rng.standard_normal(n),
+                  mass=np.full(n, 0.01 ** 2) * rng.uniform(0.9, 1.1, n), kind=np.full(n, FLUID), h=np.full(n, 0.022))
+    p.ensure_capacity(4 * n)
+    return p
+
+
+def totals(p):
+    live = p.kind[: p.n] != DEAD
+    m = p.mass[: p.n][live]
+    return m.sum(), (m[:, None] * p.vel[: p.n][live]).sum(axis=0), (m[:, None] * p.pos[: p.n][live]).sum(axis=0)
+
+
+def test_split_conserves_mass_momentum_and_centre_of_mass_exactly():
+    p = random_fluid()
+    box = (np.zeros(2), np.ones(2) * 10.0, np.array([False, False]))  # wide enough that nothing wraps
+    before = totals(p)
+    acc = np.zeros((p.pos.shape[0], 2))
+    acc[: p.n] = 1.0 + np.arange(p.n)[:, None]
+    split_rows(p, np.arange(0, 200, 3), {"acc": acc}, *box)
+    after = totals(p)
+    assert p.n == 200 + 3 * 67
+    assert after[0] == pytest.approx(before[0], rel=1e-15, abs=0)
+    np.testing.assert_allclose(after[1], before[1], rtol=1e-14, atol=0)
+    np.testing.assert_allclose(after[2], before[2], rtol=1e-14, atol=0)
+    assert np.all(acc[200:p.n, 0] == acc[np.repeat(np.arange(0, 200, 3), 3), 0])  # daughters carry the parent's rates
+    assert np.count_nonzero(p.h[: p.n] == 0.011) == 4 * 67
+
+
+def test_merge_conserves_mass_and_momentum_and_undoes_a_split():
+    p = random_fluid()
+    box = (np.zeros(2), np.ones(2), np.array([True, True]))
+    ref = {name: getattr(p, name)[: p.n].copy() for name in ("pos", "vel", "rho", "mass", "h")}
+    before = totals(p)
+    rows = np.arange(p.n)
+    split_rows(p, rows, {}, *box)
+    # the four daughters of each parent: its own row and three appended in order
+    groups = np.c_[rows, 200 + 3 * rows, 201 + 3 * rows, 202 + 3 * rows]
+    merge_groups(p, groups, {}, *box)
+    after = totals(p)
+    assert after[0] == pytest.approx(before[0], rel=1e-14, abs=0)
+    np.testing.assert_allclose(after[1], before[1], rtol=1e-13, atol=1e-15)
+    for name, want in ref.items():
+        np.testing.assert_allclose(getattr(p, name)[:200], want, rtol=1e-12, atol=1e-14, err_msg=name)
+    assert np.all(p.kind[200:p.n] == DEAD)
+
+
+def test_merge_takes_four_of_one_level_in_one_coarse_cell():
+    """The merge's groups: four of a level in one cell 2 dx_k wide; a cell of five merges four, one of three none."""
+    dx0 = 0.1
+    pos = np.array([[0.01, 0.01], [0.05, 0.05], [0.15, 0.02], [0.12, 0.18], [0.19, 0.19],  # five in cell (0, 0)
+                    [0.31, 0.01], [0.35, 0.05], [0.38, 0.15]])  # three in cell (1, 0)
+    n = len(pos)
+    p = Particles(pos=pos, vel=np.zeros((n, 2)), rho=np.ones(n), mass=np.full(n, 0.01), kind=np.full(n, FLUID),
+                  h=np.full(n, 0.11))
+    groups = merge_candidates(p, np.arange(n), particle_levels(p.h[:n], 0.11), dx0, np.zeros(2))
+    assert groups.shape == (1, 4) and set(groups[0]) <= {0, 1, 2, 3, 4}
+
+
+def refined_taylor_green(n: int, **settings) -> Solver:
+    """The vortex of tests/test_taylor_green.py on an n x n lattice, coarsened to level 1 (2 dx, 2 h) outside the
+    band 0.25 <= y < 0.75 by the merge itself; the band's edges cut through the vortices, so particles cross them."""
+    from test_taylor_green import taylor_green
+
+    solver = taylor_green(n, **settings)
+    dx = 1.0 / n
+    solver.regions = Regions(levels=2, dx0=dx, boxes=(((-1.0, 0.25, 2.0, 0.75),),))
+    solver.refine()
+    return solver
+
+
+MODERN = {"integrator": "kdk", "c_visc": 0.125, "density": "delta", "delta_form": "antuono", "regularisation": "shift",
+          "p0": 0.0}
+
+
+def test_refined_taylor_green_starts_on_two_lattices():
+    solver = refined_taylor_green(40, **MODERN)
+    counts = level_counts(solver.p, solver.settings.h, 2)
+    assert counts.tolist() == [800, 200]  # the band's half of 40 x 40 fine, the rest in fours
+    assert solver.variable_h and solver.h_max == pytest.approx(2 * solver.settings.h)
+
+
+def test_taylor_green_across_a_refinement_interface_decays_at_the_analytic_rate():
+    """Issue target: within 2 % of the analytic decay rate up to half amplitude, particles splitting and merging
+    across both edges of the band all along."""
+    solver = refined_taylor_green(50, **MODERN)
+    p = solver.p
+    mass0 = p.mass[: p.n][p.kind[: p.n] != DEAD].sum()
+
+    def kinetic_energy():
+        live = p.kind[: p.n] != DEAD
+        return 0.5 * float((p.mass[: p.n][live] * (p.vel[: p.n][live] ** 2).sum(axis=1)).sum())
+
+    ke0 = kinetic_energy()
+    assert ke0 == pytest.approx(0.25 * U * U, rel=0.02)
+    rates = {}
+    for t in np.linspace(T_HALF / 4, T_HALF, 6):
+        while solver.time < t:
+            solver.step()
+        rates[round(solver.time, 4)] = -np.log(kinetic_energy() / ke0) / solver.time / RATE
+    splits, merges = solver.refined
+    assert splits > 100 and merges > 100, solver.refined
+    assert p.mass[: p.n][p.kind[: p.n] != DEAD].sum() == pytest.approx(mass0, rel=1e-12)
+    check(rates, tol=0.02)
