@@ -31,8 +31,8 @@ backend: numba
 scene: stream       # stream (the paper's, laterally periodic) | channel (walls above and below: channel.*)
 probes: []          # points [x, y] in D from the cylinder centre: pressure and velocity series, e.g. [[-0.5,0],[0.5,0]]
 
-# numerics / steady / limits / channel: nested groups whose defaults live in the schema only (sphstudy/schema.py:
-# Numerics, Steady, Limits, Channel), so they cannot drift; set them with dotted keys, e.g.
+# numerics / steady / limits / channel / refinement: nested groups whose defaults live in the schema only (sphstudy/schema.py:
+# Numerics, Steady, Limits, Channel, Refinement), so they cannot drift; set them with dotted keys, e.g.
 #   numerics.euler_period=30 numerics.checkpoint_every_s=10 steady.enabled=false limits.max_density_error=0.1
 # `python -m sphstudy --cfg job` prints every resolved value.  numerics.checkpoint_every_s is not part of the hash.
 

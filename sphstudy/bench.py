@@ -188,7 +188,7 @@ def time_passes(kernel: str, n_target: int, repeat: int, calls: int = 5) -> list
     scratch = {name: np.zeros_like(getattr(sol, name)) for name in ("acc_p", "acc_v", "drho", "min_r2", "grad_rho")}
     lists = sol._neighbour_lists(order.shape[0])
 
-    sh, sreach, reach = sol.sorted_h(order)
+    sh, sreach, reach = sol.sorted_h(order, cell_sorted)
 
     def call(density_only, delta, renormalise, list_mode):
         core.pair_sums(*fields, cell_start, cell_sorted, sol._ncell, reach, sol._periodic, sol._len,

@@ -12,6 +12,7 @@ import math
 from dataclasses import asdict, dataclass, fields
 
 from .cost import check_bounds, lattice
+from .regions import check_refinement, coarsening
 from .registry import CUDA_REFUSES, EOS, KDK_INTEGRATORS, KERNELS, SCHEME_SLOTS, VISCOSITIES  # noqa: F401 (re-exported)
 from .schema import (
     DELTA_FORMS,
@@ -50,7 +51,7 @@ __all__ = ["DELTA_FORMS", "FORCE_SAMPLING", "INFLOW_PROFILES", "SCENES", "SWEPT"
            "Limits", "Numerics", "RunConfig", "Steady", "derive", "validate"]
 
 #: the nested sections of a config
-SECTIONS = ("numerics", "steady", "limits", "channel")
+SECTIONS = ("numerics", "steady", "limits", "channel", "refinement")
 
 
 @dataclass(frozen=True)
@@ -158,6 +159,7 @@ _RANGES = {
         "length": (float, 0.0, True, None), "height": (float, 0.0, True, None),
         "x": (float, 0.0, False, None), "y": (float, 0.0, False, None),
     },
+    "refinement": {},  # sphstudy.regions.check_refinement
 }
 
 
@@ -343,6 +345,7 @@ def validate(cfg) -> dict:
                               f"unknown parameter; allowed: {', '.join(defaults[sub])}")
         for key, (kind, lo, lo_open, hi) in _RANGES[sub].items():
             _check_range(merged[sub], sub, key, kind, lo, lo_open, hi)
+    check_refinement(merged, resolution, buffer_layers, support_over_dx, ConfigError)
     if numerics["perturb_amplitude"] and merged["scene"] != "stream":
         raise ConfigError("numerics.perturb_amplitude", numerics["perturb_amplitude"],
                           f"pushes the laterally periodic stream only (scene={merged['scene']}'s walls would hold a "
@@ -394,7 +397,7 @@ def derive(cfg) -> Case:
         diameter=diameter, velocity=velocity, rho0=rho0, re=velocity * diameter / nu, nu=nu, mu=rho0 * nu,
         cs=cs, mach=velocity / cs, p0=p0, dx=dx, h=h, support=support, particle_mass=rho0 * dx * dx,
         length=nx * dx, width=ny * dx, nx=nx, ny=ny,
-        buffer_layers=buffer_layers, buffer_width=buffer_layers * dx,
+        buffer_layers=buffer_layers, buffer_width=buffer_layers * dx * coarsening(p),
         body_layers=min(buffer_layers, int(math.ceil(radius / dx))),
         center=center, radius=radius,
         dt_cfl=dt_cfl, dt_viscous=dt_visc, dt_expected=min(dt_cfl, dt_visc),

@@ -1,6 +1,6 @@
 """``python -m sphstudy.export RUN_DIR --vtk [--png]``: a run's field snapshots for ParaView, as one VTK
 unstructured-grid file (.vtu, through meshio) per snapshot and a .pvd time series over them, with velocity,
-pressure, density, vorticity and particle kind per particle; ``--png`` draws the vorticity of the last one.
+pressure, density, vorticity, particle kind and refinement level; ``--png`` draws the vorticity of the last one.
 
 Pressure is the gauge pressure P(rho) - P(rho0) over rho0 U^2 from the run's equation of state; vorticity
 the SPH velocity gradient (sphstudy.solver.fields), in U / D."""
@@ -40,12 +40,15 @@ def snapshot_fields(run_dir: Path) -> tuple[list[dict], object]:
             vel = np.c_[snap["u"].values[:m], snap["v"].values[:m]]
             rho = snap["rho"].values[:m]
             kind = snap["kind"].values[:m] if "kind" in snap else np.zeros(m)
+            level = snap["level"].values[:m] if "level" in snap else np.zeros(m)  # refinement's; 0 the finest
             p_ref = pressure(eos, case.rho0, case.rho0, case.cs, case.p0)
             p = np.array([pressure(eos, r, case.rho0, case.cs, case.p0) - p_ref for r in rho])
-            omega = vorticity(pos, vel, rho, np.full(m, case.particle_mass), kernel, case.h, case.support)
+            # with refinement, at the finest level's h (the coarse particles' mass is 4^level that of a fine one)
+            omega = vorticity(pos, vel, rho, case.particle_mass * 4.0 ** level, kernel, case.h, case.support)
             out.append({"t": float(snap["t"].values), "points": pos, "velocity": vel,
                         "pressure": p / (case.rho0 * case.velocity**2), "density": rho / case.rho0,
-                        "vorticity": omega * case.diameter / case.velocity, "kind": kind.astype(np.int32)})
+                        "vorticity": omega * case.diameter / case.velocity, "kind": kind.astype(np.int32),
+                        "level": level.astype(np.int32)})
     return out, case
 
 
@@ -63,7 +66,7 @@ def write_vtk(run_dir: Path, out_dir: Path | None = None) -> Path:
         n = len(s["points"])
         points = np.c_[s["points"], np.zeros(n)]
         data = {"velocity": np.c_[s["velocity"], np.zeros(n)], "pressure": s["pressure"], "density": s["density"],
-                "vorticity": s["vorticity"], "kind": s["kind"]}
+                "vorticity": s["vorticity"], "kind": s["kind"], "level": s["level"]}
         name = f"snapshot_{k:04d}.vtu"
         meshio.write(out_dir / name, meshio.Mesh(points, [("vertex", np.arange(n).reshape(-1, 1))], point_data=data))
         entries.append(f'    <DataSet timestep="{s["t"]:.6g}" group="" part="0" file="{name}"/>\n')

@@ -124,7 +124,7 @@ class Run:
         self.segment_start = time.perf_counter()
         count = int(d["snapshot_count"])
         self.snapshots = [{key: (float(d[f"snapshot{i}_t"]) if key == "t" else d[f"snapshot{i}_{key}"].copy())
-                           for key in ("t", "pos", "vel", "rho", "kind") if f"snapshot{i}_{key}" in d}
+                           for key in ("t", "pos", "vel", "rho", "kind", "level") if f"snapshot{i}_{key}" in d}
                           for i in range(count)]
 
     def save_checkpoint(self, path) -> None:

@@ -148,6 +148,28 @@ class RingForceRecorder:
         pass
 
 
+class LevelRecorder:
+    """The live particles per refinement level, series ``n_level<k>`` (0 the finest; sphstudy.solver.refinement),
+    and the splits and merges so far, ``n_splits``, ``n_merges``."""
+
+    def __init__(self, case, levels: int):
+        self.levels = levels
+
+    def after_step(self, run) -> None:
+        pass
+
+    def measure(self, run) -> dict:
+        counts, (splits, merges) = run.backend.level_counts(), run.backend.refined_counts()
+        return {**{f"n_level{k}": float(c) for k, c in enumerate(counts)}, "n_splits": float(splits),
+                "n_merges": float(merges)}
+
+    def state(self) -> dict:
+        return {}
+
+    def restore(self, d) -> None:
+        pass
+
+
 class ProbeRecorder:
     """Pressure and velocity at the probes (``probes``: points in D from the cylinder centre), Shepard
     interpolated from the fluid (sphstudy.solver.probes): series ``p_probe<k>`` (gauge pressure P - P(rho0),

@@ -20,6 +20,7 @@ from .observers import (
     SERIES,
     DiagnosticsRecorder,
     ForceRecorder,
+    LevelRecorder,
     ProbeRecorder,
     ProgressReporter,
     RingForceRecorder,
@@ -27,6 +28,7 @@ from .observers import (
     StabilityCheck,
     SteadyStop,
 )
+from .regions import case_regions
 from .registry import KDK_INTEGRATORS
 from .scene import StreamScene
 from .solver.backend import create_backend
@@ -65,6 +67,10 @@ def cylinder_run(case: Case, body: bool = True) -> Run:
     scene = SCENES[case.config.get("scene", "stream")](case, body=body)
     backend = create_backend(case, scene.box, scene.particles)
     recorders = [ForceRecorder(case), DiagnosticsRecorder(case)]
+    regions = case_regions(case)
+    if regions is not None:
+        backend.set_refinement(regions)
+        recorders.append(LevelRecorder(case, regions.levels))
     if scene.body() is not None:
         recorders.append(RingForceRecorder(case))
     if case.config.get("probes"):

@@ -160,16 +160,20 @@ def snapshot_dataset(snapshots: list, attrs: dict):
     n = max(len(s["rho"]) for s in snapshots)
     shape = (len(snapshots), n)
     out = {k: np.full(shape, np.nan) for k in ("x", "y", "u", "v", "rho", "kind")}
+    if any("level" in s for s in snapshots):
+        out["level"] = np.full(shape, np.nan)
     for i, s in enumerate(snapshots):
         m = len(s["rho"])
         out["x"][i, :m], out["y"][i, :m] = s["pos"][:, 0], s["pos"][:, 1]
         out["u"][i, :m], out["v"][i, :m] = s["vel"][:, 0], s["vel"][:, 1]
         out["rho"][i, :m] = s["rho"]
-        if "kind" in s:
-            out["kind"][i, :m] = s["kind"]
+        for key in ("kind", "level"):
+            if key in s:
+                out[key][i, :m] = s[key]
     meta = {"x": ("x position", "D"), "y": ("y position", "D"), "u": ("x velocity", "U"), "v": ("y velocity", "U"),
             "rho": ("density", "rho0"),
-            "kind": ("particle kind (sphstudy.registry: 0 fluid, 2 inflow, 3 outflow)", "1")}
+            "kind": ("particle kind (sphstudy.registry: 0 fluid, 2 inflow, 3 outflow)", "1"),
+            "level": ("refinement level (0 the finest; its spacing doubles each level)", "1")}
     ds = xr.Dataset({k: (("snapshot", "particle"), v, {"long_name": meta[k][0], "units": meta[k][1]})
                      for k, v in out.items()},
                     coords={"t": ("snapshot", [float(s["t"]) for s in snapshots], {"long_name": "t* = t U / D"}),

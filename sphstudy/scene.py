@@ -28,10 +28,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import Case
+from .regions import case_regions, coarsening
 from .registry import BOUNDARY, EOS, FLUID, INFLOW, KERNELS, OUTFLOW
 from .solver.boundaries import perturbation_velocity, ramp_velocity
 from .solver.numba.core import Box, Particles
 from .solver.packing import relax_fluid
+from .solver.refinement import coarsen
 
 
 @dataclass
@@ -53,6 +55,7 @@ class CylinderScene:
     fluid_y0: float = 0.0  # the fluid's lateral extent, over which the inflow profile and the
     fluid_height: float = 0.0  # characteristic buffers' bins are laid out
     bin_supports: float = 4.0  # width of a characteristic buffer bin, in kernel supports
+    far_dx: float = 0.0  # the spacing of the buffers and the far field (refinement's coarsest; 0: the run's dx)
 
 
 def ring(center, r, dx, stagger, rho0):
@@ -101,7 +104,8 @@ def fluid_lattice(case: Case, body: bool):
     rings the body's fluid rings (``fluid_rings``) and the lattice beyond them; their kinds by the buffer
     thresholds (INFLOW before x = b, OUTFLOW from L - b); their masses; and the area removed for the body."""
     dx = case.dx
-    xs = (np.arange(case.nx) + 0.5) * dx
+    outward = extension_cells(case)
+    xs = (np.arange(-outward, case.nx + outward) + 0.5) * dx
     ys = (np.arange(case.ny) + 0.5) * dx
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
     lattice = np.column_stack([gx.ravel(), gy.ravel()])
@@ -119,11 +123,18 @@ def fluid_lattice(case: Case, body: bool):
         lattice = np.concatenate([lattice, ring_pos])
         mass = np.concatenate([mass, ring_mass])
         hole_area -= float(ring_mass.sum()) / case.rho0
-    b = case.buffer_width
+    b = case.buffer_layers * dx  # the thresholds; refined buffers reach further out (``extension_cells``)
     kind = np.full(len(lattice), FLUID, dtype=np.int8)
     kind[lattice[:, 0] < b] = INFLOW
     kind[lattice[:, 0] >= case.length - b] = OUTFLOW
     return lattice, kind, mass, hole_area
+
+
+def extension_cells(case: Case) -> int:
+    """Lattice columns the buffers reach beyond each end of the domain: with refinement they hold whole layers of
+    the coarsest spacing (``case.buffer_width``), the thresholds staying where one spacing puts them, so that the
+    refined run's fluid is the uniform run's."""
+    return int(round((case.buffer_width - case.buffer_layers * case.dx) / case.dx))
 
 
 def cylinder_scene(case: Case, spare: float = 0.25, body: bool = True) -> CylinderScene:
@@ -132,19 +143,24 @@ def cylinder_scene(case: Case, spare: float = 0.25, body: bool = True) -> Cylind
     open-boundary tests)."""
     dx, u, rho0 = case.dx, case.velocity, case.rho0
     lattice, kind, mass, hole_area = fluid_lattice(case, body)
-    b = case.buffer_width
+    b = case.buffer_layers * dx
+    outward = extension_cells(case) * dx
     nf = len(lattice)
     # start=ramp: the fluid starts at rest and the run brings it to U (StreamScene.set_inflow)
     u0 = 0.0 if case.config.get("start", "impulsive") == "ramp" else u
     flow = Particles(pos=lattice, vel=np.tile([u0, 0.0], (nf, 1)), rho=np.full(nf, rho0),
-                     mass=mass, kind=kind)
+                     mass=mass, kind=kind, h=np.full(nf, case.h))
+    regions = case_regions(case)
+    if regions is not None:
+        coarsen(flow, regions, case.h, np.array([-outward, 0.0]))
     bpos, bnormal, bdepth, bmass = cylinder_rings(case.center, case.radius, dx, case.body_layers if body else 0,
                                                   rho0)
     nb_ = len(bpos)
     if not body:
         bpos, bnormal, bdepth, bmass = np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), np.zeros(0)
     body = Particles(pos=bpos, vel=np.zeros((nb_, 2)), rho=np.full(nb_, rho0), mass=bmass,
-                     kind=np.full(nb_, BOUNDARY), normal=bnormal, depth=bdepth, body=np.ones(nb_, dtype=bool))
+                     kind=np.full(nb_, BOUNDARY), normal=bnormal, depth=bdepth, body=np.ones(nb_, dtype=bool),
+                     h=np.full(nb_, case.h))
     particles = Particles.concat(flow, body, spare=spare)
     inner = max(case.radius - case.body_layers * dx, 0.0)
     exact = math.pi * (case.radius**2 - inner**2)
@@ -152,11 +168,12 @@ def cylinder_scene(case: Case, spare: float = 0.25, body: bool = True) -> Cylind
     outer_ring = case.radius - 0.5 * dx
     return CylinderScene(
         particles=particles,
-        box=Box(lo=(0.0, 0.0), length=(case.length, case.width), periodic=(False, True)),
-        x_in=b, x_out=case.length - b, x_end=case.length, buffer_width=b,
+        box=Box(lo=(-outward, 0.0), length=(case.length + 2 * outward, case.width), periodic=(False, True)),
+        x_in=b, x_out=case.length - b, x_end=case.length + outward, buffer_width=case.buffer_width,
         center=case.center, radius=case.radius, body_area_error=float(area_error),
         hole_area_error=float(hole_area / (math.pi * case.radius**2) - 1.0),
         body_surface_radius=outer_ring + 0.5 * dx, n_body=nb_, has_body=body, fluid_y0=0.0, fluid_height=case.width,
+        far_dx=dx * coarsening(case.config),
     )
 
 
@@ -256,7 +273,8 @@ class StreamScene:
             # kick-drift-kick must not start their first step from a zero acceleration
             backend.invalidate_rhs()
         if self.characteristic:
-            backend.characteristic_state(sc.x_in, sc.x_out, c.dx, sc.fluid_y0, sc.fluid_height, u_in, self.eos_code,
+            strip = sc.far_dx or c.dx  # one column of the buffers' spacing
+            backend.characteristic_state(sc.x_in, sc.x_out, strip, sc.fluid_y0, sc.fluid_height, u_in, self.eos_code,
                                          c.rho0, c.cs, c.p0, self.outlet_rate * backend.dt, self.boundary_state,
                                          sc.profile_code, self.keep_volume)
         self.mass_in += m_in

@@ -179,6 +179,21 @@ class Channel:
 
 
 @dataclass
+class Refinement:
+    """Nested regions of finer particles around the body and over its near wake (sphstudy.solver.refinement), lengths
+    in D from the cylinder centre.  Each level outward doubles the spacing: ``resolution`` stays the D/dx at the
+    body, the far field and the buffers are at resolution / 2^(levels - 1)."""
+
+    levels: int = 1  # 1: one spacing everywhere
+    radius: float = 1.25  # the finest level's circle around the body: the boundary layer and its separation
+    wake_length: float = 2.0  # the finest level's box over the near wake, from the centre downstream
+    wake_width: float = 1.5  # that box's height, centred on the body
+    # each coarser level's circle and box reach this much further on every side: the layer in which a level's
+    # particles meet the next one's (a coarse kernel support at D/dx 30 and 2 levels: 0.22 D)
+    growth: float = 0.75
+
+
+@dataclass
 class RunConfig:
     """The public parameters of one cylinder run (paper Section 4)."""
 
@@ -210,6 +225,7 @@ class RunConfig:
     steady: Steady = field(default_factory=Steady)
     limits: Limits = field(default_factory=Limits)
     channel: Channel = field(default_factory=Channel)
+    refinement: Refinement = field(default_factory=Refinement)
 
 
 #: the parameters a study sweeps; they become coordinates of the study dataset

@@ -81,6 +81,8 @@ def physics_config(config: dict) -> dict:
     for section, key in NON_PHYSICS:
         if isinstance(out.get(section), dict):
             out[section].pop(key, None)
+    if out.get("refinement", {}).get("levels", 1) == 1:
+        out.pop("refinement", None)  # one spacing everywhere: the regions' sizes do not act
     for (section, key), implicit in IMPLICIT_DEFAULTS.items():
         where = out if section is None else out.get(section)
         if isinstance(where, dict) and where.get(key, implicit) == implicit:

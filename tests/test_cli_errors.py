@@ -38,6 +38,15 @@ BAD = [
     ("scheme=paper regularisation=tvf", "regularisation"), ("scheme=modern backend=cuda regularisation=tvf",
                                                             "regularisation"),
     ("scheme=modern regularisation=tvf numerics.tvf_pb=-1", "numerics.tvf_pb"),
+    ("refinement.levels=5", "refinement.levels"), ("refinement.levels=2 scene=channel", "scene"),
+    ("refinement.levels=2 backend=cuda", "backend"), ("refinement.levels=2 integrator=paper", "integrator"),
+    ("scheme=modern refinement.levels=2 regularisation=tvf", "regularisation"),
+    ("scheme=modern refinement.levels=2 numerics.fluid_start=relaxed", "numerics.fluid_start"),
+    ("scheme=modern refinement.levels=2 refinement.radius=0.6", "refinement.radius"),
+    ("scheme=modern refinement.levels=2 resolution=16 refinement.wake_length=3.5", "refinement.wake_length"),
+    ("scheme=modern refinement.levels=2 resolution=16 refinement.wake_width=9", "refinement.wake_width"),
+    ("scheme=modern refinement.levels=2 side=9 resolution=17", "resolution"),
+    ("scheme=modern refinement.levels=3 resolution=12 refinement.radius=1", "refinement.radius"),
 ]
 
 

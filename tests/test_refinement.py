@@ -11,14 +11,7 @@ from test_taylor_green import RATE, T_HALF, U, check
 from sphstudy.registry import DEAD, FLUID, KERNELS
 from sphstudy.solver.numba.core import Particles, Solver
 from sphstudy.solver.reference import reference_rhs
-from sphstudy.solver.refinement import (
-    Regions,
-    level_counts,
-    merge_candidates,
-    merge_groups,
-    particle_levels,
-    split_rows,
-)
+from sphstudy.solver.refinement import Regions, level_counts, merge_candidates, merge_groups, split_rows
 
 #: h of the particles right of the middle, in the run's h: a quintic pair reaches 3 h_ab, which the periodic
 #: 16-cell box holds at 1.5; the other kernels reach 2 h_ab
@@ -100,7 +93,7 @@ def test_split_conserves_mass_momentum_and_centre_of_mass_exactly():
     np.testing.assert_allclose(after[1], before[1], rtol=1e-14, atol=0)
     np.testing.assert_allclose(after[2], before[2], rtol=1e-14, atol=0)
     assert np.all(acc[200:p.n, 0] == acc[np.repeat(np.arange(0, 200, 3), 3), 0])  # daughters carry the parent's rates
-    assert np.count_nonzero(p.h[: p.n] == 0.011) == 4 * 67
+    assert np.count_nonzero(p.mass[: p.n] < 0.3 * 0.01 ** 2) == 4 * 67  # a quarter of the parent's mass each
 
 
 def test_merge_conserves_mass_and_momentum_and_undoes_a_split():
@@ -129,7 +122,7 @@ def test_merge_takes_four_of_one_level_in_one_coarse_cell():
     n = len(pos)
     p = Particles(pos=pos, vel=np.zeros((n, 2)), rho=np.ones(n), mass=np.full(n, 0.01), kind=np.full(n, FLUID),
                   h=np.full(n, 0.11))
-    groups = merge_candidates(p, np.arange(n), particle_levels(p.h[:n], 0.11), dx0, np.zeros(2))
+    groups = merge_candidates(p, np.arange(n), np.zeros(n, dtype=np.int64), dx0, np.zeros(2))
     assert groups.shape == (1, 4) and set(groups[0]) <= {0, 1, 2, 3, 4}
 
 
@@ -140,7 +133,7 @@ def refined_taylor_green(n: int, **settings) -> Solver:
 
     solver = taylor_green(n, **settings)
     dx = 1.0 / n
-    solver.regions = Regions(levels=2, dx0=dx, boxes=(((-1.0, 0.25, 2.0, 0.75),),))
+    solver.regions = Regions(levels=2, dx0=dx, boxes=(((-1.0, 0.25, 2.0, 0.75),),), blend=2 * solver.settings.support)
     solver.refine()
     return solver
 
@@ -151,9 +144,12 @@ MODERN = {"integrator": "kdk", "c_visc": 0.125, "density": "delta", "delta_form"
 
 def test_refined_taylor_green_starts_on_two_lattices():
     solver = refined_taylor_green(40, **MODERN)
-    counts = level_counts(solver.p, solver.settings.h, 2)
+    counts = level_counts(solver.p, solver.regions)
     assert counts.tolist() == [800, 200]  # the band's half of 40 x 40 fine, the rest in fours
     assert solver.variable_h and solver.h_max == pytest.approx(2 * solver.settings.h)
+    p, h = solver.p, solver.p.h[: solver.p.n]
+    middle = np.abs(p.pos[: p.n, 1] - 0.5) < 0.25 - 2 * solver.settings.support  # deeper than the blend
+    assert np.all(h[middle] == solver.settings.h) and h.max() == pytest.approx(2 * solver.settings.h)
 
 
 def test_taylor_green_across_a_refinement_interface_decays_at_the_analytic_rate():
@@ -178,3 +174,69 @@ def test_taylor_green_across_a_refinement_interface_decays_at_the_analytic_rate(
     assert splits > 100 and merges > 100, solver.refined
     assert p.mass[: p.n][p.kind[: p.n] != DEAD].sum() == pytest.approx(mass0, rel=1e-12)
     check(rates, tol=0.02)
+
+
+# -- the refined base case: regions, the coarsened lattice, the run file ------------------------------------------
+def refined_case(**over):
+    from sphstudy.config import derive
+    from sphstudy.schemes import BUNDLES
+
+    modern = {k: v for k, v in BUNDLES["modern"].items() if k != "numerics"} | {
+        "numerics": dict(BUNDLES["modern"]["numerics"])}
+    return derive({**modern, "re": 60.0, "resolution": 16, **over})
+
+
+def test_one_level_keeps_every_run_hash():
+    """refinement.levels=1 is the uniform lattice: its regions' sizes do not enter the hash, so no run is new."""
+    from sphstudy.config import validate
+    from sphstudy.store import config_hash
+
+    plain = validate({"re": 60.0})
+    assert config_hash(plain) == config_hash(validate({"re": 60.0, "refinement": {"radius": 3.0}}))
+    assert config_hash(plain) == config_hash({k: v for k, v in plain.items() if k != "refinement"})
+    refined = validate({"re": 60.0, "resolution": 12, "refinement": {"levels": 2, "radius": 1.5}, "integrator": "kdk",
+                        "density": "delta"})
+    assert config_hash(plain) != config_hash(refined)
+
+
+def test_the_refined_base_case_starts_on_nested_lattices():
+    """Two levels at D/dx 16: the body's circle and the wake box at dx, the rest and both buffers at 2 dx (reaching
+    4 dx beyond the domain's ends); the fluid's mass that of the uniform lattice, the coarse sites on their lattice."""
+    from sphstudy.regions import case_regions
+    from sphstudy.registry import BOUNDARY, INFLOW, OUTFLOW
+    from sphstudy.scene import cylinder_scene
+
+    uniform = cylinder_scene(refined_case()).particles
+    case = refined_case(refinement={"levels": 2})
+    scene = cylinder_scene(case)
+    p = scene.particles
+    flow = p.kind[: p.n] != BOUNDARY
+    fluid_mass = p.mass[: p.n][p.kind[: p.n] == FLUID].sum()
+    assert fluid_mass == pytest.approx(uniform.mass[: uniform.n][uniform.kind[: uniform.n] == FLUID].sum(), rel=1e-12)
+    assert (scene.x_in, scene.x_out) == (4 * case.dx, case.length - 4 * case.dx)  # the uniform run's thresholds
+    assert scene.box.lo[0] == pytest.approx(-4 * case.dx) and p.pos[: p.n, 0].min() > scene.box.lo[0]
+    levels = case_regions(case).levels_of(p.mass[: p.n])
+    assert set(np.unique(levels[flow])) == {0, 1}
+    buffers = np.isin(p.kind[: p.n], (INFLOW, OUTFLOW))
+    assert np.all(levels[buffers] == 1) and scene.buffer_width == pytest.approx(8 * case.dx)
+    coarse = flow & (levels == 1)
+    sites = p.pos[: p.n][coarse] / (2 * case.dx) - 0.5
+    assert np.abs(sites - np.rint(sites)).max() < 1e-9
+    regions = case_regions(case)
+    fine_sites = p.pos[: p.n][flow & (levels == 0)]
+    assert regions.depth(fine_sites, 0).min() > -2 * np.sqrt(2) * case.dx  # within a coarse cell of the shapes
+    h = p.h[: p.n]
+    assert np.all(h[flow & (levels == 1)] == 2 * case.h) and h[flow & (levels == 0)].min() == case.h
+    counts = level_counts(p, case_regions(case))
+    assert counts[1] > 0 and counts.sum() * 1.0 < 0.5 * uniform.n
+
+
+def test_a_refined_run_records_its_levels(tmp_path):
+    from sphstudy.run import run_case
+
+    case = refined_case(refinement={"levels": 2}, t_end=0.3, steady={"enabled": False})
+    result = run_case(case)
+    assert result.status == "ok"
+    n0, n1 = np.asarray(result.series["n_level0"]), np.asarray(result.series["n_level1"])
+    assert n0.min() > 0 and n1.min() > 0 and "n_splits" in result.series
+    assert np.all(np.isfinite(result.series["cd"]))

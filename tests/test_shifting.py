@@ -282,7 +282,8 @@ def test_the_numba_walk_equals_the_row_function(taylor, wall_rule):
     sorted_fields = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth, solver.codes[2],
                                   s.rho0, s.cs, s.p0)
     outs = []
-    for walk, smoothing in ((delta_plus_shift, solver.sorted_h(order)[:2]), (delta_plus_shift_by_rows, ())):
+    smoothing_rows = solver.sorted_h(order, cell_sorted)[:2]
+    for walk, smoothing in ((delta_plus_shift, smoothing_rows), (delta_plus_shift_by_rows, ())):
         out = (np.zeros((p.n, 2)), np.zeros(p.n), np.zeros((p.n, 2)))
         walk(*sorted_fields, cell_start, cell_sorted, solver._ncell, CELL_REACH, solver._periodic, solver._len,
              solver.codes[0], s.h, s.support, *smoothing, order, 0.05 * dx * dx, R_CLUMP, s.rho0, 0.1 * s.h, taylor,

@@ -17,6 +17,7 @@ from ..registry import DEAD, FLUID, INFLOW, OUTFLOW
 from .boundaries import characteristic_state, impose_profile, impose_velocity, update_buffers
 from .numba.core import Box, Particles, Solver, SolverSettings, solver_settings
 from .probes import ring_force, shepard_probe
+from .refinement import level_counts
 
 
 @runtime_checkable
@@ -134,8 +135,11 @@ class NumbaBackend:
     def snapshot_fields(self) -> dict:
         p, n = self.particles, self.particles.n
         keep = (p.kind[:n] == FLUID) | (p.kind[:n] == INFLOW) | (p.kind[:n] == OUTFLOW)
-        return {"pos": p.pos[:n][keep].copy(), "vel": p.vel[:n][keep].copy(), "rho": p.rho[:n][keep].copy(),
-                "kind": p.kind[:n][keep].copy()}
+        out = {"pos": p.pos[:n][keep].copy(), "vel": p.vel[:n][keep].copy(), "rho": p.rho[:n][keep].copy(),
+               "kind": p.kind[:n][keep].copy()}
+        if self.solver.regions is not None:
+            out["level"] = self.solver.regions.levels_of(p.mass[:n][keep])
+        return out
 
     def probe_values(self, points: np.ndarray) -> np.ndarray:
         """Gauge pressure and velocity at the points (sphstudy.solver.probes.shepard_probe)."""
@@ -151,6 +155,16 @@ class NumbaBackend:
         code, _visc, eos = self.solver.codes
         return ring_force(center, radius, spacing, p.pos, p.vel, p.rho, p.mass, p.kind, p.n, code, st.h, st.support,
                           eos, st.rho0, st.cs, st.p0, st.mu)
+
+    def set_refinement(self, regions) -> None:
+        """Split and merge after every step across ``regions`` (sphstudy.solver.refinement.Regions)."""
+        self.solver.regions = regions
+
+    def level_counts(self) -> np.ndarray:
+        return level_counts(self.particles, self.solver.regions)
+
+    def refined_counts(self) -> tuple[int, int]:
+        return self.solver.refined
 
     def ensure_room(self, extra: int) -> None:
         p = self.particles
@@ -187,10 +201,12 @@ class NumbaBackend:
         """The buffers' role changes and new inflow rows (sphstudy.solver.boundaries.update_buffers); returns
         (mass that entered the fluid, mass that left it, rows removed)."""
         p, s = self.particles, self.solver
+        n_old = p.n
         n_new, m_in, m_out, removed = update_buffers(
             p.pos, p.vel, p.rho, s.vel_prev, s.rho_prev, p.mass, p.kind, p.normal, p.depth, p.body, p.n, x_in, x_out,
             x_end, buffer_width, u_in, rho_in, rho_out, profile_code, y0, height, keep_volume)
         p.n = int(n_new)
+        p.h[n_old: p.n] = s.h_max  # the buffers lie in the coarsest level
         return m_in, m_out, removed
 
     def characteristic_state(self, x_in, x_out, strip, y_lo, width, u_in, eos_code, rho0, cs, p0, relax_dt, state,
@@ -216,9 +232,10 @@ class NumbaBackend:
         s.resize()
         for name in p.FIELDS:
             arr = getattr(p, name)
-            arr[:n] = d[name]
+            arr[:n] = d[name] if name in d else 0  # h: a checkpoint of one smoothing length may not hold it
             arr[n:] = DEAD if name == "kind" else 0
         p.n = n
+        s.smoothing_changed()
         for name, fill in s.PER_PARTICLE.items():
             arr = getattr(s, name)
             key = f"solver_{name}"

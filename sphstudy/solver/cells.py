@@ -61,18 +61,50 @@ def grid_neighbour(c, ox, oy, nx, ny, lx, ly, per_x, per_y):
 
 
 @nb.njit(cache=True)
-def sorted_smoothing(order, h, kappa, cell_size, h_max):
-    """Per-particle smoothing lengths in cell order, and the reach of each particle's pairs in cells: a pair's
-    support is kappa (h_a + h_b) / 2 (sphstudy.solver.numba.step.pair_sums), at most kappa (h_a + h_max) / 2, so
-    particle a scans ceil(that / cell) cells each way.  Returns (sh, sreach)."""
+def sorted_smoothing(order, cell_sorted, h, kappa, cell_size, h_max, ncell, periodic):
+    """Per-particle smoothing lengths in cell order, and the reach of each particle's pairs in cells.  A pair's
+    support is kappa (h_a + h_b) / 2 (sphstudy.solver.numba.step.pair_sums); b lies within the largest reach of any
+    particle, R = ceil(kappa h_max / cell), so h_b is at most the largest h in the cells within R of a's cell, and a
+    scans ceil(kappa (h_a + that) / 2 / cell) cells each way: far from the coarse particles a fine one scans its own
+    few cells, not the coarse ones' many.  Returns (sh, sreach)."""
     n = order.shape[0]
-    sh = np.empty(n)
-    sreach = np.empty(n, dtype=np.int64)
+    nx, ny = ncell[0], ncell[1]
     cell = min(cell_size[0], cell_size[1])
+    sh = np.empty(n)
+    cell_max = np.zeros(nx * ny)
     for k in range(n):
         ha = h[order[k]]
         sh[k] = ha
-        sreach[k] = int(math.ceil(0.5 * kappa * (ha + h_max) / cell * (1.0 - 1e-12)))
+        cell_max[cell_sorted[k]] = max(cell_max[cell_sorted[k]], ha)
+    big = int(math.ceil(kappa * h_max / cell * (1.0 - 1e-12)))
+    # the largest h within ``big`` cells: a max filter, rows then columns, folded across periodic edges
+    rows = np.zeros(nx * ny)
+    for cy in range(ny):
+        for cx in range(nx):
+            best = 0.0
+            for ox in range(-big, big + 1):
+                jx = cx + ox
+                if periodic[0]:
+                    jx %= nx
+                elif jx < 0 or jx >= nx:
+                    continue
+                best = max(best, cell_max[cy * nx + jx])
+            rows[cy * nx + cx] = best
+    near = np.zeros(nx * ny)
+    for cy in range(ny):
+        for cx in range(nx):
+            best = 0.0
+            for oy in range(-big, big + 1):
+                jy = cy + oy
+                if periodic[1]:
+                    jy %= ny
+                elif jy < 0 or jy >= ny:
+                    continue
+                best = max(best, rows[jy * nx + cx])
+            near[cy * nx + cx] = best
+    sreach = np.empty(n, dtype=np.int64)
+    for k in range(n):
+        sreach[k] = int(math.ceil(0.5 * kappa * (sh[k] + near[cell_sorted[k]]) / cell * (1.0 - 1e-12)))
     return sh, sreach
 
 

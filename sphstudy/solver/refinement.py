@@ -1,23 +1,30 @@
-"""Adaptive particle resolution: nested regions in which the particle spacing halves level by level, and the
-particles that change size as they cross a level's edge (Vacondio, Rogers, Stansby, Mignosa & Feldman 2013;
-Chiron, Oger, de Leffe & Le Touze 2018).
+"""Adaptive particle resolution: nested regions in which the particle spacing halves level by level, the particles
+that change size as they cross a level's edge (Vacondio, Rogers, Stansby, Mignosa & Feldman 2013; Chiron, Oger, de
+Leffe & Le Touze 2018), and a smoothing length that varies smoothly across each edge.
 
-Level 0 is the finest, the spacing of the run's ``resolution`` and its h; level k has 2^k that spacing and 2^k
-that h.  ``Regions`` gives, for each level k < levels - 1, the shapes inside which a particle must be level k or
-finer (nested: the shapes of a finer level lie inside those of a coarser one); outside them all a particle is at
-the coarsest level.  A particle's level is read off its smoothing length, k = round(log2(h / h0)).
+Level 0 is the finest, the spacing dx0 of the run's ``resolution`` and its h0; level k has 2^k that spacing.
+``Regions`` gives, for each level k < levels - 1, the shapes inside which a particle must be level k or finer
+(nested: the shapes of a finer level lie inside those of a coarser one); outside them all a particle is at the
+coarsest level.  A particle's level is read off its mass, k = round(log2(m / m0) / 2), m0 = rho0 dx0^2.
+
+Smoothing length (``Regions.smoothing``): a pair takes its kernel at h_ab = (h_a + h_b) / 2, and where that jumps
+with the spacing the sums are not consistent: measured on a linear pressure field and a sine shear flow at D/dx 12
+with h_k = 1.1 dx_k, the pressure gradient is 48 % off (rms) and the Laplacian 69 % in the band where the levels
+meet.  So a level-k particle's h rises from h_k deep inside its shapes to 2 h_k = h_k+1 at their edge, over
+``blend`` 2^k (a smoothstep in the depth below the edge): next to the edge both levels' particles carry the coarse
+h, which both lattices resolve, and the sums are consistent again.
 
 Split (a FLUID particle one level too coarse): four daughters on the corners of a square of side dx_p / 2 centred
 on the parent (dx_p = sqrt(m / rho), the parent's spacing), so that a parent on its lattice leaves daughters on
-the finer lattice; each takes a quarter of the mass, the parent's velocity and density and half its h.  Mass,
-momentum and the centre of mass are conserved exactly (a quarter is exact in binary floating point).
+the finer lattice; each takes a quarter of the mass and the parent's velocity and density.  Mass, momentum and the
+centre of mass are conserved exactly (a quarter is exact in binary floating point).
 
-Merge (FLUID particles one level too fine): four of one level in the same cell of the coarser level's lattice
-(cells 2 dx_k wide from the box's corner) become one at their centre of mass with the sum of their masses, their
-mass-weighted velocity, the density that keeps their volume, rho = sum m / sum (m / rho), and twice their h.
-Mass is conserved exactly and momentum to round-off.  Fewer than four in a cell wait: the pair terms take
-h_ab = (h_a + h_b) / 2 between particles of any two levels (sphstudy.solver.numba.step.pair_sums), so a fine
-particle in a coarse region is still a consistent particle until three more of its level join it.
+Merge (FLUID particles one level too fine): four of one kind and level in the same cell of the coarser level's
+lattice (cells 2 dx_k wide from the box's corner) become one at their centre of mass with the sum of their masses,
+their mass-weighted velocity and the density that keeps their volume, rho = sum m / sum (m / rho).  Mass is
+conserved exactly and momentum to round-off.  Fewer than four in a cell wait: the pair terms take h_ab between
+particles of any two levels (sphstudy.solver.numba.step.pair_sums), so a fine particle in a coarse region is still a
+consistent particle until three more of its level join it.
 """
 from __future__ import annotations
 
@@ -25,19 +32,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..registry import DEAD, FLUID
+from ..registry import BOUNDARY, DEAD, FLUID
 
 
 @dataclass(frozen=True)
 class Regions:
     """The refinement regions: ``levels`` (1: one spacing everywhere), ``dx0`` the spacing of level 0, and per
     finer level k = 0 .. levels - 2 its shapes, ``circles[k]`` as (x, y, radius) and ``boxes[k]`` as
-    (x0, y0, x1, y1), in the box's lengths."""
+    (x0, y0, x1, y1), in the box's lengths; ``blend`` and ``rho0`` set the smoothing length (module docstring)."""
 
     levels: int
     dx0: float
     circles: tuple = ()
     boxes: tuple = ()
+    blend: float = 0.0  # width over which a level-0 particle's h rises to 2 h0 below its shapes' edge (2^k at level k)
+    rho0: float = 1.0
 
     def __post_init__(self):
         if not 1 <= self.levels <= 5:
@@ -60,9 +69,39 @@ class Regions:
         return target
 
 
-def particle_levels(h: np.ndarray, h0: float) -> np.ndarray:
-    """Level of each smoothing length: round(log2(h / h0))."""
-    return np.rint(np.log2(h / h0)).astype(np.int64)
+    def depth(self, pos: np.ndarray, k: int) -> np.ndarray:
+        """How far each position lies inside level k's shapes (negative outside; a box's outside distance is its
+        largest axis distance)."""
+        depth = np.full(pos.shape[0], -np.inf)
+        for x, y, r in self.circles[k] if self.circles else ():
+            depth = np.maximum(depth, r - np.hypot(pos[:, 0] - x, pos[:, 1] - y))
+        for x0, y0, x1, y1 in self.boxes[k] if self.boxes else ():
+            inside = np.minimum(np.minimum(pos[:, 0] - x0, x1 - pos[:, 0]), np.minimum(pos[:, 1] - y0, y1 - pos[:, 1]))
+            depth = np.maximum(depth, inside)
+        return depth
+
+    def smoothing(self, pos: np.ndarray, levels: np.ndarray, h0: float) -> np.ndarray:
+        """h of particles of these levels at these positions: h_k (1 + s), s a smoothstep from 1 at the edge of
+        level k's shapes (and beyond it) to 0 at ``blend`` 2^k inside; the coarsest level's h is h_(levels-1)."""
+        h = h0 * np.exp2(levels.astype(float))
+        if self.blend <= 0.0:
+            return h
+        for k in range(self.levels - 1):
+            rows = np.flatnonzero(levels == k)
+            if rows.size:
+                t = np.clip(self.depth(pos[rows], k) / (self.blend * 2.0 ** k), 0.0, 1.0)
+                h[rows] *= 2.0 - t * t * (3.0 - 2.0 * t)
+        return h
+
+    def set_smoothing(self, p, h0: float) -> None:
+        """Each live non-boundary particle's h from its level and position (``smoothing``); the boundary keeps its."""
+        rows = np.flatnonzero((p.kind[: p.n] != DEAD) & (p.kind[: p.n] != BOUNDARY))
+        p.h[rows] = self.smoothing(p.pos[rows], self.levels_of(p.mass[rows]), h0)
+
+    def levels_of(self, mass: np.ndarray) -> np.ndarray:
+        """Level of each mass: round(log2(m / m0) / 2), m0 = rho0 dx0^2, between 0 and levels - 1."""
+        level = np.rint(0.5 * np.log2(mass / (self.rho0 * self.dx0 * self.dx0))).astype(np.int64)
+        return np.clip(level, 0, self.levels - 1)
 
 
 def _wrap(pos: np.ndarray, lo: np.ndarray, length: np.ndarray, periodic: np.ndarray) -> None:
@@ -96,7 +135,6 @@ def split_rows(p, rows: np.ndarray, extra: dict, lo, length, periodic) -> None:
     p.pos[new] = np.repeat(centre, 3, axis=0) + offsets
     for target in (rows, new):
         p.mass[target] = 0.25 * p.mass[target]
-        p.h[target] = 0.5 * p.h[target]
     p.n = n0 + 3 * count
     for target in (rows, new):
         block = p.pos[target]
@@ -130,14 +168,13 @@ def merge_groups(p, groups: np.ndarray, extra: dict, lo, length, periodic) -> No
     p.vel[first] = momentum / total[:, None]
     p.mass[first] = total
     p.rho[first] = total / volume
-    p.h[first] = 2.0 * p.h[first]
     rest = groups[:, 1:].ravel()
     p.kind[rest] = DEAD
     p.body[rest] = False
 
 
 def merge_candidates(p, rows: np.ndarray, levels: np.ndarray, dx0: float, lo) -> np.ndarray:
-    """Groups of four of ``rows`` (particles that must coarsen) of one level in one cell of the next coarser
+    """Groups of four of ``rows`` (particles that must coarsen) of one kind and level in one cell of the next coarser
     lattice (cells 2 dx_k wide from ``lo``), shape (g, 4); the rest of each cell waits."""
     if rows.size < 4:
         return np.zeros((0, 4), dtype=np.int64)
@@ -145,8 +182,9 @@ def merge_candidates(p, rows: np.ndarray, levels: np.ndarray, dx0: float, lo) ->
     width = 2.0 * dx0 * np.exp2(lev)
     ix = np.floor((p.pos[rows, 0] - lo[0]) / width).astype(np.int64)
     iy = np.floor((p.pos[rows, 1] - lo[1]) / width).astype(np.int64)
-    order = np.lexsort((rows, iy, ix, lev))
-    key = np.stack([lev[order], ix[order], iy[order]], axis=1)
+    kind = p.kind[rows].astype(np.int64)  # a cell across a buffer's threshold merges neither side
+    order = np.lexsort((rows, iy, ix, lev, kind))
+    key = np.stack([kind[order], lev[order], ix[order], iy[order]], axis=1)
     start = np.r_[0, np.flatnonzero(np.any(key[1:] != key[:-1], axis=1)) + 1]
     counts = np.diff(np.r_[start, len(order)])
     groups = [rows[order[s: s + 4 * (c // 4)]].reshape(-1, 4) for s, c in zip(start, counts, strict=True) if c >= 4]
@@ -155,30 +193,46 @@ def merge_candidates(p, rows: np.ndarray, levels: np.ndarray, dx0: float, lo) ->
 
 def refine(p, regions: Regions, h0: float, extra: dict, lo, length, periodic) -> tuple[int, int]:
     """One pass of split and merge over the FLUID particles: those coarser than their position's level split,
-    those finer merge in fours (module docstring).  ``p`` must have room for the daughters
-    (``daughters_needed``).  Returns (splits, merges)."""
+    those finer merge in fours (module docstring); then every particle's h from its level and position.  ``p``
+    must have room for the daughters (``daughters_needed``).  Returns (splits, merges)."""
     n = p.n
     fluid = np.flatnonzero(p.kind[:n] == FLUID)
     levels = np.zeros(n, dtype=np.int64)
-    levels[fluid] = particle_levels(p.h[fluid], h0)
+    levels[fluid] = regions.levels_of(p.mass[fluid])
     target = regions.target_levels(p.pos[fluid])
     coarse = fluid[levels[fluid] > target]
     fine = fluid[levels[fluid] < target]
     groups = merge_candidates(p, fine, levels, regions.dx0, lo)
     merge_groups(p, groups, extra, lo, length, periodic)
     split_rows(p, coarse, extra, lo, length, periodic)
+    regions.set_smoothing(p, h0)
     return int(coarse.size), int(groups.shape[0])
 
 
-def daughters_needed(p, regions: Regions, h0: float) -> int:
+def coarsen(p, regions: Regions, h0: float, lo) -> None:
+    """Start a refined run from the finest lattice (every live row of mass m0): level by level, four sites of level
+    k in one cell of the next coarser lattice (cells 2 dx_k wide from ``lo``, the lattice's corner) merge where each
+    lies outside level k's shapes, so the coarser lattice is again a lattice; boundary rows stay.  DEAD rows are
+    dropped, and every particle takes the h of its level and position."""
+    no_wrap = np.zeros(2, dtype=bool)
+    for k in range(regions.levels - 1):
+        live = np.flatnonzero((p.kind[: p.n] != DEAD) & (p.kind[: p.n] != BOUNDARY))
+        levels = np.zeros(p.n, dtype=np.int64)
+        levels[live] = regions.levels_of(p.mass[live])
+        rows = live[(levels[live] == k) & (regions.target_levels(p.pos[live]) > k)]
+        merge_groups(p, merge_candidates(p, rows, levels, regions.dx0, lo), {}, lo, np.ones(2), no_wrap)
+        p.compact(p.kind[: p.n] != DEAD)
+    regions.set_smoothing(p, h0)
+
+
+def daughters_needed(p, regions: Regions) -> int:
     """Rows the next ``refine`` appends: three per FLUID particle coarser than its position's level."""
     fluid = np.flatnonzero(p.kind[: p.n] == FLUID)
-    return 3 * int(np.count_nonzero(particle_levels(p.h[fluid], h0) > regions.target_levels(p.pos[fluid])))
+    return 3 * int(np.count_nonzero(regions.levels_of(p.mass[fluid]) > regions.target_levels(p.pos[fluid])))
 
 
-def level_counts(p, h0: float, levels: int) -> np.ndarray:
-    """Live particles per level (0 the finest)."""
-    live = p.kind[: p.n] != DEAD
-    lev = np.clip(particle_levels(p.h[: p.n][live], h0), 0, levels - 1)
-    return np.bincount(lev, minlength=levels)
+def level_counts(p, regions: Regions) -> np.ndarray:
+    """Live non-boundary particles per level (0 the finest)."""
+    rows = (p.kind[: p.n] != DEAD) & (p.kind[: p.n] != BOUNDARY)
+    return np.bincount(regions.levels_of(p.mass[: p.n][rows]), minlength=regions.levels)
 

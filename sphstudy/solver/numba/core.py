@@ -108,13 +108,13 @@ class Solver:
                 raise ValueError(f"periodic axis {d} of length {self._len[d]} is shorter than 2 {reach} + 1 cells of "
                                  f"{self._cell_size[d]:.4g}: the largest smoothing length ({self.h_max:.4g}) needs it")
 
-    def sorted_h(self, order):
+    def sorted_h(self, order, cell_sorted):
         """(sh, sreach, reach) of the pair walks at this cell order (sphstudy.solver.cells.sorted_smoothing): empty
         arrays and CELL_REACH where every particle has the run's h."""
         if not self.variable_h:
             return self._no_h[0], self._no_h[1], CELL_REACH
-        sh, sreach = sorted_smoothing(order, self.p.h, self.settings.support / self.settings.h, self._cell_size,
-                                      self.h_max)
+        sh, sreach = sorted_smoothing(order, cell_sorted, self.p.h, self.settings.support / self.settings.h,
+                                      self._cell_size, self.h_max, self._ncell, self._periodic)
         return sh, sreach, int(sreach.max()) if sreach.shape[0] else CELL_REACH
 
     def resize(self) -> None:
@@ -150,7 +150,7 @@ class Solver:
         order, cell_start, cell_sorted, _ = cells
         sorted_fields = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
                                       e_code, s.rho0, s.cs, s.p0)
-        sh, sreach, reach = self.sorted_h(order)
+        sh, sreach, reach = self.sorted_h(order, cell_sorted)
         if self.wall_code == 1:
             adami_wall_state(*sorted_fields, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic,
                              self._len, k_code, s.h, s.support, sh, sreach, e_code, s.rho0, s.cs, s.p0,
@@ -194,7 +194,7 @@ class Solver:
         sorted_fields = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
                                       self.codes[2], s.rho0, s.cs, s.p0)
         grad = self.grad_rho[order] if self.antuono else np.zeros((order.shape[0], 2))
-        sh, sreach, reach = self.sorted_h(order)
+        sh, sreach, reach = self.sorted_h(order, cell_sorted)
         lists = None
         if not keep_lists:
             pair_sums(*sorted_fields, cell_start, cell_sorted, self._ncell, reach, self._periodic, self._len,
@@ -318,23 +318,21 @@ class Solver:
         """Split and merge the FLUID particles that crossed a level's edge (sphstudy.solver.refinement, Vacondio et al.
         2013); the rows that merges leave DEAD are compacted away once they are an eighth of the rows."""
         p = self.p
-        need = daughters_needed(p, self.regions, self.settings.h)
+        need = daughters_needed(p, self.regions)
         if p.pos.shape[0] < p.n + need:
             p.ensure_capacity(need)
             self.resize()
         extra = {name: getattr(self, name) for name in self.PER_PARTICLE}
         splits, merges = refine(p, self.regions, self.settings.h, extra, self._lo, self._len, self._periodic)
-        if not (splits or merges):
-            return
-        self.refined = (self.refined[0] + splits, self.refined[1] + merges)
-        dead = p.kind[: p.n] == DEAD
-        if np.count_nonzero(dead) * 8 > p.n:
-            self.compact(~dead)
-            p.compact(~dead)
+        self.smoothing_changed()  # h follows the particles' positions every step (Regions.smoothing)
         # the right-hand side stays current: daughters carry their parent's rates and a merged particle the
         # mass-weighted mean of its group's (an error of the first kick's half step at the few changed particles,
         # where a fresh evaluation would cost a pair pass)
-        self.smoothing_changed()
+        self.refined = (self.refined[0] + splits, self.refined[1] + merges)
+        dead = p.kind[: p.n] == DEAD
+        if merges and np.count_nonzero(dead) * 8 > p.n:
+            self.compact(~dead)
+            p.compact(~dead)
 
     def _shift_pass(self):
         """What both shifts read: the FLUID rows, |u|max over them, a fresh cell list and the fields in its order,
@@ -366,7 +364,7 @@ class Solver:
             return transport_step(self, found)
         fluid, coef_d, order, cell_start, cell_sorted, (fields, skind, wall) = found
         taylor = s.shift_correction == "taylor"
-        sh, sreach, reach = self.sorted_h(order)
+        sh, sreach, reach = self.sorted_h(order, cell_sorted)
         delta_plus_shift(fields, skind, wall, cell_start, cell_sorted, self._ncell, reach, self._periodic,
                          self._len, self.codes[0], s.h, s.support, sh, sreach, order, coef_d, R_CLUMP, s.rho0,
                          s.shift_cap * s.h, taylor, SHIFT_WALL_RULES.index(s.shift_wall), self._shift, self._shift_drho,
