@@ -423,7 +423,7 @@ class CudaBackend:
     def state(self) -> dict:
         """The CPU backend's checkpoint layout (NumbaBackend.state), so either backend resumes it."""
         rows = self._host_rows(ROWS)
-        out = {name: rows[name] for name in FIELDS}
+        out = {name: rows[name] for name in FIELDS} | {"h": np.full(rows["rho"].shape, self.settings.h)}
         out.update({f"solver_{name}": rows[name] for name in SOLVER_STATE}, solver_tvf_acc=np.zeros(rows["vel"].shape))
         out.update(rhs_current=np.array(self.rhs_current), body_accel=self.body_accel.copy(),
                    clock=np.array([self.time, self.steps, self.dt], dtype=float))
