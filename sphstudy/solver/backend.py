@@ -221,7 +221,7 @@ class NumbaBackend:
         d = {name: getattr(p, name)[: p.n] for name in p.FIELDS}
         d.update({f"solver_{name}": getattr(s, name)[: p.n] for name in s.STATE})
         d.update(rhs_current=np.array(s.rhs_current), body_accel=s.body_accel.copy(),
-                 clock=np.array([s.time, s.steps, s.dt], dtype=float))
+                 clock=np.array([s.time, s.steps, s.dt], dtype=float), refined=np.array(s.refined))
         return d
 
     def restore(self, d) -> None:
@@ -245,6 +245,7 @@ class NumbaBackend:
         s.body_accel[:] = d["body_accel"]
         clock = d["clock"]
         s.time, s.steps, s.dt = float(clock[0]), int(clock[1]), float(clock[2])
+        s.refined = tuple(int(x) for x in d["refined"]) if "refined" in d else (0, 0)
 
     def threads(self) -> int:
         return numba.get_num_threads()
