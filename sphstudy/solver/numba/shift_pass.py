@@ -16,7 +16,7 @@ import numpy as np
 
 from ..cells import MASS, RHO, VOL, VX, VY, X, Y
 from ..kernels import SIGMA, shape
-from ..neighbours import candidate_scratch, cell_candidates, segment_scratch, within_mixed_support, within_support
+from ..neighbours import candidate_scratch, cell_candidates, segment_scratch, within_support
 from ..shifting import BOUNDARY_KIND, FLUID, INFLOW, OUTFLOW, shift_result, shift_weight
 from .step import BLOCK, FASTMATH
 
@@ -30,7 +30,7 @@ def _shift_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, r
     sigma = SIGMA[kernel_code, 1] * inv_h * inv_h
     norm_f = sigma * inv_h * inv_h
     support2 = support * support
-    variable_h = sh.shape[0] > 0  # per-particle h: the pair's kernel at h_ab = (h_a + h_b) / 2
+    variable_h = sh.shape[0] > 0  # per-particle h: each particle's kernel at its own h (gather)
     kappa_q = 0.25 * (support * inv_h) ** 2
     seg_lo, seg_hi, seg_sx, seg_sy = segment_scratch(reach)
     room = 256
@@ -41,7 +41,6 @@ def _shift_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, r
         cx, cy, cb, nbr, nr2 = candidate_scratch(room)
         wf = np.empty(room)
         fg = np.empty(room)
-        ch = np.empty(room if variable_h else 0)
         cur = -1
         cur_reach = -1
         ncand = 0
@@ -59,17 +58,15 @@ def _shift_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, r
                     break
                 cur = c
                 cur_reach = reach_a
-                if variable_h:
-                    for k in range(ncand):
-                        ch[k] = sh[cb[k]]
             xa = fields[a, X]
             ya = fields[a, Y]
             h_a = sh[a] if variable_h else h
             if variable_h:
-                m = within_mixed_support(xa, ya, h_a, cx, cy, ch, cb, skind, ncand, kappa_q, False, nbr, nr2)
-                # W_ab (whole, not its shape: ``sigma`` is then 1) and F_ab at h_ab
+                # the particle's own kernel, W(r, h_a): a lattice whose h varies across it (the refinement's blend)
+                # still sums to no shift, where W(r, h_ab) leans toward the larger h and drifts the fluid along it
+                m = within_support(xa, ya, cx, cy, ncand, 4.0 * kappa_q * h_a * h_a, nbr, nr2)
                 for j in range(m):
-                    inv_hab = 2.0 / (h_a + ch[nbr[j]])
+                    inv_hab = 1.0 / h_a
                     q = math.sqrt(nr2[j]) * inv_hab
                     f, d1, _d2 = shape(kernel_code, q)
                     sigma_ab = SIGMA[kernel_code, 1] * inv_hab * inv_hab
@@ -179,8 +176,8 @@ def delta_plus_shift(fields, skind, wall, cell_start, cell_sorted, ncell, reach,
     ``taylor``, ``out_drho`` and ``out_dvel``) in particle order: the formula of
     sphstudy.solver.shifting.delta_plus_shift_row (Sun, Colagrossi, Marrone & Zhang 2017, Eq. (31)), walked by
     blocks of sorted particles.  Rows of other kinds are left as they are.  With per-particle smoothing lengths
-    (``sh``, ``sreach`` of sphstudy.solver.cells.sorted_smoothing; ``reach`` their largest) a pair takes the kernel
-    at h_ab = (h_a + h_b) / 2, W(dx_a) and the particle's D and cap its own h."""
+    (``sh``, ``sreach`` of sphstudy.solver.cells.sorted_smoothing; ``reach`` their largest) each particle sums with
+    its own kernel, W(r, h_a), and its W(dx_a), D and cap take its own h."""
     n = fields.shape[0]
     for blk in nb.prange((n + BLOCK - 1) // BLOCK):
         _shift_block(blk * BLOCK, min(n, (blk + 1) * BLOCK), fields, skind, wall, cell_start, cell_sorted, ncell[0],
