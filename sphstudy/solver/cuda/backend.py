@@ -426,7 +426,7 @@ class CudaBackend:
         out = {name: rows[name] for name in FIELDS} | {"h": np.full(rows["rho"].shape, self.settings.h)}
         out.update({f"solver_{name}": rows[name] for name in SOLVER_STATE}, solver_tvf_acc=np.zeros(rows["vel"].shape))
         out.update(rhs_current=np.array(self.rhs_current), body_accel=self.body_accel.copy(),
-                   clock=np.array([self.time, self.steps, self.dt], dtype=float))
+                   clock=np.array([self.time, self.steps, self.dt], dtype=float), refined=np.zeros(2, dtype=np.int64))
         return out
 
     def restore(self, d) -> None:
