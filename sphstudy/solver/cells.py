@@ -61,6 +61,26 @@ def grid_neighbour(c, ox, oy, nx, ny, lx, ly, per_x, per_y):
 
 
 @nb.njit(cache=True)
+def _max_filter(values, nx, ny, width, periodic, stride, count):
+    """The largest of ``values`` (an nx x ny grid, row-major) within ``width`` cells along one axis: ``stride`` 1 and
+    ``count`` nx along x, nx and ny along y; a periodic axis folds."""
+    out = np.zeros(nx * ny)
+    for c in range(nx * ny):
+        j = (c // stride) % count
+        base = c - j * stride
+        best = 0.0
+        for o in range(-width, width + 1):
+            k = j + o
+            if periodic:
+                k %= count
+            elif k < 0 or k >= count:
+                continue
+            best = max(best, values[base + k * stride])
+        out[c] = best
+    return out
+
+
+@nb.njit(cache=True)
 def sorted_smoothing(order, cell_sorted, h, kappa, cell_size, h_max, ncell, periodic):
     """Per-particle smoothing lengths in cell order, and the reach of each particle's pairs in cells.  A pair's
     support is kappa (h_a + h_b) / 2 (sphstudy.solver.numba.step.pair_sums); b lies within the largest reach of any
@@ -77,31 +97,8 @@ def sorted_smoothing(order, cell_sorted, h, kappa, cell_size, h_max, ncell, peri
         sh[k] = ha
         cell_max[cell_sorted[k]] = max(cell_max[cell_sorted[k]], ha)
     big = int(math.ceil(kappa * h_max / cell * (1.0 - 1e-12)))
-    # the largest h within ``big`` cells: a max filter, rows then columns, folded across periodic edges
-    rows = np.zeros(nx * ny)
-    for cy in range(ny):
-        for cx in range(nx):
-            best = 0.0
-            for ox in range(-big, big + 1):
-                jx = cx + ox
-                if periodic[0]:
-                    jx %= nx
-                elif jx < 0 or jx >= nx:
-                    continue
-                best = max(best, cell_max[cy * nx + jx])
-            rows[cy * nx + cx] = best
-    near = np.zeros(nx * ny)
-    for cy in range(ny):
-        for cx in range(nx):
-            best = 0.0
-            for oy in range(-big, big + 1):
-                jy = cy + oy
-                if periodic[1]:
-                    jy %= ny
-                elif jy < 0 or jy >= ny:
-                    continue
-                best = max(best, rows[jy * nx + cx])
-            near[cy * nx + cx] = best
+    # the largest h within ``big`` cells: a max filter, along x then along y, folded across periodic edges
+    near = _max_filter(_max_filter(cell_max, nx, ny, big, periodic[0], 1, nx), nx, ny, big, periodic[1], nx, ny)
     sreach = np.empty(n, dtype=np.int64)
     for k in range(n):
         sreach[k] = int(math.ceil(0.5 * kappa * (sh[k] + near[cell_sorted[k]]) / cell * (1.0 - 1e-12)))
