@@ -11,7 +11,7 @@ from test_taylor_green import RATE, T_HALF, U, check
 from sphstudy.registry import DEAD, FLUID, KERNELS
 from sphstudy.solver.numba.core import Particles, Solver
 from sphstudy.solver.reference import reference_rhs
-from sphstudy.solver.refinement import Regions, level_counts, merge_candidates, merge_groups, split_rows
+from sphstudy.solver.refinement import Regions, level_counts, merge_candidates, merge_groups, split_rows, stray_groups
 
 #: h of the particles right of the middle, in the run's h: a quintic pair reaches 3 h_ab, which the periodic
 #: 16-cell box holds at 1.5; the other kernels reach 2 h_ab
@@ -124,6 +124,27 @@ def test_merge_takes_four_of_one_level_in_one_coarse_cell():
                   h=np.full(n, 0.11))
     groups = merge_candidates(p, np.arange(n), np.zeros(n, dtype=np.int64), dx0, np.zeros(2))
     assert groups.shape == (1, 4) and set(groups[0]) <= {0, 1, 2, 3, 4}
+
+
+def test_strays_deep_in_a_coarse_region_merge_with_their_nearest_of_a_level():
+    """Fine particles that left level 0's box one by one: four spread over four coarse cells 0.5 D beyond the
+    edge merge (the lattice cells would not take them), an isolated one beside them waits, and four in the
+    first coarser spacing beyond the edge are left to the lattice cells."""
+    dx0 = 0.05  # coarse cells 0.1 wide; level 0's box ends at x = 0.5
+    regions = Regions(levels=2, dx0=dx0, boxes=(((-1.0, -1.0, 0.5, 2.0),),))
+    deep = [[0.99, 0.49], [1.01, 0.49], [0.99, 0.51], [1.02, 0.52]]  # around a corner shared by four cells
+    lone = [[1.4, 0.5]]
+    near_edge = [[0.56, 0.2], [0.57, 0.2], [0.56, 0.21], [0.57, 0.21]]  # 0.06-0.07 beyond: one coarse spacing
+    pos = np.array(deep + lone + near_edge)
+    n = len(pos)
+    p = Particles(pos=pos, vel=np.zeros((n, 2)), rho=np.ones(n), mass=np.full(n, dx0 * dx0), kind=np.full(n, FLUID),
+                  h=np.full(n, 0.11))
+    levels = np.zeros(n, dtype=np.int64)
+    rows = np.arange(n)
+    assert merge_candidates(p, rows[:5], levels, dx0, np.zeros(2)).shape == (0, 4)
+    groups = stray_groups(p, rows, levels, regions, np.zeros(n, dtype=bool), np.array([2.0, 1.0]),
+                          np.array([False, True]))
+    assert groups.shape == (1, 4) and set(groups[0]) == {0, 1, 2, 3}
 
 
 def refined_taylor_green(n: int, **settings) -> Solver:

@@ -191,6 +191,49 @@ def merge_candidates(p, rows: np.ndarray, levels: np.ndarray, dx0: float, lo) ->
     return np.concatenate(groups) if groups else np.zeros((0, 4), dtype=np.int64)
 
 
+def stray_groups(p, rows: np.ndarray, levels: np.ndarray, regions: Regions, taken: np.ndarray, length,
+                 periodic) -> np.ndarray:
+    """Groups of four among ``rows`` (particles that must coarsen) that the lattice cells of ``merge_candidates``
+    left alone (``taken`` False): a particle more than one coarser spacing 2 dx_k beyond its level's edge takes the
+    three nearest of its kind and level within two such spacings, deepest first, shape (g, 4).  Without it the
+    fine particles that a wake carries out of their level one by one never meet three others in one cell: they
+    spread over the coarse region, each with a coarse particle's h on a quarter of its volume, and pair there
+    (three levels at D/dx 16: 1 % of the fluid clumped by t* 5.7)."""
+    left = rows[~taken[rows]]
+    out = []
+    lev = levels[left]
+    kind = p.kind[left]
+    for k in np.unique(lev):
+        width = 2.0 * regions.dx0 * 2.0 ** k
+        for kd in np.unique(kind[lev == k]):
+            cand = left[(lev == k) & (kind == kd)]
+            if cand.size < 4:
+                continue
+            beyond = -regions.depth(p.pos[cand], int(k))
+            deep = np.flatnonzero(beyond > width)
+            if deep.size == 0:
+                continue
+            deep = deep[np.argsort(-beyond[deep], kind="stable")]
+            rel = p.pos[cand[deep]][:, None, :] - p.pos[cand][None, :, :]
+            for d in range(2):
+                if periodic[d]:
+                    rel[..., d] -= length[d] * np.rint(rel[..., d] / length[d])
+            dist = np.hypot(rel[..., 0], rel[..., 1])
+            dist[np.arange(deep.size), deep] = np.inf
+            free = np.ones(cand.size, dtype=bool)
+            for i, a in enumerate(deep):
+                if not free[a]:
+                    continue
+                near = np.flatnonzero(free & (dist[i] < 2.0 * width))
+                if near.size < 3:
+                    continue
+                mates = near[np.argsort(dist[i, near], kind="stable")[:3]]
+                free[a] = False
+                free[mates] = False
+                out.append(cand[np.r_[a, mates]])
+    return np.array(out, dtype=np.int64).reshape(-1, 4)
+
+
 def refine(p, regions: Regions, h0: float, extra: dict, lo, length, periodic) -> tuple[int, int]:
     """One pass of split and merge over the FLUID particles: those coarser than their position's level split,
     those finer merge in fours (module docstring); then every particle's h from its level and position.  ``p``
@@ -203,6 +246,9 @@ def refine(p, regions: Regions, h0: float, extra: dict, lo, length, periodic) ->
     coarse = fluid[levels[fluid] > target]
     fine = fluid[levels[fluid] < target]
     groups = merge_candidates(p, fine, levels, regions.dx0, lo)
+    taken = np.zeros(n, dtype=bool)
+    taken[groups.ravel()] = True
+    groups = np.concatenate([groups, stray_groups(p, fine, levels, regions, taken, length, periodic)])
     merge_groups(p, groups, extra, lo, length, periodic)
     split_rows(p, coarse, extra, lo, length, periodic)
     regions.set_smoothing(p, h0)
