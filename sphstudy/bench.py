@@ -38,11 +38,13 @@ pass reading them), in ms per call and against the paper's pass, interleaved so 
 
 ``--scenes stream channel`` times whole run steps instead (``sphstudy.loop.Run.advance``: the solver step,
 the force recorder and the scene's boundary updates) of a cylinder case of about each size in each scene,
-D/dx 20, so the two scenes' costs per particle-step compare at the same N.
+D/dx 20, so the two scenes' costs per particle-step compare at the same N; ``--levels 1 2`` adds the stream
+refined (sphstudy.regions) beside it: the per-particle smoothing length's cost per particle-step.
 """
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import shutil
@@ -279,17 +281,17 @@ def startup_times(kernel: str) -> dict:
 
 # ----------------------------------------------------------------------------- main
 
-def scene_case(scene: str, n_target: int, scheme: str, kernel: str):
+def scene_case(scene: str, n_target: int, scheme: str, kernel: str, levels: int = 1):
     """A cylinder case of about ``n_target`` particles in ``scene`` at D/dx 20: the stream's square side, or
     the channel's length at the benchmark's height 4.1 D, chosen for that count (the channel's wall rows,
-    0.2 D on each side, counted in)."""
+    0.2 D on each side, counted in); ``levels`` > 1 refines the stream's far field (the count is the uniform one's)."""
     from .config import derive
     from .schemes import BUNDLES
 
     resolution = 20
     cfg = {"scene": scene, "kernel": kernel, "resolution": resolution, "re": 100.0}
     if scene == "stream":
-        cfg["side"] = max(round((n_target ** 0.5) / resolution, 2), 5.0)
+        cfg["side"] = max(round((n_target ** 0.5) / resolution / 0.4) * 0.4, 5.2)  # 8 dx: four levels tile it
     else:
         cfg["channel"] = {"length": max(round(n_target / (4.5 * resolution**2), 2), 5.0), "height": 4.1}
     if scheme.startswith("modern"):
@@ -297,15 +299,15 @@ def scene_case(scene: str, n_target: int, scheme: str, kernel: str):
         cfg["numerics"] = dict(BUNDLES["modern"]["numerics"])
         cfg["integrator"] = SCHEME_SETTINGS[scheme]["integrator"]
         cfg["regularisation"] = SCHEME_SETTINGS[scheme].get("regularisation", "none")
-    return derive(cfg)
+    return derive(cfg | ({"refinement": {"levels": levels}} if levels > 1 else {}))
 
 
-def time_scene(scene: str, n_target: int, scheme: str, kernel: str, steps: int, repeat: int) -> dict:
+def time_scene(scene: str, n_target: int, scheme: str, kernel: str, steps: int, repeat: int, levels: int = 1) -> dict:
     """Particle-steps per second of whole run steps (the solver's step, the force recorder and the scene's
     boundary updates, ``sphstudy.loop.Run.advance``) from a run 50 steps past its start."""
     from .run import cylinder_run
 
-    run = cylinder_run(scene_case(scene, n_target, scheme, kernel))
+    run = cylinder_run(scene_case(scene, n_target, scheme, kernel, levels))
     for _ in range(50):
         run.advance()
     rates = []
@@ -316,7 +318,7 @@ def time_scene(scene: str, n_target: int, scheme: str, kernel: str, steps: int, 
             run.advance()
         rates.append((run.particle_steps - before) / (time.perf_counter() - t0))
     return {"scene": scene, "scheme": scheme, "kernel": kernel, "N": int(run.backend.n), "rate": max(rates),
-            "rate_median": statistics.median(rates), "threads": run.backend.threads()}
+            "rate_median": statistics.median(rates), "threads": run.backend.threads(), "levels": levels}
 
 
 def _format(rows: list[dict]) -> str:
@@ -355,6 +357,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scenes", nargs="+", choices=("stream", "channel"), default=None,
                     help="time whole run steps of these scenes (solver step, force, boundary updates) at about "
                          "each --sizes count instead of the solver step in the periodic box")
+    ap.add_argument("--levels", nargs="+", type=int, default=[1], help="with --scenes stream: refinement.levels")
     ap.add_argument("--backend", choices=("numba", "cuda"), default="numba",
                     help="cuda: time backend=cuda's step on the GPU (sphstudy.bench_cuda; default sizes 60k-4M)")
     ap.add_argument("--precisions", nargs="+", choices=("float64", "float32"), default=["float64", "float32"],
@@ -384,14 +387,13 @@ def main(argv: list[str] | None = None) -> int:
                               args.precisions, args.steps, args.repeat, args.json)
     args.sizes = args.sizes or list(DEFAULT_SIZES)
     if args.scenes:
-        print(f"{'scene':<8} {'scheme':<17} {'kernel':<9} {'N':>8} {'thr':>3} {'rate [M/s]':>10} {'median':>7}")
-        for size in args.sizes:
-            for scheme in args.schemes:
-                for scene in args.scenes:
-                    r = time_scene(scene, size, scheme, args.kernels[0], args.steps, args.repeat)
-                    print(json.dumps(r) if args.json else
-                          f"{r['scene']:<8} {r['scheme']:<17} {r['kernel']:<9} {r['N']:>8d} {r['threads']:>3d} "
-                          f"{r['rate'] / 1e6:>10.2f} {r['rate_median'] / 1e6:>7.2f}", flush=True)
+        print(f"{'scene':<8} {'scheme':<17} {'kernel':<9} {'lev':>3} {'N':>8} {'thr':>3} {'rate [M/s]':>10} "
+              f"{'median':>7}")
+        for size, scheme, scene, lev in itertools.product(args.sizes, args.schemes, args.scenes, args.levels):
+            r = time_scene(scene, size, scheme, args.kernels[0], args.steps, args.repeat, lev)
+            print(json.dumps(r) if args.json else
+                  f"{r['scene']:<8} {r['scheme']:<17} {r['kernel']:<9} {lev:>3d} {r['N']:>8d} {r['threads']:>3d} "
+                  f"{r['rate'] / 1e6:>10.2f} {r['rate_median'] / 1e6:>7.2f}", flush=True)
         return 0
 
     if args.passes:
