@@ -183,7 +183,9 @@ def summary(ds):
             row[f"{key}_before_fail"] = float(np.mean(r[key].values[:n][before])) if before.any() else math.nan
         for key in ("status", "reason", "stop_rule"):
             row[key] = str(r[key].values)
-        numerics = (yaml.safe_load(str(r["config_yaml"].values)) or {}).get("numerics", {})
+        config = yaml.safe_load(str(r["config_yaml"].values)) or {}
+        numerics = config.get("numerics", {})
+        row["refinement_levels"] = int((config.get("refinement") or {}).get("levels", 1))
         for (section, key), implicit in IMPLICIT_DEFAULTS.items():
             if section == "numerics":  # a file written without the option ran with its implicit value
                 row[key] = numerics.get(key, implicit)

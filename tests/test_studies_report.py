@@ -2,6 +2,7 @@
 import math
 import re
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -115,6 +116,9 @@ def test_pareto_front_is_non_dominated():
     frame = report.pareto_frame(df)
     front = frame[frame.pareto]
     assert set(front.resolution) == {10, 20, 30}  # D/dx 12 is dearer and worse than D/dx 10
+    assert (frame.levels == 1).all()  # runs without the column are on one lattice
+    refined = report.pareto_frame(df.assign(refinement_levels=[1, 1, 1, 2]))
+    assert refined.set_index("resolution").loc[12, "levels"] == 2
     # the reference is the geometry's own converged Cd: the Richardson limit of its finest ladder
     _, limit = report.richardson([10, 20, 30, 12], [2.2, 1.9, 1.8, 2.5])
     row = frame.set_index("resolution").loc[30]
@@ -233,6 +237,11 @@ def test_method_variant_names_the_options_away_from_the_paper():
     assert report.method_variant(dict(tvf, tvf_pb=8.0)) == "modern-regularisation=tvf, tvf_pb=8"
     assert report.method_variant(dict(paper_row, density="delta", surface_clearance=0.25)) == (
         "paper+density, surface_clearance=0.25")
+    # a refined run names its levels; one level is the uniform lattice, as is a row without the column
+    refined = dict(paper_row, **modern, delta_form="antuono", refinement_levels=np.int64(3))
+    assert report.method_variant(refined) == "modern, refinement.levels=3"
+    assert report.method_variant(dict(refined, refinement_levels=1)) == "modern"
+    assert report.method_variant(dict(refined, refinement_levels=math.nan)) == "modern"
 
 
 def test_summary_rows_of_default_runs_are_the_paper_method(tmp_path):

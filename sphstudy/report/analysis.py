@@ -60,6 +60,12 @@ def scheme_label_of(row) -> str:
     return scheme_label(row)
 
 
+def refinement_levels(row) -> int:
+    """refinement.levels of a summary row: 1 (one lattice) where the row has none."""
+    levels = row.get("refinement_levels", 1)
+    return int(levels) if isinstance(levels, int | float | np.number) and math.isfinite(levels) else 1
+
+
 def method_variant(row) -> str:
     """'paper', or the scheme label (sphstudy.schemes.scheme_label) and the options this run sets away
     from its scheme, e.g. 'surface_clearance=0.25', 'modern-wall' or 'modern, delta_form=molteni'.
@@ -90,6 +96,8 @@ def method_variant(row) -> str:
     if label.startswith("modern") and isinstance(beta, int | float) and math.isfinite(beta) and beta != BUNDLES[
             "modern"]["beta"]:
         changed.append(f"beta={beta:g}")  # the modern bundle runs without a background pressure
+    if refinement_levels(row) > 1:
+        changed.append(f"refinement.levels={refinement_levels(row)}")
     return ", ".join(changed) or "paper"
 
 
@@ -344,6 +352,7 @@ def pareto_frame(df, user=None):
         rows.append({"study": r.study, "kernel": r.kernel, "viscosity": r.viscosity, "alpha": r.alpha, "beta": r.beta,
                      "lam": r.lam, "domain": r.domain, "side": r.side, "resolution": r.resolution, "re": r.re,
                      "scheme": method_variant(r),
+                     "levels": refinement_levels(r),
                      "cd": r.cd, "reference": ref, "source": source, "error": abs(r.cd - ref),
                      "core_s": r.wall_s * float(r.threads), "particle_steps": r.particle_steps})
     import pandas as pd

@@ -18,7 +18,7 @@ ARTEFACT_STUDIES = {"table1": ["viscosity"], "table1_convergence": ["viscosity_r
                     "table3": ["reynolds"], "fig1": [],
                     "fig11": ["reynolds"], "fig12": ["reynolds"], "stability": ["stability"],
                     "pareto": ["kernel", "alpha", "viscosity", "beta", "lam", "domain", "resolution", "reynolds",
-                               "boundary", "ablation"],
+                               "boundary", "ablation", "refinement"],
                     "ablation": ["ablation"], "channel": ["channel"], "channel_dual": ["channel_dual"],
                     **{k: [v] for k, v in FIGURE_STUDY.items()}}
 

@@ -221,8 +221,8 @@ def convergence_figure(ctx: ReportContext, window=COMMON_WINDOW) -> list[Path]:
 def pareto_chart(ctx: ReportContext, studies=None, also=()) -> list[Path]:
     """Beyond the paper: cost against |Cd - reference| of every finished run with a reference, and the
     Pareto front numbered as in pareto.md; the runs of the contexts in ``also`` (the other scheme) join
-    ``ctx``'s, against the same references.  Colour: the study; marker: the scheme (and its variants).  No
-    figure when no run has a reference."""
+    ``ctx``'s, against the same references.  Colour: the study; marker: the scheme (and its variants), a
+    triangle for a refined run of either.  No figure when no run has a reference."""
     df = combined_frame((ctx, *also), studies or ARTEFACT_STUDIES["pareto"])
     frame = pareto_frame(df, ctx.reference())
     if frame.empty:
@@ -233,8 +233,9 @@ def pareto_chart(ctx: ReportContext, studies=None, also=()) -> list[Path]:
     fig, ax = plt.subplots(figsize=(8.5, 5))
     study_names = list(dict.fromkeys(frame.study))
     colour = {name: f"C{k % 10}" for k, name in enumerate(study_names)}
-    base = ["modern" if str(v).startswith("modern") else "paper" for v in frame.scheme]
-    marker = {"paper": "o", "modern": "s"}
+    base = ["refined" if lev > 1 else "modern" if str(v).startswith("modern") else "paper"
+            for v, lev in zip(frame.scheme, frame.levels, strict=True)]
+    marker = {"paper": "o", "modern": "s", "refined": "^"}
     for (name, scheme), g in frame.assign(base=base).groupby(["study", "base"]):
         ax.scatter(g.core_s, g.error, s=20, c=colour[name], marker=marker[scheme], alpha=0.85)
     f = frame[frame.pareto].reset_index(drop=True)
@@ -245,6 +246,8 @@ def pareto_chart(ctx: ReportContext, studies=None, also=()) -> list[Path]:
     handles = [Line2D([], [], ls="", marker="o", color=colour[name], label=name) for name in study_names]
     handles += [Line2D([], [], ls="", marker=marker[s], color="0.35", label=f"{s} scheme and variants")
                 for s in ("paper", "modern") if s in base]
+    if "refined" in base:
+        handles.append(Line2D([], [], ls="", marker="^", color="0.35", label="refined (refinement.levels > 1)"))
     handles.append(Line2D([], [], color="k", lw=1, label="Pareto front (numbered as in pareto.md)"))
     ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_xscale("log")
