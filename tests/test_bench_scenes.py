@@ -1,0 +1,17 @@
+"""The bench's whole-step cases (``--scenes``, ``--levels``): the refined stream is the uniform one's box with its
+far field coarsened, so the two rows compare per particle-step."""
+import pytest
+
+from sphstudy.bench import scene_case
+from sphstudy.scene import cylinder_scene
+
+
+@pytest.mark.parametrize("levels", [2, 3])
+def test_the_refined_bench_case_is_the_uniform_box_with_fewer_particles(levels):
+    uniform = scene_case("stream", 30000, "modern_shift", "quintic")
+    refined = scene_case("stream", 30000, "modern_shift", "quintic", levels)
+    assert refined.config["side"] == uniform.config["side"]  # a multiple of 8 dx: every level tiles it
+    assert refined.config["refinement"]["levels"] == levels
+    n_uniform = cylinder_scene(uniform).particles.n
+    n_refined = cylinder_scene(refined).particles.n
+    assert n_refined < 0.6 * n_uniform
