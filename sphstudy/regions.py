@@ -48,6 +48,9 @@ def check_refinement(config: dict, resolution: int, buffer_layers: int, support_
     levels = ref["levels"]
     if isinstance(levels, bool) or not isinstance(levels, int) or not 1 <= levels <= 4:
         raise error("refinement.levels", levels, "a whole number from 1 (one spacing) to 4")
+    every = ref["reinit_every"]
+    if isinstance(every, bool) or not isinstance(every, int) or every < 0:
+        raise error("refinement.reinit_every", every, "a whole number of steps >= 0 (0: never)")
     for key, lo in (("radius", 0.5), ("wake_length", 0.0), ("wake_width", 0.0), ("growth", 0.0)):
         value = ref[key]
         if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value < lo:
@@ -107,4 +110,4 @@ def case_regions(case) -> Regions | None:
         boxes.append(((cx - grow, cy - half, cx + ref["wake_length"] * d + grow, cy + half),))
     # h blends to the next level's over one kernel support of it (sphstudy.solver.refinement's docstring)
     return Regions(levels=levels, dx0=case.dx, circles=tuple(circles), boxes=tuple(boxes), blend=2.0 * case.support,
-                   rho0=case.rho0)
+                   rho0=case.rho0, reinit_every=int(ref.get("reinit_every", 0)))

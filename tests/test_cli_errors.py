@@ -43,6 +43,7 @@ BAD = [
     ("scheme=modern refinement.levels=2 regularisation=tvf", "regularisation"),
     ("scheme=modern refinement.levels=2 numerics.fluid_start=relaxed", "numerics.fluid_start"),
     ("scheme=modern refinement.levels=2 refinement.radius=0.6", "refinement.radius"),
+    ("scheme=modern refinement.levels=2 refinement.reinit_every=-1", "refinement.reinit_every"),
     ("scheme=modern refinement.levels=2 resolution=16 refinement.wake_length=3.5", "refinement.wake_length"),
     ("scheme=modern refinement.levels=2 resolution=16 refinement.wake_width=9", "refinement.wake_width"),
     ("scheme=modern refinement.levels=2 side=9 resolution=17", "resolution"),

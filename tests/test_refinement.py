@@ -65,6 +65,61 @@ def test_pair_forces_conserve_momentum_across_levels(kernel):
         assert total <= 1e-13 * scale, f"{label}: net force {total:.3e} of {scale:.3e}"
 
 
+def test_the_summation_density_with_a_smoothing_length_per_particle_matches_the_reference():
+    """rho_a = sum_b m_b W(r_ab, h_ab) over every live kind, walls and buffers included, against all pairs in NumPy
+    (the channel scene's, two smoothing lengths, the periodic axis folded); the rows not asked keep their density."""
+    from sphstudy.solver.cells import build_cells, gather_sorted
+    from sphstudy.solver.filters import mixed_summation_density
+    from sphstudy.solver.kernels import SIGMA, shape
+
+    fields, box = channel_scene()
+    s = settings_for("quintic", "morris", "background")
+    h = mixed_h(fields, s, RATIO["quintic"])
+    solver = Solver(s, box, Particles(**{k: v.copy() for k, v in fields.items()}, h=h.copy()))
+    p = solver.p
+    order, cell_start, cell_sorted, _ = build_cells(p.pos, p.kind, p.n, solver._lo, solver._ncell, solver._cell_size)
+    sorted_fields, skind, _ = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
+                                            solver.codes[2], s.rho0, s.cs, s.p0)
+    sh, sreach, _ = solver.sorted_h(order, cell_sorted)
+    target = (p.kind[: p.n] == FLUID) & (np.arange(p.n) % 2 == 0)
+    rho = np.full(p.n, -1.0)
+    mixed_summation_density(sorted_fields, skind, cell_start, cell_sorted, solver._ncell, sreach, solver._periodic,
+                            solver._len, solver.codes[0], sh, s.support / s.h, target[order], order, rho)
+    live = np.flatnonzero(p.kind[: p.n] != DEAD)
+    code = KERNELS.code("quintic")
+    for a in np.flatnonzero(target):
+        d = p.pos[a] - p.pos[live]
+        for axis in range(2):
+            if box.periodic[axis]:
+                d[:, axis] -= box.length[axis] * np.rint(d[:, axis] / box.length[axis])
+        hab = 0.5 * (h[a] + h[live])
+        q = np.hypot(d[:, 0], d[:, 1]) / hab
+        w = np.array([shape(code, qq)[0] for qq in q]) * SIGMA[code, 1] / hab**2
+        assert rho[a] == pytest.approx(float((p.mass[live] * w).sum()), rel=1e-12)
+    assert np.all(rho[~target] == -1.0)
+
+
+def test_the_settled_coarse_particles_of_the_refined_base_case_start_at_rest_density():
+    """At the start of the refined base case (the coarse lattice unmoved) the settled coarse particles' summation
+    density over the lattice's kernel sum is rho0 to round-off; none of them is level 0 or within a blend of level
+    0's shapes, and the others keep their density."""
+    from sphstudy.run import cylinder_run
+
+    run = cylinder_run(refined_case(refinement={"levels": 2}))
+    solver = run.backend.solver
+    p, regions = solver.p, solver.regions
+    fluid = np.flatnonzero(p.kind[: p.n] == FLUID)
+    levels = regions.levels_of(p.mass[fluid])
+    settled = regions.settled_coarse(p.pos[fluid], levels, p.h[fluid], solver.settings.h)
+    assert settled.sum() > 0.3 * fluid.size and np.all(levels[settled] >= 1)
+    assert np.all(regions.depth(p.pos[fluid][settled], 0) < -regions.blend)
+    before = p.rho[: p.n].copy()
+    solver.settle_coarse_density()
+    changed = p.rho[fluid][settled] / solver.settings.rho0 - 1.0
+    assert np.abs(changed).max() < 1e-9  # the merged lattice sites carry round-off of their centres of mass
+    assert np.all(p.rho[fluid][~settled] == before[fluid][~settled])
+
+
 def random_fluid(n=200, seed=3):
     rng = np.random.default_rng(seed)
     pos = rng.uniform(0.0, 1.0, (n, 2))

@@ -25,6 +25,14 @@ their mass-weighted velocity and the density that keeps their volume, rho = sum 
 conserved exactly and momentum to round-off.  Fewer than four in a cell wait: the pair terms take h_ab between
 particles of any two levels (sphstudy.solver.numba.step.pair_sums), so a fine particle in a coarse region is still a
 consistent particle until three more of its level join it.
+
+Density: the continuity equation, as on one lattice, except that every ``reinit_every`` steps the settled coarse
+particles (of a level k >= 1, outside every blend of h, more than one blend beyond the finer level's shapes) take
+the summation density rho_a = sum_b m_b W(r_ab, h_ab) over every live neighbour (Monaghan 1992).  With the
+continuity density alone the coarse lattice packs tighter than its particles' volumes say (sum_b V_b W_ab rose from
+1.001 to 1.006 with two levels by t* 30 at D/dx 20, 1.002 on one lattice): a sink spread over the far field,
+under which the base case's Cd fell 0.9-1.5 % below the uniform run's.  The blend bands are left to continuity:
+their kernel sum is 1-1.5 % low at the start, and a summation density there took Cd 1.8 % above.
 """
 from __future__ import annotations
 
@@ -47,6 +55,7 @@ class Regions:
     boxes: tuple = ()
     blend: float = 0.0  # width over which a level-0 particle's h rises to 2 h0 below its shapes' edge (2^k at level k)
     rho0: float = 1.0
+    reinit_every: int = 0  # steps between two summation densities of the settled coarse particles (0: never)
 
     def __post_init__(self):
         if not 1 <= self.levels <= 5:
@@ -97,6 +106,16 @@ class Regions:
         """Each live non-boundary particle's h from its level and position (``smoothing``); the boundary keeps its."""
         rows = np.flatnonzero((p.kind[: p.n] != DEAD) & (p.kind[: p.n] != BOUNDARY))
         p.h[rows] = self.smoothing(p.pos[rows], self.levels_of(p.mass[rows]), h0)
+
+    def settled_coarse(self, pos: np.ndarray, levels: np.ndarray, h: np.ndarray, h0: float) -> np.ndarray:
+        """Which particles take the summation density (module docstring): of a level k >= 1, on their level's own
+        h (outside every blend) and more than one blend of level k - 1 beyond that level's shapes."""
+        settled = (levels >= 1) & np.isclose(h, h0 * np.exp2(levels.astype(float)), rtol=1e-9, atol=0.0)
+        for k in range(1, self.levels):
+            rows = np.flatnonzero(settled & (levels == k))
+            if rows.size:
+                settled[rows] = self.depth(pos[rows], k - 1) < -self.blend * 2.0 ** (k - 1)
+        return settled
 
     def levels_of(self, mass: np.ndarray) -> np.ndarray:
         """Level of each mass: round(log2(m / m0) / 2), m0 = rho0 dx0^2, between 0 and levels - 1."""

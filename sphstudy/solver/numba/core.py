@@ -9,6 +9,7 @@ from ... import registry
 from ...registry import BOUNDARY, DEAD, EOS, FLUID, KERNELS, VISCOSITIES, WALLS
 from ..cells import CELL_REACH, build_cells, cell_grid, gather_sorted, sorted_smoothing
 from ..correction import correct_accelerations
+from ..filters import lattice_kernel_sum, mixed_summation_density
 from ..forces import body_force_sums, uniform_pressure_accel
 from ..integrator import kdk_density, kdk_drift, kdk_kick, max_fluid_norm, time_step, verlet_update
 from ..particles import Box, Particles  # noqa: F401 - re-exported: callers import them from core
@@ -329,10 +330,34 @@ class Solver:
         # mass-weighted mean of its group's (an error of the first kick's half step at the few changed particles,
         # where a fresh evaluation would cost a pair pass)
         self.refined = (self.refined[0] + splits, self.refined[1] + merges)
+        if self.regions.reinit_every and self.steps % self.regions.reinit_every == 0:
+            self.settle_coarse_density()
         dead = p.kind[: p.n] == DEAD
         if merges and np.count_nonzero(dead) * 8 > p.n:
             self.compact(~dead)
             p.compact(~dead)
+
+    def settle_coarse_density(self) -> None:
+        """The settled coarse particles take the summation density over the lattice's own kernel sum
+        (sphstudy.solver.refinement's docstring)."""
+        s, p, n = self.settings, self.p, self.p.n
+        fluid = p.kind[:n] == FLUID
+        levels = np.zeros(n, dtype=np.int64)
+        levels[fluid] = self.regions.levels_of(p.mass[:n][fluid])
+        target = fluid & self.regions.settled_coarse(p.pos[:n], levels, np.where(p.h[:n] > 0, p.h[:n], s.h), s.h)
+        if not target.any():
+            return
+        order, cell_start, cell_sorted, _ = build_cells(p.pos, p.kind, n, self._lo, self._ncell, self._cell_size)
+        fields, skind, _wall = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
+                                             self.codes[2], s.rho0, s.cs, s.p0)
+        sh, sreach, _ = self.sorted_h(order, cell_sorted)
+        rho = p.rho[:n].copy()
+        mixed_summation_density(fields, skind, cell_start, cell_sorted, self._ncell, sreach, self._periodic, self._len,
+                                self.codes[0], sh, s.support / s.h, target[order], order, rho)
+        rho[target] /= lattice_kernel_sum(self.codes[0], s.h / self.regions.dx0, s.support / s.h)
+        self.rho_prev[:n][target] += rho[target] - p.rho[:n][target]
+        p.rho[:n][target] = rho[target]
+        self.rhs_current = False
 
     def _shift_pass(self):
         """What both shifts read: the FLUID rows, |u|max over them, a fresh cell list and the fields in its order,
