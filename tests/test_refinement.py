@@ -69,8 +69,8 @@ def test_the_summation_density_with_a_smoothing_length_per_particle_matches_the_
     """rho_a = sum_b m_b W(r_ab, h_ab) over every live kind, walls and buffers included, against all pairs in NumPy
     (the channel scene's, two smoothing lengths, the periodic axis folded); the rows not asked keep their density."""
     from sphstudy.solver.cells import build_cells, gather_sorted
-    from sphstudy.solver.filters import mixed_summation_density
     from sphstudy.solver.kernels import SIGMA, shape
+    from sphstudy.solver.mixed_density import mixed_summation_density
 
     fields, box = channel_scene()
     s = settings_for("quintic", "morris", "background")

@@ -9,9 +9,9 @@ from ... import registry
 from ...registry import BOUNDARY, DEAD, EOS, FLUID, KERNELS, VISCOSITIES, WALLS
 from ..cells import CELL_REACH, build_cells, cell_grid, gather_sorted, sorted_smoothing
 from ..correction import correct_accelerations
-from ..filters import lattice_kernel_sum, mixed_summation_density
 from ..forces import body_force_sums, uniform_pressure_accel
 from ..integrator import kdk_density, kdk_drift, kdk_kick, max_fluid_norm, time_step, verlet_update
+from ..mixed_density import lattice_kernel_sum, mixed_summation_density
 from ..particles import Box, Particles  # noqa: F401 - re-exported: callers import them from core
 from ..physics import pressure
 from ..refinement import daughters_needed, refine
