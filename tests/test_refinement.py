@@ -321,20 +321,10 @@ def test_a_refined_run_records_its_levels(tmp_path):
 def test_a_refined_run_resumes_bit_for_bit_from_a_checkpoint(tmp_path):
     """The smoothing lengths, the levels (the masses) and the split and merge counts travel in the checkpoint: a
     refined run stopped at t* 0.3 and resumed ends where the uninterrupted run ends, bit for bit."""
-    from sphstudy.run import cylinder_run, run_case
+    from test_scheme import whole_and_resumed
 
     case = refined_case(refinement={"levels": 2}, t_end=0.6, steady={"enabled": False})
-    whole = run_case(case)
-    first = cylinder_run(case)
-    first.sample()
-    while first.backend.solver.time < 0.3:
-        first.advance()
-        if first.backend.solver.time >= first.next_sample + case.numerics["sample_every"] - 1e-12:
-            first.next_sample += case.numerics["sample_every"]
-            first.sample()
-    ckpt = tmp_path / "checkpoint.npz"
-    first.save_checkpoint(ckpt)
-    resumed = run_case(case, checkpoint=ckpt)
+    whole, resumed = whole_and_resumed(case, 0.3, tmp_path / "checkpoint.npz")
     assert resumed.steps == whole.steps and whole.series["n_splits"][-1] > 0
     for key in ("cd", "cl", "n_level0", "n_level1", "n_splits", "n_merges"):
         np.testing.assert_array_equal(resumed.series[key], whole.series[key], err_msg=key)

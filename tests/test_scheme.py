@@ -355,6 +355,21 @@ def test_outflow_particles_follow_the_fluid_under_the_characteristic_outlet():
     assert out.any() and np.isfinite(p.vel[: p.n][out]).all() and (p.rho[: p.n][out] > 0).all()
 
 
+def whole_and_resumed(case, t_stop: float, ckpt: Path):
+    """(the run of ``case`` uninterrupted, the same run stopped at ``t_stop``, checkpointed to ``ckpt`` and resumed),
+    sampled alike, for the bit-for-bit resume tests."""
+    whole = run_case(case)
+    first = cylinder_run(case)
+    first.sample()
+    while first.backend.solver.time < t_stop:
+        first.advance()
+        if first.backend.solver.time >= first.next_sample + case.numerics["sample_every"] - 1e-12:
+            first.next_sample += case.numerics["sample_every"]
+            first.sample()
+    first.save_checkpoint(ckpt)
+    return whole, run_case(case, checkpoint=ckpt)
+
+
 @pytest.mark.parametrize("integrator", ["kdk", "kdk_one_search"])
 def test_modern_run_resumes_bit_for_bit_from_a_checkpoint(tmp_path, integrator):
     """Kick-drift-kick carries the last right-hand side into the next step and the characteristic buffers
@@ -362,18 +377,7 @@ def test_modern_run_resumes_bit_for_bit_from_a_checkpoint(tmp_path, integrator):
     uninterrupted run ends, bit for bit (the kept neighbour lists of kdk_one_search live within a step)."""
     cfg = dict(MODERN, re=60.0, resolution=8, side=6.0, t_end=0.6, steady={"enabled": False}, integrator=integrator,
                numerics=dict(BUNDLES["modern"]["numerics"], final_snapshot=True))
-    case = derive(cfg)
-    whole = run_case(case)
-    first = cylinder_run(case)
-    first.sample()
-    while first.backend.solver.time < 0.3:
-        first.advance()
-        if first.backend.solver.time >= first.next_sample + case.numerics["sample_every"] - 1e-12:
-            first.next_sample += case.numerics["sample_every"]
-            first.sample()
-    ckpt = tmp_path / "checkpoint.npz"
-    first.save_checkpoint(ckpt)
-    resumed = run_case(case, checkpoint=ckpt)
+    whole, resumed = whole_and_resumed(derive(cfg), 0.3, tmp_path / "checkpoint.npz")
     assert resumed.steps == whole.steps
     for key in ("cd", "cl", "max_density_error", "n_fluid"):
         np.testing.assert_array_equal(resumed.series[key], whole.series[key], err_msg=key)

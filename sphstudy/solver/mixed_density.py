@@ -2,6 +2,7 @@
 (``refinement.reinit_every``; sphstudy.solver.refinement's docstring gives the rule and why)."""
 from __future__ import annotations
 
+import functools
 import math
 
 import numba as nb
@@ -44,6 +45,7 @@ def mixed_summation_density(fields, skind, cell_start, cell_sorted, ncell, sreac
         rho_out[order[a]] = total
 
 
+@functools.cache
 def lattice_kernel_sum(kernel_code: int, alpha: float, kappa: float) -> float:
     """sum_b V_b W_ab over a perfect square lattice at h = alpha dx (support kappa h): the summation density of
     such a lattice in rho0, which differs from 1 by the kernel's discrete sum (1.00009 for the quintic spline at

@@ -344,7 +344,7 @@ class Solver:
         fluid = p.kind[:n] == FLUID
         levels = np.zeros(n, dtype=np.int64)
         levels[fluid] = self.regions.levels_of(p.mass[:n][fluid])
-        target = fluid & self.regions.settled_coarse(p.pos[:n], levels, np.where(p.h[:n] > 0, p.h[:n], s.h), s.h)
+        target = fluid & self.regions.settled_coarse(p.pos[:n], levels, p.h[:n], s.h)  # h: smoothing_changed's
         if not target.any():
             return
         order, cell_start, cell_sorted, _ = build_cells(p.pos, p.kind, n, self._lo, self._ncell, self._cell_size)
