@@ -60,11 +60,12 @@ DEFAULT_THREADS = (1, 2)
 DEFAULT_SCHEMES = ("paper", "modern", "modern_shift", "modern_one_search")
 #: the SolverSettings of each scheme's step in the box: modern is kick-drift-kick with delta-SPH and no
 #: regularisation, modern_shift adds regularisation=shift (the modern bundle), modern_one_search is modern with
-#: integrator=kdk_one_search (one neighbour search per step)
+#: integrator=kdk_one_search (one neighbour search per step), modern_shift_mean the shift less its kernel average
 _MODERN = {"density": "delta", "integrator": "kdk", "c_visc": 0.125, "delta_form": "antuono"}
 SCHEME_SETTINGS = {"paper": {}, "modern": _MODERN, "modern_shift": {**_MODERN, "regularisation": "shift"},
                    "modern_one_search": {**_MODERN, "integrator": "kdk_one_search"},
-                   "modern_tvf": {**_MODERN, "regularisation": "tvf"}}
+                   "modern_tvf": {**_MODERN, "regularisation": "tvf"},
+                   "modern_shift_mean": {**_MODERN, "regularisation": "shift", "shift_mean": "removed"}}
 
 
 def make_solver(kernel: str, n_target: int, seed: int = 0, scheme: str = "paper"):

@@ -29,7 +29,7 @@ from .schema import (
 from .solver.correction import KERNEL_CORRECTIONS
 from .solver.filters import BODY_DENSITY, FILTERS
 from .solver.kernels import SUPPORT
-from .solver.shifting import SHIFT_CORRECTIONS, SHIFT_WALL_RULES, SHIFTS
+from .solver.shifting import SHIFT_CORRECTIONS, SHIFT_MEANS, SHIFT_WALL_RULES, SHIFTS
 
 DOMAINS = ("square", "rectangle")
 BACKENDS = ("numba", "cuda")
@@ -274,7 +274,7 @@ def validate(cfg) -> dict:
             if merged["numerics"].get(key) in refused:
                 raise ConfigError(f"numerics.{key}", merged["numerics"][key],
                                   "is not available with backend=cuda (the device step does not have it); "
-                                  "use none, or backend=numba")
+                                  f"use {defaults['numerics'][key]}, or backend=numba")
         if merged["integrator"] == "kdk_one_search":
             raise ConfigError("integrator", merged["integrator"], "is not available with backend=cuda (the device "
                               "step searches once per sum); use kdk or paper, or backend=numba")
@@ -321,7 +321,8 @@ def validate(cfg) -> dict:
                          ("force_sampling", FORCE_SAMPLING), ("precision", PRECISIONS),
                          ("outflow_density", OUTFLOW_DENSITY), ("buffer_mass", BUFFER_MASS),
                          ("fluid_start", FLUID_STARTS), ("shift_correction", SHIFT_CORRECTIONS),
-                         ("shift_wall", SHIFT_WALL_RULES), ("kernel_correction", KERNEL_CORRECTIONS)):
+                         ("shift_wall", SHIFT_WALL_RULES), ("kernel_correction", KERNEL_CORRECTIONS),
+                         ("shift_mean", SHIFT_MEANS)):
         if numerics[key] not in allowed:
             raise ConfigError(f"numerics.{key}", numerics[key], f"one of {', '.join(allowed)}")
     if numerics["shifting"] != "none" and merged["regularisation"] != "none":
@@ -330,6 +331,13 @@ def validate(cfg) -> dict:
     if numerics["shift_correction"] != "none" and merged["regularisation"] != "shift":
         raise ConfigError("numerics.shift_correction", numerics["shift_correction"],
                           "applies to regularisation=shift only; use none")
+    if numerics["shift_mean"] != "kept" and merged["regularisation"] != "shift":
+        raise ConfigError("numerics.shift_mean", numerics["shift_mean"],
+                          f"applies to regularisation=shift only (regularisation={merged['regularisation']}); use kept")
+    if numerics["shift_mean"] != "kept" and numerics["shift_correction"] != "none":
+        raise ConfigError("numerics.shift_mean", numerics["shift_mean"],
+                          "with shift_correction=taylor the correction follows the shift before its mean is removed; "
+                          "use kept, or numerics.shift_correction=none")
     if numerics["precision"] != "float64" and merged["backend"] != "cuda":
         raise ConfigError("numerics.precision", numerics["precision"],
                           f"backend={merged['backend']} computes in float64 only; float32 storage is a backend=cuda "

@@ -59,6 +59,9 @@ class Numerics:
     # regularisation=shift: "taylor" corrects a shifted particle's density and velocity to first order along
     # the shift (renormalised gradients), "none" leaves them with the particle (docs/numerics.md)
     shift_correction: str = "none"
+    # regularisation=shift at the kernel's scale: "removed" subtracts the shift's Shepard average, so the particles
+    # are ordered without the smooth drift that the plain shift ("kept") moves fluid with (docs/numerics.md)
+    shift_mean: str = "kept"
     # regularisation=shift next to a wall: "free" keeps the shift's normal component (the wall particles fill the
     # support), "no_inward" drops it where it points into the wall: that left a gap at the body and cut the viscous
     # drag by 13 % at D/dx 10 on the channel (docs/numerics.md)

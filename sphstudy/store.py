@@ -47,7 +47,7 @@ IMPLICIT_DEFAULTS = {("numerics", "body_density"): "continuity", ("numerics", "o
                      (None, "wall"): "paper", (None, "open_boundary"): "paper", (None, "density"): "paper",
                      (None, "integrator"): "paper", (None, "start"): "impulsive",
                      (None, "regularisation"): "none", ("numerics", "shift_correction"): "none",
-                     ("numerics", "shift_wall"): "free",
+                     ("numerics", "shift_wall"): "free", ("numerics", "shift_mean"): "kept",
                      ("numerics", "delta_coef"): 0.1,
                      ("numerics", "delta_form"): "molteni", ("numerics", "buffer_mass"): "fixed",
                      ("numerics", "kernel_correction"): "none", ("numerics", "tvf_pb"): 16.0,

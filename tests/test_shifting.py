@@ -199,7 +199,8 @@ def _shift_of_fickian(solver):
     return p.pos[: p.n] - before, None
 
 
-def test_buffers_are_neighbours_and_the_shift_does_not_cross_into_them():
+@pytest.mark.parametrize("shift_mean", ["kept", "removed"])
+def test_buffers_are_neighbours_and_the_shift_does_not_cross_into_them(shift_mean):
     """Fluid between an inflow buffer (left) and an outflow buffer (right) at half the fluid's particle density:
     the fluid beside them is shifted (the old rule switched it off there), but never upstream into the inflow nor
     downstream into the outflow."""
@@ -211,7 +212,7 @@ def test_buffers_are_neighbours_and_the_shift_does_not_cross_into_them():
     outflow, out_kind = _sparse_layer(OUTFLOW, 0.8 + (np.arange(4) + 0.5) * dx, ys, dx)
     pos = np.vstack([fluid, inflow, outflow])
     kind = np.r_[np.full(len(fluid), FLUID), in_kind, out_kind]
-    shift, _ = _shift_of(make(pos, dx, kind=kind, regularisation="shift"))
+    shift, _ = _shift_of(make(pos, dx, kind=kind, regularisation="shift", shift_mean=shift_mean))
     fl = kind == FLUID
     near_in = fl & _within_support(pos, kind == INFLOW, 3.3 * dx)
     near_out = fl & _within_support(pos, kind == OUTFLOW, 3.3 * dx)

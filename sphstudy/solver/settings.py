@@ -9,7 +9,7 @@ from ..schema import Numerics
 from .correction import KERNEL_CORRECTIONS
 from .filters import BODY_DENSITY, FILTERS
 from .kernels import SUPPORT
-from .shifting import SHIFT_CORRECTIONS, SHIFT_WALL_RULES, SHIFTS
+from .shifting import SHIFT_CORRECTIONS, SHIFT_MEANS, SHIFT_WALL_RULES, SHIFTS
 
 #: the numerical defaults of a run (sphstudy.config.Numerics), the one source of them
 _NUM = Numerics()
@@ -53,6 +53,7 @@ class SolverSettings:
     tvf_pb: float = _NUM.tvf_pb  # regularisation=tvf: background pressure p_b in rho0 Cs^2 (solver.numba.transport)
     shift_correction: str = _NUM.shift_correction  # regularisation=shift: "taylor" carries rho and u along the shift
     shift_wall: str = _NUM.shift_wall  # regularisation=shift next to a wall (sphstudy.solver.shifting.SHIFT_WALL_RULES)
+    shift_mean: str = _NUM.shift_mean  # regularisation=shift: "removed" subtracts its kernel average (SHIFT_MEANS)
     kernel_correction: str = _NUM.kernel_correction  # "all": Bonet-Lok gradients (sphstudy.solver.correction)
 
     def __post_init__(self):
@@ -65,6 +66,7 @@ class SolverSettings:
             raise ValueError(f"euler_period={self.euler_period} must be >= 1")
         for name, allowed in (("density_filter", FILTERS), ("body_density", BODY_DENSITY), ("shifting", SHIFTS),
                               ("shift_correction", SHIFT_CORRECTIONS), ("shift_wall", SHIFT_WALL_RULES),
+                              ("shift_mean", SHIFT_MEANS),
                               ("kernel_correction", KERNEL_CORRECTIONS)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name}={getattr(self, name)!r} is not known; allowed: {', '.join(allowed)}")
@@ -74,6 +76,8 @@ class SolverSettings:
         if self.shift_coef < 0 or self.shift_cap < 0 or self.tvf_pb < 0:
             raise ValueError(f"need shift_coef, shift_cap, tvf_pb >= 0; got {self.shift_coef}, {self.shift_cap}, "
                              f"{self.tvf_pb}")
+        if self.shift_mean != "kept" and self.shift_correction != "none":
+            raise ValueError(f"shift_mean={self.shift_mean!r} needs shift_correction='none'")
         if self.regularisation == "tvf" and self.integrator not in registry.KDK_INTEGRATORS:
             raise ValueError(f"regularisation='tvf' needs a kick-drift-kick integrator; got {self.integrator!r}")
         if self.density_filter_period < 1:
@@ -104,4 +108,5 @@ def solver_settings(case) -> SolverSettings:
         delta_form=num["delta_form"], integrator=case.config["integrator"],
         regularisation=case.config["regularisation"], shift_correction=num["shift_correction"],
         shift_wall=num["shift_wall"], kernel_correction=num["kernel_correction"], tvf_pb=float(num["tvf_pb"]),
+        shift_mean=num["shift_mean"],
     )

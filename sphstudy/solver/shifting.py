@@ -130,6 +130,36 @@ def apply_shift(pos, kind, n, shift, lo, box_len, periodic):
 SHIFT_CORRECTIONS = ("none", "taylor")
 #: what the regularisation's shift does next to a wall (Numerics.shift_wall; delta_plus_shift's wall_rule)
 SHIFT_WALL_RULES = ("free", "no_inward")
+#: the regularisation's shift at the kernel's scale (Numerics.shift_mean): "kept" as computed, "removed" less its
+#: Shepard average (``remove_shift_mean``)
+SHIFT_MEANS = ("kept", "removed")
+
+
+@nb.njit(cache=True)
+def remove_shift_mean(shift, mean, beside, fluid, cap):
+    """dr_a <- dr_a - <dr>_a for the rows where ``fluid``: the shift less its Shepard average over the FLUID
+    neighbours (sphstudy.solver.numba.shift_pass.shift_kernel_mean), then the shift's own rules again (no upstream
+    part beside the inlet, ``beside`` & 1, no downstream part beside the outlet, ``beside`` & 2; at most ``cap``,
+    one per row).  The delta+-SPH shift (Sun et al. 2017) moves each particle down the gradient of its
+    concentration; where that gradient is smooth (a lattice strained by the flow, the edge of a refinement level, a
+    wall's support) the whole neighbourhood drifts with it, a velocity that no equation carries: fluid volume
+    moved through the boundary layer as a transpiration.  Less its mean the shift keeps what orders the particles,
+    their motion relative to their neighbours, and drops the drift (docs/numerics.md)."""
+    for i in range(fluid.shape[0]):
+        if not fluid[i]:
+            continue
+        dx = shift[i, 0] - mean[i, 0]
+        dy = shift[i, 1] - mean[i, 1]
+        if (beside[i] & 1) != 0 and dx < 0.0:
+            dx = 0.0
+        if (beside[i] & 2) != 0 and dx > 0.0:
+            dx = 0.0
+        size = math.sqrt(dx * dx + dy * dy)
+        if size > cap[i]:
+            dx *= cap[i] / size
+            dy *= cap[i] / size
+        shift[i, 0] = dx
+        shift[i, 1] = dy
 
 
 def delta_plus_shift_row(a, fields, skind, wall, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,

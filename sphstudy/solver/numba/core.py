@@ -19,7 +19,7 @@ from ..settings import SolverSettings, solver_settings  # noqa: F401 - re-export
 from ..shifting import R_CLUMP, SHIFT_WALL_RULES, apply_shift, fickian_shift
 from ..walls import adami_wall_state
 from .density_pass import boundary_fluid_average, kernel_sum_density
-from .shift_pass import delta_plus_shift
+from .shift_pass import delta_plus_shift, shift_less_mean
 from .step import BLOCK, pair_sums
 from .transport import transport_step
 
@@ -378,9 +378,9 @@ class Solver:
     def regularise(self, history: bool = False) -> None:
         """``regularisation=shift``: the delta+-SPH shift of the FLUID particles at the end of the drift, before the
         right-hand side at the new positions (sphstudy.solver.numba.shift_pass.delta_plus_shift; Sun et al. 2017), D =
-        shift_coef h |u|max dt.  With ``shift_correction="taylor"`` rho and u are carried along the shift to first
-        order, and with ``history`` (modified Verlet) the step's history moves with them.  ``regularisation=tvf``:
-        the transport-velocity step of sphstudy.solver.numba.transport (Adami, Hu & Adams 2013)."""
+        shift_coef h |u|max dt, less its kernel average with ``shift_mean="removed"``.  With ``shift_correction=
+        "taylor"`` rho and u are carried along it to first order, and with ``history`` (modified Verlet) the step's
+        history too.  ``regularisation=tvf``: sphstudy.solver.numba.transport (Adami, Hu & Adams 2013)."""
         s, p = self.settings, self.p
         found = self._shift_pass() if s.regularisation != "none" else None
         if found is None:
@@ -394,6 +394,10 @@ class Solver:
                          self._len, self.codes[0], s.h, s.support, sh, sreach, order, coef_d, R_CLUMP, s.rho0,
                          s.shift_cap * s.h, taylor, SHIFT_WALL_RULES.index(s.shift_wall), self._shift, self._shift_drho,
                          self._shift_dvel)
+        if s.shift_mean == "removed":
+            shift_less_mean(fields, skind, cell_start, cell_sorted, self._ncell, reach, self._periodic, self._len,
+                            self.codes[0], s.h, s.support, sh, sreach, order, self._shift, fluid,
+                            s.shift_cap * (p.h[: p.n] if self.variable_h else np.full(p.n, s.h)))
         apply_shift(p.pos, p.kind, p.n, self._shift, self._lo, self._len, self._periodic)
         for taken, target, change in ((taylor, p.rho, self._shift_drho), (taylor, p.vel, self._shift_dvel),
                                       (taylor and history, self.rho_prev, self._shift_drho),

@@ -17,7 +17,7 @@ import numpy as np
 from ..cells import MASS, RHO, VOL, VX, VY, X, Y
 from ..kernels import SIGMA, shape
 from ..neighbours import candidate_scratch, cell_candidates, segment_scratch, within_support
-from ..shifting import BOUNDARY_KIND, FLUID, INFLOW, OUTFLOW, shift_result, shift_weight
+from ..shifting import BOUNDARY_KIND, FLUID, INFLOW, OUTFLOW, remove_shift_mean, shift_result, shift_weight
 from .step import BLOCK, FASTMATH
 
 
@@ -183,3 +183,99 @@ def delta_plus_shift(fields, skind, wall, cell_start, cell_sorted, ncell, reach,
         _shift_block(blk * BLOCK, min(n, (blk + 1) * BLOCK), fields, skind, wall, cell_start, cell_sorted, ncell[0],
                      ncell[1], reach, periodic[0], periodic[1], box_len[0], box_len[1], kernel_code, h, support,
                      sh, sreach, order, coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift, out_drho, out_dvel)
+
+
+
+
+@nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _mean_block(a0, a1, fields, skind, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly, kernel_code, h,
+                kappa, sh, sreach, order, sorted_shift, out_mean, out_beside):
+    """``shift_kernel_mean`` for the sorted particles a0 <= a < a1 (one work item), walked as ``_shift_block``."""
+    variable_h = sh.shape[0] > 0
+    seg_lo, seg_hi, seg_sx, seg_sy = segment_scratch(reach)
+    room = 256
+    start = a0
+    while start < a1:
+        cx, cy, cb, nbr, nr2 = candidate_scratch(room)
+        wv = np.empty(room)
+        cur = -1
+        cur_reach = -1
+        ncand = 0
+        resume = -1
+        for a in range(start, a1):
+            if skind[a] != FLUID:
+                continue
+            c = cell_sorted[a]
+            reach_a = sreach[a] if variable_h else reach
+            if c != cur or reach_a != cur_reach:
+                ncand = cell_candidates(c, fields, nx, ny, reach_a, per_x, per_y, lx, ly, cell_start, seg_lo, seg_hi,
+                                        seg_sx, seg_sy, cx, cy, cb)
+                if ncand < 0:
+                    resume = a
+                    break
+                cur = c
+                cur_reach = reach_a
+            h_a = sh[a] if variable_h else h
+            inv_h = 1.0 / h_a
+            m = within_support(fields[a, X], fields[a, Y], cx, cy, ncand, (kappa * h_a) ** 2, nbr, nr2)
+            # the kernel values one loop per kernel (as the shift's walk), so that each vectorises
+            if kernel_code == 3:
+                for j in range(m):
+                    wv[j] = shape(3, math.sqrt(nr2[j]) * inv_h)[0]
+            elif kernel_code == 2:
+                for j in range(m):
+                    wv[j] = shape(2, math.sqrt(nr2[j]) * inv_h)[0]
+            else:
+                for j in range(m):
+                    wv[j] = shape(kernel_code, math.sqrt(nr2[j]) * inv_h)[0]
+            beside = 0
+            for j in range(m):
+                b = cb[nbr[j]]
+                kind_b = skind[b]
+                beside |= (1 if kind_b == INFLOW else 0) | (2 if kind_b == OUTFLOW else 0)
+                wv[j] *= fields[b, VOL] if kind_b == FLUID else 0.0
+            # the particle itself (r = 0), which within_support leaves out
+            w_self = fields[a, VOL] * shape(kernel_code, 0.0)[0]
+            sum_w = w_self
+            sum_x = w_self * sorted_shift[a, 0]
+            sum_y = w_self * sorted_shift[a, 1]
+            for j in range(m):
+                b = cb[nbr[j]]
+                sum_w += wv[j]
+                sum_x += wv[j] * sorted_shift[b, 0]
+                sum_y += wv[j] * sorted_shift[b, 1]
+            i = order[a]
+            out_mean[i, 0] = sum_x / sum_w
+            out_mean[i, 1] = sum_y / sum_w
+            out_beside[i] = beside
+        if resume < 0:
+            break
+        start = resume
+        room *= 2
+
+
+@nb.njit(cache=True, parallel=True)
+def shift_kernel_mean(fields, skind, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h, kappa,
+                      sh, sreach, order, sorted_shift, out_mean, out_beside):
+    """<dr>_a = sum_b V_b W(r_ab, h_a) dr_b / sum_b V_b W(r_ab, h_a) over the FLUID neighbours b of each FLUID
+    particle a (a included): the Shepard average (Shepard 1968) of the shift at the kernel's scale, from
+    ``sorted_shift`` (cell order) into ``out_mean`` (particle order), and in ``out_beside`` 1 where an INFLOW
+    particle is within the support, 2 where an OUTFLOW one is (3 both).  ``sh``, ``sreach`` as in
+    ``delta_plus_shift`` (empty: every particle at ``h`` with cell reach ``reach``)."""
+    n = fields.shape[0]
+    for blk in nb.prange((n + BLOCK - 1) // BLOCK):
+        _mean_block(blk * BLOCK, min(n, (blk + 1) * BLOCK), fields, skind, cell_start, cell_sorted, ncell[0],
+                    ncell[1], reach, periodic[0], periodic[1], box_len[0], box_len[1], kernel_code, h, kappa, sh,
+                    sreach, order, sorted_shift, out_mean, out_beside)
+
+
+def shift_less_mean(fields, skind, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h, support,
+                    sh, sreach, order, shift, fluid, caps):
+    """``numerics.shift_mean=removed``: the shift ``shift`` (particle order) of the rows where ``fluid``, less its
+    Shepard average (``shift_kernel_mean``), with the shift's rules beside the buffers and its cap ``caps`` (one
+    per particle row) applied again (sphstudy.solver.shifting.remove_shift_mean)."""
+    mean = np.zeros_like(shift)
+    beside = np.zeros(shift.shape[0], dtype=np.int64)
+    shift_kernel_mean(fields, skind, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h,
+                      support / h, sh, sreach, order, shift[order], mean, beside)
+    remove_shift_mean(shift, mean, beside, fluid, caps)

@@ -1,0 +1,78 @@
+"""numerics.shift_mean=removed: the delta+-SPH shift less its Shepard average (sphstudy.solver.shifting.
+remove_shift_mean): against a NumPy reference, and what it keeps and drops of the plain shift."""
+import numpy as np
+import pytest
+from _lattice import lattice
+from test_shifting import _shift_of, make
+
+from sphstudy.solver.kernels import SIGMA
+
+QUINTIC = 3
+
+
+def shepard_mean(pos, vol, h, vec):
+    """sum_b V_b W(r_ab, h) v_b / sum_b V_b W(r_ab, h) over all pairs of the periodic unit box, in NumPy."""
+    d = pos[:, None, :] - pos[None, :, :]
+    d -= np.round(d)
+    q = np.hypot(d[..., 0], d[..., 1]) / h
+    # the quintic spline (Morris, Fox & Zhu 1997), written out: (3-q)^5 - 6 (2-q)^5 + 15 (1-q)^5, each term where > 0
+    f = sum(c * np.clip(r - q, 0.0, None) ** 5 for c, r in ((1.0, 3.0), (-6.0, 2.0), (15.0, 1.0)))
+    w = f * SIGMA[QUINTIC, 1] / h**2 * vol[None, :]
+    return (w @ vec) / w.sum(axis=1)[:, None]
+
+
+def test_the_removed_shift_is_the_plain_one_less_its_numpy_shepard_average():
+    n, dx = 20, 1.0 / 20
+    pos = lattice(n, dx, jitter=0.05, seed=3)
+    plain, _ = _shift_of(make(pos, dx, regularisation="shift"))
+    removed, _ = _shift_of(make(pos, dx, regularisation="shift", shift_mean="removed"))
+    reference = plain - shepard_mean(pos, np.full(len(pos), dx * dx), 1.1 * dx, plain)
+    assert np.abs(plain).max() > 1e-4 * dx  # a shift to speak of, below the cap
+    assert np.abs(removed - reference).max() < 1e-12 * dx + 1e-9 * np.abs(plain).max()
+
+
+def _long_wave(n, dx, amplitude):
+    """A lattice compressed and stretched along one wave across the unit box (x + a sin(2 pi x)): a concentration
+    gradient that is smooth on the kernel's scale, as a strained flow or a refinement edge makes."""
+    pos = lattice(n, dx)
+    pos[:, 0] = (pos[:, 0] + amplitude * np.sin(2 * np.pi * pos[:, 0])) % 1.0
+    return pos
+
+
+def test_a_smooth_concentration_gradient_drifts_the_plain_shift_and_not_the_removed_one():
+    """On the long wave the plain shift moves every particle toward the stretched part, a drift of the fluid as a
+    whole; less its mean, what is left of it is below 2 % of that."""
+    n, dx = 30, 1.0 / 30
+    pos = _long_wave(n, dx, 0.3 * dx)
+    plain, _ = _shift_of(make(pos, dx, regularisation="shift"))
+    removed, _ = _shift_of(make(pos, dx, regularisation="shift", shift_mean="removed"))
+    # the drift's amplitude: the shift's projection on the wave (the concentration's gradient goes as sin 2 pi x)
+    along = np.sin(2 * np.pi * pos[:, 0])
+    drift_plain = np.dot(plain[:, 0], along) / np.dot(along, along)
+    drift_removed = np.dot(removed[:, 0], along) / np.dot(along, along)
+    assert abs(drift_plain) > 1e-3 * dx, drift_plain
+    assert abs(drift_removed) < 0.02 * abs(drift_plain), (drift_plain, drift_removed)
+
+
+@pytest.mark.parametrize("shift_mean", ["kept", "removed"])
+def test_both_order_a_jittered_lattice(shift_mean):
+    """Repeated shifts (no flow) move a jittered lattice back toward uniform spacing: the closest pair opens."""
+    n, dx = 20, 1.0 / 20
+    solver = make(lattice(n, dx, jitter=0.15), dx, regularisation="shift", shift_mean=shift_mean)
+    p = solver.p
+
+    def closest():
+        solver.compute_rhs()
+        return np.sqrt(solver.min_r2[: p.n].min()) / dx
+
+    d0 = closest()
+    for _ in range(60):
+        solver.dt = 0.25 * solver.settings.h / solver.settings.cs
+        solver.regularise()
+    d1 = closest()
+    assert d1 > d0 + 0.2 and d1 > 0.8, (d0, d1)
+
+
+def test_taylor_with_the_mean_removed_is_refused():
+    with pytest.raises(ValueError, match="shift_mean"):
+        make(lattice(4, 0.25), 0.25, regularisation="shift", shift_mean="removed", shift_correction="taylor")
