@@ -129,7 +129,7 @@ KDK_INTEGRATORS = ("kdk", "kdk_one_search")
 #: scheme options backend=cuda does not have: setting -> refused values (checked by sphstudy.config before any
 #: compute and by sphstudy.solver.cuda.backend); the numerics keys among them are checked in the numerics section
 CUDA_REFUSES = {"shifting": ("fickian",), "integrator": ("kdk_one_search",), "kernel_correction": ("all",),
-                "regularisation": ("tvf",), "shift_mean": ("removed",)}
+                "regularisation": ("tvf",)}
 
 STARTS = Registry(
     "start",

@@ -107,7 +107,9 @@ SHIFTED = {"modern with the shift": {**MODERN, "regularisation": "shift"},
            "modern, the shift with the Taylor correction, none into walls": {
                **MODERN, "regularisation": "shift",
                "numerics": dict(MODERN["numerics"], shift_correction="taylor", shift_wall="no_inward")},
-           "paper with the shift": {"regularisation": "shift"}}
+           "paper with the shift": {"regularisation": "shift"},
+           "modern, the shift less its mean": {
+               **MODERN, "regularisation": "shift", "numerics": dict(MODERN["numerics"], shift_mean="removed")}}
 
 
 @pytest.mark.parametrize("cfg", list(VARIANTS.values()), ids=list(VARIANTS))

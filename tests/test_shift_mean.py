@@ -76,3 +76,41 @@ def test_both_order_a_jittered_lattice(shift_mean):
 def test_taylor_with_the_mean_removed_is_refused():
     with pytest.raises(ValueError, match="shift_mean"):
         make(lattice(4, 0.25), 0.25, regularisation="shift", shift_mean="removed", shift_correction="taylor")
+
+
+def test_the_numba_walk_equals_the_row_function():
+    """The numba engine's block walk of the mean (sphstudy.solver.numba.shift_pass.shift_kernel_mean) and the row
+    function the CUDA engine runs (sphstudy.solver.shifting.shift_mean_row, here on the CPU) give the same average
+    and the same buffer flags beside a wall and both buffers, across the periodic edges."""
+    from test_shifting import BOUNDARY, FLUID, INFLOW, OUTFLOW, _sparse_layer
+
+    from sphstudy.solver.cells import CELL_REACH, build_cells, gather_sorted
+    from sphstudy.solver.numba.shift_pass import shift_kernel_mean
+    from sphstudy.solver.shifting import shift_mean_by_rows
+
+    n, dx = 24, 1.0 / 24
+    fluid = lattice(n, dx, jitter=0.15)
+    fluid[:, 0] = fluid[:, 0] * 0.6 + 0.2
+    fluid[:, 1] = fluid[:, 1] * 0.8 + 0.2
+    ys = (np.arange(n) + 0.5) * dx
+    inflow, in_kind = _sparse_layer(INFLOW, 0.2 - (np.arange(4) + 0.5) * dx, ys, dx)
+    outflow, out_kind = _sparse_layer(OUTFLOW, 0.8 + (np.arange(4) + 0.5) * dx, ys, dx)
+    wall, wall_kind = _sparse_layer(BOUNDARY, 0.2 + (np.arange(14) + 0.5) * dx, 0.2 - (np.arange(4) + 0.5) * dx, dx)
+    pos = np.vstack([fluid, inflow, outflow, wall])
+    kind = np.r_[np.full(len(fluid), FLUID), in_kind, out_kind, wall_kind]
+    solver = make(pos, dx, kind=kind, regularisation="shift", shift_mean="removed")
+    s, p = solver.settings, solver.p
+    shift = np.random.default_rng(4).normal(0.0, 1e-3 * dx, (p.n, 2))
+    order, cell_start, cell_sorted, _ = build_cells(p.pos, p.kind, p.n, solver._lo, solver._ncell, solver._cell_size)
+    fields, skind, _wall = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
+                                         solver.codes[2], s.rho0, s.cs, s.p0)
+    sh, sreach = solver.sorted_h(order, cell_sorted)[:2]
+    grid = (cell_start, cell_sorted, solver._ncell, CELL_REACH, solver._periodic, solver._len, solver.codes[0], s.h)
+    fast = (np.zeros((p.n, 2)), np.zeros(p.n))
+    shift_kernel_mean(fields, skind, *grid, s.support / s.h, sh, sreach, order, shift[order], *fast)
+    rows = (np.zeros((p.n, 2)), np.zeros(p.n))
+    shift_mean_by_rows(fields, skind, *grid, s.support, order, shift, *rows)
+    fl = kind == FLUID
+    assert np.abs(rows[0][fl]).max() > 1e-5 * dx and set(np.unique(rows[1][fl])) >= {0.0, 1.0, 2.0}
+    assert np.abs(fast[0] - rows[0]).max() <= 1e-12 * np.abs(rows[0]).max()
+    assert np.array_equal(fast[1], rows[1])

@@ -135,31 +135,98 @@ SHIFT_WALL_RULES = ("free", "no_inward")
 SHIFT_MEANS = ("kept", "removed")
 
 
+def shift_mean_row(a, fields, skind, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly, kernel_code, h,
+                   support, order, shift, out_mean, out_beside):
+    """One cell-ordered FLUID particle a of ``numerics.shift_mean=removed`` at one smoothing length h: the Shepard
+    average (Shepard 1968) of the shift over its FLUID neighbours b (a included),
+    <dr>_a = sum_b V_b W(r_ab, h) dr_b / sum_b V_b W(r_ab, h), ``shift`` and ``out_mean`` in particle order, and in
+    ``out_beside`` 1 where an INFLOW particle is within the support, 2 where an OUTFLOW one is (3 both).  Written
+    once as plain Python, compiled for the GPU (sphstudy.solver.cuda.sph.shift_mean_kernel) and for the CPU (the
+    reference the numba engine's walk, sphstudy.solver.numba.shift_pass.shift_kernel_mean, is tested against)."""
+    if skind[a] != FLUID:
+        return
+    inv_h = 1.0 / h
+    support2 = support * support
+    xa = fields[a, X]
+    ya = fields[a, Y]
+    c = cell_sorted[a]
+    sum_x = 0.0
+    sum_y = 0.0
+    sum_w = 0.0
+    beside = 0
+    for oy in range(-reach, reach + 1):
+        for ox in range(-reach, reach + 1):
+            cell, sx, sy, usable = grid_neighbour(c, ox, oy, nx, ny, lx, ly, per_x, per_y)
+            if not usable:
+                continue
+            for b in range(cell_start[cell], cell_start[cell + 1]):
+                rx = xa - (fields[b, X] + sx)
+                ry = ya - (fields[b, Y] + sy)
+                r2 = rx * rx + ry * ry
+                if r2 >= support2:
+                    continue
+                kind_b = skind[b]
+                if kind_b == INFLOW:
+                    beside |= 1
+                elif kind_b == OUTFLOW:
+                    beside |= 2
+                if kind_b != FLUID:
+                    continue
+                w = fields[b, VOL] * shape(kernel_code, math.sqrt(r2) * inv_h)[0]
+                i = order[b]
+                sum_x += w * shift[i, 0]
+                sum_y += w * shift[i, 1]
+                sum_w += w
+    i = order[a]
+    out_mean[i, 0] = sum_x / sum_w
+    out_mean[i, 1] = sum_y / sum_w
+    out_beside[i] = beside
+
+
+def remove_shift_mean_row(i, shift, mean, beside, cap):
+    """dr_i <- dr_i - <dr>_i for one FLUID row i: the shift less its Shepard average (``shift_mean_row``), then the
+    shift's own rules again (no upstream part beside the inlet, ``beside`` & 1, no downstream part beside the
+    outlet, ``beside`` & 2; at most ``cap``).  The delta+-SPH shift (Sun et al. 2017) moves each particle down the
+    gradient of its concentration; where that gradient is smooth (a lattice strained by the flow, the edge of a
+    refinement level, a wall's support) the whole neighbourhood drifts with it, a velocity that no equation
+    carries: fluid volume moved through the boundary layer as a transpiration.  Less its mean the shift keeps what
+    orders the particles, their motion relative to their neighbours, and drops the drift (docs/numerics.md).
+    Plain Python, compiled for the CPU (``remove_shift_mean``) and the GPU (sphstudy.solver.cuda.shift)."""
+    dx = shift[i, 0] - mean[i, 0]
+    dy = shift[i, 1] - mean[i, 1]
+    side = int(beside[i])
+    if (side & 1) != 0 and dx < 0.0:
+        dx = 0.0
+    if (side & 2) != 0 and dx > 0.0:
+        dx = 0.0
+    size = math.sqrt(dx * dx + dy * dy)
+    if size > cap:
+        dx *= cap / size
+        dy *= cap / size
+    shift[i, 0] = dx
+    shift[i, 1] = dy
+
+
+_remove_shift_mean_row_cpu = nb.njit(cache=True, inline="always")(remove_shift_mean_row)
+_shift_mean_row_cpu = nb.njit(cache=True, error_model="numpy")(shift_mean_row)
+
+
 @nb.njit(cache=True)
 def remove_shift_mean(shift, mean, beside, fluid, cap):
-    """dr_a <- dr_a - <dr>_a for the rows where ``fluid``: the shift less its Shepard average over the FLUID
-    neighbours (sphstudy.solver.numba.shift_pass.shift_kernel_mean), then the shift's own rules again (no upstream
-    part beside the inlet, ``beside`` & 1, no downstream part beside the outlet, ``beside`` & 2; at most ``cap``,
-    one per row).  The delta+-SPH shift (Sun et al. 2017) moves each particle down the gradient of its
-    concentration; where that gradient is smooth (a lattice strained by the flow, the edge of a refinement level, a
-    wall's support) the whole neighbourhood drifts with it, a velocity that no equation carries: fluid volume
-    moved through the boundary layer as a transpiration.  Less its mean the shift keeps what orders the particles,
-    their motion relative to their neighbours, and drops the drift (docs/numerics.md)."""
+    """``remove_shift_mean_row`` for every row where ``fluid`` (``cap`` one per row)."""
     for i in range(fluid.shape[0]):
-        if not fluid[i]:
-            continue
-        dx = shift[i, 0] - mean[i, 0]
-        dy = shift[i, 1] - mean[i, 1]
-        if (beside[i] & 1) != 0 and dx < 0.0:
-            dx = 0.0
-        if (beside[i] & 2) != 0 and dx > 0.0:
-            dx = 0.0
-        size = math.sqrt(dx * dx + dy * dy)
-        if size > cap[i]:
-            dx *= cap[i] / size
-            dy *= cap[i] / size
-        shift[i, 0] = dx
-        shift[i, 1] = dy
+        if fluid[i]:
+            _remove_shift_mean_row_cpu(i, shift, mean, beside, cap[i])
+
+
+@nb.njit(cache=True, parallel=True)
+def shift_mean_by_rows(fields, skind, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h,
+                       support, order, shift, out_mean, out_beside):
+    """``shift_mean_row`` for every particle on the CPU, as the CUDA engine runs it."""
+    for a in nb.prange(fields.shape[0]):
+        _shift_mean_row_cpu(a, fields, skind, cell_start, cell_sorted, ncell[0], ncell[1], reach, periodic[0],
+                            periodic[1], box_len[0], box_len[1], kernel_code, h, support, order, shift, out_mean,
+                            out_beside)
 
 
 def delta_plus_shift_row(a, fields, skind, wall, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,

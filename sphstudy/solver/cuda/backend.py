@@ -67,7 +67,7 @@ FIELDS = tuple(name for name in Particles.FIELDS if name != "h")  # the device r
 #: every per-particle array on the device, with the value of an unused row: FIELDS, then Solver.PER_PARTICLE's
 ROWS = {"pos": 0.0, "vel": 0.0, "rho": 0.0, "mass": 0.0, "kind": DEAD, "normal": 0.0, "depth": 0.0, "body": False,
         "vel_prev": 0.0, "rho_prev": 0.0, "acc_p": 0.0, "acc_v": 0.0, "acc": 0.0, "drho": 0.0, "min_r2": math.inf,
-        "acc_uniform": 0.0, "grad_rho": 0.0, "shift": 0.0, "shift_drho": 0.0, "shift_dvel": 0.0}
+        "acc_uniform": 0.0, "grad_rho": 0.0, **{name: 0.0 for name in cuda_shift.SCRATCH}}
 SOLVER_STATE = ("vel_prev", "rho_prev", "acc_p", "acc_v", "acc", "drho", "min_r2", "acc_uniform", "grad_rho")
 
 

@@ -8,14 +8,23 @@ from numba import cuda
 
 from ..integrator import wrapped
 from ..probes import ring_force as ring_force_host
-from ..shifting import R_CLUMP, SHIFT_WALL_RULES
+from ..shifting import R_CLUMP, SHIFT_WALL_RULES, remove_shift_mean_row
 from .cells import THREADS, blocks
-from .sph import delta_plus_shift_kernel
+from .sph import delta_plus_shift_kernel, shift_mean_kernel
 from .update import fluid_max_norms
 
 FLUID = 0
 #: the shift's per-particle rows of a CudaBackend (its ROWS), not checkpointed: name -> trailing shape
-SCRATCH = {"shift": (2,), "shift_drho": (), "shift_dvel": (2,)}
+SCRATCH = {"shift": (2,), "shift_drho": (), "shift_dvel": (2,), "shift_mean": (2,), "shift_beside": ()}
+_remove_shift_mean_one = cuda.jit(device=True)(remove_shift_mean_row)
+
+
+@cuda.jit
+def remove_shift_mean_kernel(shift, mean, beside, kind, n, cap):
+    """The FLUID rows' shift less its Shepard average (sphstudy.solver.shifting.remove_shift_mean)."""
+    for i in range(cuda.grid(1), n, cuda.gridsize(1)):
+        if kind[i] == FLUID:
+            _remove_shift_mean_one(i, shift, mean, beside, cap)
 
 
 @cuda.jit
@@ -54,6 +63,10 @@ def regularise(backend, history: bool = False) -> None:
                                   backend.codes[0], s.h, s.support, c.order, s.shift_coef * s.h * umax * backend.dt,
                                   R_CLUMP, s.rho0, s.shift_cap * s.h, taylor, SHIFT_WALL_RULES.index(s.shift_wall),
                                   d.shift, d.shift_drho, d.shift_dvel)
+    if s.shift_mean == "removed":
+        shift_mean_kernel[grid](c.fields, c.skind, c.cell_start, c.cell_sorted, *backend._grid_args(), backend.codes[0],
+                                s.h, s.support, c.order, d.shift, d.shift_mean, d.shift_beside)
+        remove_shift_mean_kernel[grid](d.shift, d.shift_mean, d.shift_beside, d.kind, n, s.shift_cap * s.h)
     lo_x, lo_y, lx, ly, per_x, per_y = backend.geometry
     apply_shift_kernel[grid](d.pos, d.rho, d.vel, d.rho_prev, d.vel_prev, d.kind, n, d.shift, d.shift_drho,
                              d.shift_dvel, taylor, history, lo_x, lo_y, lx, ly, per_x, per_y)

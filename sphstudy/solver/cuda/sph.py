@@ -19,7 +19,7 @@ from ..forces import uniform_pressure_row
 from ..kernels import SIGMA, grad_factor, shape
 from ..neighbours import cell_row
 from ..physics import viscous_pair
-from ..shifting import delta_plus_shift_row
+from ..shifting import delta_plus_shift_row, shift_mean_row
 from ..walls import adami_wall_row
 
 FLUID, BOUNDARY, INFLOW, OUTFLOW, DEAD = 0, 1, 2, 3, 4
@@ -240,3 +240,16 @@ def delta_plus_shift_kernel(fields, skind, wall, cell_start, cell_sorted, nx, ny
         _delta_plus_shift_one(a, fields, skind, wall, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,
                               kernel_code, h, support, order, coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift,
                               out_drho, out_dvel)
+
+
+_shift_mean_one = cuda.jit(device=True)(shift_mean_row)
+
+
+@cuda.jit
+def shift_mean_kernel(fields, skind, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly, kernel_code, h,
+                      support, order, shift, out_mean, out_beside):
+    """The Shepard average of the shift around one FLUID particle (numerics.shift_mean=removed): the device form of
+    sphstudy.solver.numba.shift_pass.shift_kernel_mean."""
+    for a in range(cuda.grid(1), cell_start[nx * ny], cuda.gridsize(1)):
+        _shift_mean_one(a, fields, skind, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly, kernel_code,
+                        h, support, order, shift, out_mean, out_beside)

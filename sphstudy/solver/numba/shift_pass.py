@@ -275,7 +275,7 @@ def shift_less_mean(fields, skind, cell_start, cell_sorted, ncell, reach, period
     Shepard average (``shift_kernel_mean``), with the shift's rules beside the buffers and its cap ``caps`` (one
     per particle row) applied again (sphstudy.solver.shifting.remove_shift_mean)."""
     mean = np.zeros_like(shift)
-    beside = np.zeros(shift.shape[0], dtype=np.int64)
+    beside = np.zeros(shift.shape[0])
     shift_kernel_mean(fields, skind, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h,
                       support / h, sh, sreach, order, shift[order], mean, beside)
     remove_shift_mean(shift, mean, beside, fluid, caps)
