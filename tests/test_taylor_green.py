@@ -168,6 +168,19 @@ def test_modern_bundle_without_background_pressure_decay_rate_until_amplitude_ha
     check(decay_rates(50, T_HALF, regularisation="shift", p0=0.0, **MODERN), tol=0.01)
 
 
+def test_the_shift_less_its_mean_decay_rate_until_amplitude_halves_50x50():
+    """numerics.shift_mean=removed, P0 = 0: measured 0.996-0.999 of the analytic rate (docs/numerics.md)."""
+    check(decay_rates(50, T_HALF, regularisation="shift", p0=0.0, shift_mean="removed", **MODERN), tol=0.01)
+
+
+@pytest.mark.slow
+def test_the_shift_less_its_mean_velocity_error_converges_at_second_order():
+    """numerics.shift_mean=removed, P0 = 0: the velocity error at T_HALF measured 0.0064 at 50 x 50 and 0.0012 at
+    100 x 100, an observed order of 2.4 (the plain shift's 1.79)."""
+    errors = [velocity_error(n, regularisation="shift", p0=0.0, shift_mean="removed", **MODERN) for n in (50, 100)]
+    assert np.log2(errors[0] / errors[1]) > 2.0, errors
+
+
 def test_transport_velocity_decay_rate_until_amplitude_halves_50x50():
     """regularisation=tvf at its default p_b = 16 rho0 Cs^2, no rest pressure: measured 0.997-1.009 of the analytic
     rate; at Adami et al.'s p_b = rho0 Cs^2 1.42-1.91, at 8 1.017-1.064 (docs/numerics.md)."""
