@@ -331,9 +331,10 @@ def validate(cfg) -> dict:
     if numerics["shift_correction"] != "none" and merged["regularisation"] != "shift":
         raise ConfigError("numerics.shift_correction", numerics["shift_correction"],
                           "applies to regularisation=shift only; use none")
-    if numerics["shift_mean"] != "kept" and merged["regularisation"] != "shift":
-        raise ConfigError("numerics.shift_mean", numerics["shift_mean"],
-                          f"applies to regularisation=shift only (regularisation={merged['regularisation']}); use kept")
+    if merged["regularisation"] != "shift":
+        # the shift's option means nothing without the shift: the modern bundle's value must not refuse (or re-hash)
+        # scheme=modern regularisation=none
+        numerics["shift_mean"] = "kept"
     if numerics["shift_mean"] != "kept" and numerics["shift_correction"] != "none":
         raise ConfigError("numerics.shift_mean", numerics["shift_mean"],
                           "with shift_correction=taylor the correction follows the shift before its mean is removed; "

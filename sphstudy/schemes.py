@@ -18,13 +18,15 @@ from .registry import SCHEME_SLOTS
 #: rest-pressure share of Cd at D/dx 12 (docs/schemes.md), the renormalised one -0.09 to +0.02.  It keeps the
 #: particles ordered with the delta+-SPH shift and so needs no background pressure (beta 0): with beta 0.07 the
 #: shift let plane Poiseuille flow in the channel run 2.9 % fast and lose 2.1 % of its fluid by t* 12, with beta 0
-#: 0.7 % and +0.3 %, and beta put the rest pressure into the drag (docs/numerics.md).
+#: 0.7 % and +0.3 %, and beta put the rest pressure into the drag (docs/numerics.md).  The shift goes less its kernel
+#: average (numerics.shift_mean=removed): the plain shift's smooth drift sucked fluid through the boundary layer,
+#: which put refined runs 0.9-3 % below uniform ones; less its mean, within 0.25 % (docs/numerics.md).
 BUNDLES = {
     "paper": {"wall": "paper", "open_boundary": "paper", "density": "paper", "integrator": "paper",
               "start": "impulsive", "regularisation": "none", "beta": 0.07, "numerics": {}},
     "modern": {"wall": "adami", "open_boundary": "characteristic", "density": "delta", "integrator": "kdk",
                "start": "ramp", "regularisation": "shift", "beta": 0.0,
-               "numerics": {"c_visc": 0.125, "delta_form": "antuono"}},
+               "numerics": {"c_visc": 0.125, "delta_form": "antuono", "shift_mean": "removed"}},
 }
 
 

@@ -28,7 +28,6 @@ BAD = [
     ("regularisation=tvd", "regularisation"), ("numerics.shift_correction=quadratic", "numerics.shift_correction"),
     ("numerics.shift_correction=taylor", "numerics.shift_correction"),
     ("scheme=modern numerics.shift_mean=half", "numerics.shift_mean"),
-    ("numerics.shift_mean=removed", "numerics.shift_mean"),
     ("scheme=modern numerics.shift_mean=removed numerics.shift_correction=taylor", "numerics.shift_mean"),
     ("scheme=modern backend=cuda numerics.shift_mean=removed", "numerics.shift_mean"),
     ("regularisation=shift numerics.shifting=fickian", "numerics.shifting"),

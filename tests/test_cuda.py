@@ -106,7 +106,8 @@ VARIANTS = {"paper": {}, "modern": pytest.param(NO_SHIFT, marks=pytest.mark.slow
 SHIFTED = {"modern with the shift": {**MODERN, "regularisation": "shift"},
            "modern, the shift with the Taylor correction, none into walls": {
                **MODERN, "regularisation": "shift",
-               "numerics": dict(MODERN["numerics"], shift_correction="taylor", shift_wall="no_inward")},
+               "numerics": dict(MODERN["numerics"], shift_correction="taylor", shift_wall="no_inward",
+                                shift_mean="kept")},
            "paper with the shift": {"regularisation": "shift"},
            "modern, the shift less its mean": {
                **MODERN, "regularisation": "shift", "numerics": dict(MODERN["numerics"], shift_mean="removed")}}

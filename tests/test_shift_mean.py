@@ -78,6 +78,23 @@ def test_taylor_with_the_mean_removed_is_refused():
         make(lattice(4, 0.25), 0.25, regularisation="shift", shift_mean="removed", shift_correction="taylor")
 
 
+def test_without_the_shift_the_bundles_shift_mean_is_moot_and_keeps_the_run_hash():
+    """scheme=modern regularisation=none runs no shift: the bundle's shift_mean=removed neither refuses it nor enters
+    its hash, so those runs keep their folders."""
+    from sphstudy.config import validate
+    from sphstudy.schemes import BUNDLES
+    from sphstudy.store import config_hash
+
+    modern = {k: v for k, v in BUNDLES["modern"].items() if k != "numerics"}
+    unshifted = {**modern, "regularisation": "none", "beta": 0.07, "re": 60.0}
+    with_mean = validate({**unshifted, "numerics": dict(BUNDLES["modern"]["numerics"])})
+    kept = dict(BUNDLES["modern"]["numerics"], shift_mean="kept")
+    assert with_mean["numerics"]["shift_mean"] == "kept"
+    assert config_hash(with_mean) == config_hash(validate({**unshifted, "numerics": kept}))
+    shifted = validate({**modern, "re": 60.0, "numerics": dict(BUNDLES["modern"]["numerics"])})
+    assert config_hash(shifted) != config_hash(validate({**modern, "re": 60.0, "numerics": kept}))
+
+
 def test_the_numba_walk_equals_the_row_function():
     """The numba engine's block walk of the mean (sphstudy.solver.numba.shift_pass.shift_kernel_mean) and the row
     function the CUDA engine runs (sphstudy.solver.shifting.shift_mean_row, here on the CPU) give the same average
@@ -114,3 +131,23 @@ def test_the_numba_walk_equals_the_row_function():
     assert np.abs(rows[0][fl]).max() > 1e-5 * dx and set(np.unique(rows[1][fl])) >= {0.0, 1.0, 2.0}
     assert np.abs(fast[0] - rows[0]).max() <= 1e-12 * np.abs(rows[0]).max()
     assert np.array_equal(fast[1], rows[1])
+
+
+def test_beside_a_wall_the_shift_keeps_its_mean():
+    """Fluid above a full wall with one particle half a spacing too close to it: the fluid with the wall in its
+    support keeps the plain shift (its mean too: the wall's concentration gradient is what holds the fluid off the
+    wall, and less its mean the fluid drew away from the walls), the fluid further up is shifted less its mean."""
+    from test_shifting import BOUNDARY, FLUID, _fluid_over_a_wall, _over_wall_solver, _within_support
+
+    n, dx = 20, 1.0 / 20
+    pos, kind = _fluid_over_a_wall(dx, n, sparse=False)
+    pos[kind == FLUID] = lattice(n, dx, jitter=0.05)[kind[: n * n] == FLUID] * [1.0, 0.8] + [0.0, 0.2]
+    low = np.flatnonzero(kind == FLUID)[np.argmin(pos[kind == FLUID, 1])]
+    pos[low, 1] -= 0.5 * dx
+    plain, _ = _shift_of(_over_wall_solver(pos, kind, dx, regularisation="shift"))
+    removed, _ = _shift_of(_over_wall_solver(pos, kind, dx, regularisation="shift", shift_mean="removed"))
+    near = (kind == FLUID) & _within_support(pos, kind == BOUNDARY, 3.3 * dx)
+    far = (kind == FLUID) & ~near
+    assert removed[low, 1] > 0.1 * np.abs(removed).max()  # still pushed off the wall
+    assert np.array_equal(removed[near], plain[near])
+    assert np.abs(removed[far] - plain[far]).max() > 1e-3 * np.abs(plain[far]).max()

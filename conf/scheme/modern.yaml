@@ -10,3 +10,4 @@ beta: 0.0
 numerics:
   c_visc: 0.125
   delta_form: antuono
+  shift_mean: removed

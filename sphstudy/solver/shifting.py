@@ -140,7 +140,8 @@ def shift_mean_row(a, fields, skind, cell_start, cell_sorted, nx, ny, reach, per
     """One cell-ordered FLUID particle a of ``numerics.shift_mean=removed`` at one smoothing length h: the Shepard
     average (Shepard 1968) of the shift over its FLUID neighbours b (a included),
     <dr>_a = sum_b V_b W(r_ab, h) dr_b / sum_b V_b W(r_ab, h), ``shift`` and ``out_mean`` in particle order, and in
-    ``out_beside`` 1 where an INFLOW particle is within the support, 2 where an OUTFLOW one is (3 both).  Written
+    ``out_beside`` the bits 1 where an INFLOW particle is within the support, 2 where an OUTFLOW one is, 4 where a
+    wall (BOUNDARY) one is.  Written
     once as plain Python, compiled for the GPU (sphstudy.solver.cuda.sph.shift_mean_kernel) and for the CPU (the
     reference the numba engine's walk, sphstudy.solver.numba.shift_pass.shift_kernel_mean, is tested against)."""
     if skind[a] != FLUID:
@@ -170,6 +171,8 @@ def shift_mean_row(a, fields, skind, cell_start, cell_sorted, nx, ny, reach, per
                     beside |= 1
                 elif kind_b == OUTFLOW:
                     beside |= 2
+                elif kind_b == BOUNDARY_KIND:
+                    beside |= 4
                 if kind_b != FLUID:
                     continue
                 w = fields[b, VOL] * shape(kernel_code, math.sqrt(r2) * inv_h)[0]
@@ -186,15 +189,20 @@ def shift_mean_row(a, fields, skind, cell_start, cell_sorted, nx, ny, reach, per
 def remove_shift_mean_row(i, shift, mean, beside, cap):
     """dr_i <- dr_i - <dr>_i for one FLUID row i: the shift less its Shepard average (``shift_mean_row``), then the
     shift's own rules again (no upstream part beside the inlet, ``beside`` & 1, no downstream part beside the
-    outlet, ``beside`` & 2; at most ``cap``).  The delta+-SPH shift (Sun et al. 2017) moves each particle down the
-    gradient of its concentration; where that gradient is smooth (a lattice strained by the flow, the edge of a
-    refinement level, a wall's support) the whole neighbourhood drifts with it, a velocity that no equation
-    carries: fluid volume moved through the boundary layer as a transpiration.  Less its mean the shift keeps what
-    orders the particles, their motion relative to their neighbours, and drops the drift (docs/numerics.md).
-    Plain Python, compiled for the CPU (``remove_shift_mean``) and the GPU (sphstudy.solver.cuda.shift)."""
+    outlet, ``beside`` & 2; at most ``cap``); a row with a wall particle within its support (``beside`` & 4)
+    keeps the plain shift.  The delta+-SPH shift (Sun et al. 2017) moves each particle down the gradient of its
+    concentration; where that gradient is smooth (a lattice strained by the flow, the edge of a refinement level)
+    the whole neighbourhood drifts with it, a velocity that no equation carries: fluid volume moved through the
+    boundary layer as a transpiration.  Less its mean the shift keeps what orders the particles, their motion
+    relative to their neighbours, and drops the drift.  Beside a wall the wall particles' own concentration
+    gradient, on the kernel's scale, is what holds the fluid at its distance from the wall, so it is kept there
+    (docs/numerics.md).  Plain Python, compiled for the CPU (``remove_shift_mean``) and the GPU
+    (sphstudy.solver.cuda.shift)."""
+    side = int(beside[i])
+    if (side & 4) != 0:
+        return
     dx = shift[i, 0] - mean[i, 0]
     dy = shift[i, 1] - mean[i, 1]
-    side = int(beside[i])
     if (side & 1) != 0 and dx < 0.0:
         dx = 0.0
     if (side & 2) != 0 and dx > 0.0:

@@ -232,7 +232,8 @@ def _mean_block(a0, a1, fields, skind, cell_start, cell_sorted, nx, ny, reach, p
             for j in range(m):
                 b = cb[nbr[j]]
                 kind_b = skind[b]
-                beside |= (1 if kind_b == INFLOW else 0) | (2 if kind_b == OUTFLOW else 0)
+                beside |= (1 if kind_b == INFLOW else 0) | (2 if kind_b == OUTFLOW else 0) | (
+                    4 if kind_b == BOUNDARY_KIND else 0)
                 wv[j] *= fields[b, VOL] if kind_b == FLUID else 0.0
             # the particle itself (r = 0), which within_support leaves out
             w_self = fields[a, VOL] * shape(kernel_code, 0.0)[0]
@@ -259,8 +260,9 @@ def shift_kernel_mean(fields, skind, cell_start, cell_sorted, ncell, reach, peri
                       sh, sreach, order, sorted_shift, out_mean, out_beside):
     """<dr>_a = sum_b V_b W(r_ab, h_a) dr_b / sum_b V_b W(r_ab, h_a) over the FLUID neighbours b of each FLUID
     particle a (a included): the Shepard average (Shepard 1968) of the shift at the kernel's scale, from
-    ``sorted_shift`` (cell order) into ``out_mean`` (particle order), and in ``out_beside`` 1 where an INFLOW
-    particle is within the support, 2 where an OUTFLOW one is (3 both).  ``sh``, ``sreach`` as in
+    ``sorted_shift`` (cell order) into ``out_mean`` (particle order), and in ``out_beside`` the bits 1 where an
+    INFLOW particle is within the support, 2 where an OUTFLOW one is, 4 where a wall (BOUNDARY) one is.  ``sh``,
+    ``sreach`` as in
     ``delta_plus_shift`` (empty: every particle at ``h`` with cell reach ``reach``)."""
     n = fields.shape[0]
     for blk in nb.prange((n + BLOCK - 1) // BLOCK):
