@@ -194,8 +194,8 @@ class Refinement:
     # each coarser level's circle and box reach this much further on every side: the layer in which a level's
     # particles meet the next one's (a coarse kernel support at D/dx 30 and 2 levels: 0.22 D)
     growth: float = 0.75
-    # steps between two summation densities of the settled coarse particles (0: never).  It narrows the refined
-    # base case's drag deficit, but the resets make the force 4-15 times noisier (docs/numerics.md)
+    # steps between two summation densities of the settled coarse particles (0: never): it holds the coarse
+    # lattice's kernel sum at 1, but the resets make the force 4-15 times noisier (docs/numerics.md)
     reinit_every: int = 0
 
 

@@ -20,7 +20,7 @@ from .registry import SCHEME_SLOTS
 #: shift let plane Poiseuille flow in the channel run 2.9 % fast and lose 2.1 % of its fluid by t* 12, with beta 0
 #: 0.7 % and +0.3 %, and beta put the rest pressure into the drag (docs/numerics.md).  The shift goes less its kernel
 #: average (numerics.shift_mean=removed): the plain shift's smooth drift sucked fluid through the boundary layer,
-#: which put refined runs 0.9-3 % below uniform ones; less its mean, within 0.25 % (docs/numerics.md).
+#: which put refined runs 0.9-3 % below uniform ones; less its mean, within 0.3 % (docs/numerics.md).
 BUNDLES = {
     "paper": {"wall": "paper", "open_boundary": "paper", "density": "paper", "integrator": "paper",
               "start": "impulsive", "regularisation": "none", "beta": 0.07, "numerics": {}},

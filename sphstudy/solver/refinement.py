@@ -30,13 +30,13 @@ Density: the continuity equation, as on one lattice; with ``reinit_every`` > 0, 
 settled coarse particles (of a level k >= 1, outside every blend of h, more than one blend beyond the finer
 level's shapes) take the summation density rho_a = sum_b m_b W(r_ab, h_ab) over every live neighbour (Monaghan
 1992), divided by the lattice's own kernel sum.  With the
-continuity density alone the coarse lattice packs tighter than its particles' volumes say (sum_b V_b W_ab rose from
-1.001 to 1.006 with two levels by t* 30 at D/dx 20, 1.002 on one lattice): a sink spread over the far field,
-under which the base case's Cd fell 0.9-3 % below the uniform run's (with the reset 0.0 % at D/dx 16, -1.2 % and
--1.1 % with two and three levels at D/dx 20).  The blend bands are left to continuity:
-their kernel sum is 1-1.5 % low at the start, and a summation density there took Cd 1.8 % above.  The reset is
-abrupt and the summation density carries the arrangement's particle-scale noise, so the force is far noisier with
-it (off by default).
+continuity density alone and the plain shift the coarse lattice packed tighter than its particles' volumes say
+(sum_b V_b W_ab rose from 1.001 to 1.006 with two levels by t* 30 at D/dx 20, 1.002 on one lattice), and the
+base case's Cd fell 0.9-3 % below the uniform run's; most of that was the shift's smooth drift, which the modern
+bundle's shift less its mean removes (numerics.shift_mean; sphstudy.solver.shifting.remove_shift_mean).  The
+blend bands are left to continuity: their kernel sum is 1-1.5 % low at the start, and a summation density there
+took Cd 1.8 % above.  The reset is abrupt and the summation density carries the arrangement's particle-scale
+noise, so the force is far noisier with it (off by default).
 """
 from __future__ import annotations
 
