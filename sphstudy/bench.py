@@ -5,8 +5,9 @@ continuity (paper Eq. (1)), momentum (Eq. (2)) with pressure and the Morris et a
 viscosity (Eq. (6)), the ``background`` equation of state (Eq. (5)), time-step choice and the
 update.  ``--schemes``: ``paper`` is modified Verlet (Monaghan 1994) with the summation filter
 every 10 steps, as a cylinder run takes it; ``modern`` is kick-drift-kick with its continuity pass
-and delta-SPH without the shift, ``modern_shift`` the modern bundle's step with its regularisation=shift (the
-delta+-SPH shift pass in the drift; sphstudy.schemes; the wall and open boundaries have nothing to act on in the box).
+and delta-SPH without the shift, ``modern_shift`` adds regularisation=shift (the delta+-SPH shift pass in the drift),
+``modern_shift_mean`` the modern bundle's step, the shift less its kernel average (sphstudy.schemes; the wall and
+open boundaries have nothing to act on in the box).
 Particles start on a square lattice (spacing dx = 1 / n, N = n^2) jittered by 5% of dx, with
 small random velocities (rms 0.01); h = 1.1 dx, Cs = 10,
 nu = 0.01, P0 = 7.
@@ -39,8 +40,7 @@ pass reading them), in ms per call and against the paper's pass, interleaved so 
 ``--scenes stream channel`` times whole run steps instead (``sphstudy.loop.Run.advance``: the solver step,
 the force recorder and the scene's boundary updates) of a cylinder case of about each size in each scene,
 D/dx 20, so the two scenes' costs per particle-step compare at the same N; ``--levels 1 2`` adds the stream
-refined (sphstudy.regions) beside it: the per-particle smoothing length's cost per particle-step.
-"""
+refined (sphstudy.regions) beside it: the per-particle smoothing length's cost per particle-step."""
 from __future__ import annotations
 
 import argparse
@@ -57,10 +57,10 @@ import time
 DEFAULT_KERNELS = ("quintic", "wendland")
 DEFAULT_SIZES = (60000, 250000)
 DEFAULT_THREADS = (1, 2)
-DEFAULT_SCHEMES = ("paper", "modern", "modern_shift", "modern_one_search")
+DEFAULT_SCHEMES = ("paper", "modern", "modern_shift", "modern_shift_mean", "modern_one_search")
 #: the SolverSettings of each scheme's step in the box: modern is kick-drift-kick with delta-SPH and no
-#: regularisation, modern_shift adds regularisation=shift (the modern bundle), modern_one_search is modern with
-#: integrator=kdk_one_search (one neighbour search per step), modern_shift_mean the shift less its kernel average
+#: regularisation, modern_shift adds regularisation=shift, modern_shift_mean the shift less its kernel average (the
+#: modern bundle), modern_one_search is modern with integrator=kdk_one_search (one neighbour search per step)
 _MODERN = {"density": "delta", "integrator": "kdk", "c_visc": 0.125, "delta_form": "antuono"}
 SCHEME_SETTINGS = {"paper": {}, "modern": _MODERN, "modern_shift": {**_MODERN, "regularisation": "shift"},
                    "modern_one_search": {**_MODERN, "integrator": "kdk_one_search"},
@@ -300,6 +300,7 @@ def scene_case(scene: str, n_target: int, scheme: str, kernel: str, levels: int 
         cfg["numerics"] = dict(BUNDLES["modern"]["numerics"])
         cfg["integrator"] = SCHEME_SETTINGS[scheme]["integrator"]
         cfg["regularisation"] = SCHEME_SETTINGS[scheme].get("regularisation", "none")
+        cfg["numerics"]["shift_mean"] = SCHEME_SETTINGS[scheme].get("shift_mean", "kept")
     return derive(cfg | ({"refinement": {"levels": levels}} if levels > 1 else {}))
 
 
