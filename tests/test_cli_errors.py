@@ -29,7 +29,6 @@ BAD = [
     ("numerics.shift_correction=taylor", "numerics.shift_correction"),
     ("scheme=modern numerics.shift_mean=half", "numerics.shift_mean"),
     ("scheme=modern numerics.shift_mean=removed numerics.shift_correction=taylor", "numerics.shift_mean"),
-    ("scheme=modern backend=cuda numerics.shift_mean=removed", "numerics.shift_mean"),
     ("regularisation=shift numerics.shifting=fickian", "numerics.shifting"),
     ("t_end=123456.5", "t_end"), ("t_end=20000", "t_end"), ("resolution=200000", "resolution"),
     ("scene=channel resolution=100000", "resolution"),

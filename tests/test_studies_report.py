@@ -223,8 +223,10 @@ def test_method_variant_names_the_options_away_from_the_paper():
         "body_density=fluid_average, outflow_density=rho0")
     assert report.method_variant(dict(paper_row, shift_coef=16)) == "paper"  # 16 and 16.0 are one value
     modern = {"wall": "adami", "open_boundary": "characteristic", "density": "delta", "integrator": "kdk",
-              "start": "ramp", "regularisation": "shift", "beta": 0.0}
+              "start": "ramp", "regularisation": "shift", "beta": 0.0, "shift_mean": "removed"}
     assert report.method_variant(dict(paper_row, **modern, delta_form="antuono")) == "modern"  # the bundle's own
+    assert report.method_variant(dict(paper_row, **dict(modern, shift_mean="kept"), delta_form="antuono")) == (
+        "modern, shift_mean=kept")
     assert report.method_variant(dict(paper_row, **dict(modern, beta=0.07), delta_form="antuono")) == (
         "modern, beta=0.07")
     assert report.method_variant(dict(paper_row, beta=0.02)) == "paper"  # the paper's beta study is the paper

@@ -377,10 +377,9 @@ class Solver:
 
     def regularise(self, history: bool = False) -> None:
         """``regularisation=shift``: the delta+-SPH shift of the FLUID particles at the end of the drift, before the
-        right-hand side at the new positions (sphstudy.solver.numba.shift_pass.delta_plus_shift; Sun et al. 2017), D =
-        shift_coef h |u|max dt, less its kernel average with ``shift_mean="removed"``.  With ``shift_correction=
-        "taylor"`` rho and u are carried along it to first order, and with ``history`` (modified Verlet) the step's
-        history too.  ``regularisation=tvf``: sphstudy.solver.numba.transport (Adami, Hu & Adams 2013)."""
+        right-hand side (sphstudy.solver.numba.shift_pass.delta_plus_shift; Sun et al. 2017), D = shift_coef h |u|max
+        dt, less its kernel average with ``shift_mean="removed"``; ``shift_correction="taylor"`` carries rho and u
+        along it (and with ``history`` the step's history).  ``regularisation=tvf``: numba.transport (Adami et al.)."""
         s, p = self.settings, self.p
         found = self._shift_pass() if s.regularisation != "none" else None
         if found is None:
