@@ -99,22 +99,13 @@ def test_the_numba_walk_equals_the_row_function():
     """The numba engine's block walk of the mean (sphstudy.solver.numba.shift_pass.shift_kernel_mean) and the row
     function the CUDA engine runs (sphstudy.solver.shifting.shift_mean_row, here on the CPU) give the same average
     and the same buffer flags beside a wall and both buffers, across the periodic edges."""
-    from test_shifting import BOUNDARY, FLUID, INFLOW, OUTFLOW, _sparse_layer
+    from test_shifting import FLUID, buffers_and_wall_scene
 
     from sphstudy.solver.cells import CELL_REACH, build_cells, gather_sorted
     from sphstudy.solver.numba.shift_pass import shift_kernel_mean
     from sphstudy.solver.shifting import shift_mean_by_rows
 
-    n, dx = 24, 1.0 / 24
-    fluid = lattice(n, dx, jitter=0.15)
-    fluid[:, 0] = fluid[:, 0] * 0.6 + 0.2
-    fluid[:, 1] = fluid[:, 1] * 0.8 + 0.2
-    ys = (np.arange(n) + 0.5) * dx
-    inflow, in_kind = _sparse_layer(INFLOW, 0.2 - (np.arange(4) + 0.5) * dx, ys, dx)
-    outflow, out_kind = _sparse_layer(OUTFLOW, 0.8 + (np.arange(4) + 0.5) * dx, ys, dx)
-    wall, wall_kind = _sparse_layer(BOUNDARY, 0.2 + (np.arange(14) + 0.5) * dx, 0.2 - (np.arange(4) + 0.5) * dx, dx)
-    pos = np.vstack([fluid, inflow, outflow, wall])
-    kind = np.r_[np.full(len(fluid), FLUID), in_kind, out_kind, wall_kind]
+    n, dx, pos, kind = buffers_and_wall_scene()
     solver = make(pos, dx, kind=kind, regularisation="shift", shift_mean="removed")
     s, p = solver.settings, solver.p
     shift = np.random.default_rng(4).normal(0.0, 1e-3 * dx, (p.n, 2))

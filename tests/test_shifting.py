@@ -254,15 +254,9 @@ def test_one_shift_at_a_time():
                        shifting="fickian", regularisation="shift")
 
 
-@pytest.mark.parametrize("taylor,wall_rule", [(False, "free"), (True, "no_inward")])
-def test_the_numba_walk_equals_the_row_function(taylor, wall_rule):
-    """The numba engine's block walk of the shift (sphstudy.solver.numba.shift_pass) and the row function the CUDA
-    engine runs (sphstudy.solver.shifting.delta_plus_shift_row, here on the CPU) give the same shift, Taylor changes
-    included, beside a wall and both buffers of half the fluid's particle density, across the periodic edges."""
-    from sphstudy.solver.cells import CELL_REACH, build_cells, gather_sorted
-    from sphstudy.solver.numba.shift_pass import delta_plus_shift
-    from sphstudy.solver.shifting import R_CLUMP, SHIFT_WALL_RULES, delta_plus_shift_by_rows
-
+def buffers_and_wall_scene():
+    """Jittered fluid between an inflow and an outflow buffer and over a wall, each of half the fluid's particle
+    density, in the periodic unit box: (n, dx, pos, kind)."""
     n, dx = 24, 1.0 / 24
     fluid = lattice(n, dx, jitter=0.15)
     fluid[:, 0] = fluid[:, 0] * 0.6 + 0.2
@@ -273,6 +267,19 @@ def test_the_numba_walk_equals_the_row_function(taylor, wall_rule):
     wall, wall_kind = _sparse_layer(BOUNDARY, 0.2 + (np.arange(14) + 0.5) * dx, 0.2 - (np.arange(4) + 0.5) * dx, dx)
     pos = np.vstack([fluid, inflow, outflow, wall])
     kind = np.r_[np.full(len(fluid), FLUID), in_kind, out_kind, wall_kind]
+    return n, dx, pos, kind
+
+
+@pytest.mark.parametrize("taylor,wall_rule", [(False, "free"), (True, "no_inward")])
+def test_the_numba_walk_equals_the_row_function(taylor, wall_rule):
+    """The numba engine's block walk of the shift (sphstudy.solver.numba.shift_pass) and the row function the CUDA
+    engine runs (sphstudy.solver.shifting.delta_plus_shift_row, here on the CPU) give the same shift, Taylor changes
+    included, beside a wall and both buffers of half the fluid's particle density, across the periodic edges."""
+    from sphstudy.solver.cells import CELL_REACH, build_cells, gather_sorted
+    from sphstudy.solver.numba.shift_pass import delta_plus_shift
+    from sphstudy.solver.shifting import R_CLUMP, SHIFT_WALL_RULES, delta_plus_shift_by_rows
+
+    n, dx, pos, kind = buffers_and_wall_scene()
     solver = make(pos, dx, kind=kind, regularisation="shift")
     s, p = solver.settings, solver.p
     p.normal[: p.n][kind == BOUNDARY] = (0.0, 1.0)
