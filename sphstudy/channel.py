@@ -9,6 +9,11 @@ distance below the wall surface, as for the cylinder's rings (paper Section 2.4.
 both wall models serve the flat walls too.  The inflow profile is plane Poiseuille flow with mean U
 (Re, Cd and Cl are defined on it), u(y) = 6 U y (H - y) / H^2; the cylinder (when there is one) is the
 stream's ring body at the centre (x, y).
+
+With ``refinement.levels`` > 1 the fluid is coarsened as the stream's (sphstudy.scene.cylinder_scene) and the
+walls and buffers are laid at the far field's spacing and h: the refined regions stay one coarse kernel support
+clear of the walls (sphstudy.regions.check_refinement), so only far-field particles meet a wall, on a wall of
+their own spacing.
 """
 from __future__ import annotations
 
@@ -17,15 +22,19 @@ import math
 import numpy as np
 
 from .config import Case
+from .regions import case_regions, coarsening
 from .registry import BOUNDARY
-from .scene import CylinderScene, StreamScene, cylinder_rings, fluid_lattice
+from .scene import CylinderScene, StreamScene, cylinder_rings, extension_cells, fluid_lattice
 from .solver.boundaries import PROFILES
 from .solver.numba.core import Box, Particles
+from .solver.refinement import coarsen
 
 
-def wall_rows(length: float, height: float, dx: float, layers: int, rho0: float) -> Particles:
-    """The two walls: ``layers`` rows below y = 0 and above y = height, spaced dx along x in [0, length)."""
-    xs = (np.arange(int(round(length / dx))) + 0.5) * dx
+def wall_rows(length: float, height: float, dx: float, layers: int, rho0: float, x0: float = 0.0,
+              h: float = 0.0) -> Particles:
+    """The two walls: ``layers`` rows below y = 0 and above y = height, spaced dx along x in [x0, x0 + length),
+    each particle of smoothing length ``h`` (0: the run's)."""
+    xs = x0 + (np.arange(int(round(length / dx))) + 0.5) * dx
     pos, normal, depth = [], [], []
     for k in range(layers):
         d = (k + 0.5) * dx
@@ -37,7 +46,7 @@ def wall_rows(length: float, height: float, dx: float, layers: int, rho0: float)
     n = len(pos)
     return Particles(pos=pos, vel=np.zeros((n, 2)), rho=np.full(n, rho0), mass=np.full(n, rho0 * dx * dx),
                      kind=np.full(n, BOUNDARY), normal=np.concatenate(normal), depth=np.concatenate(depth),
-                     body=np.zeros(n, dtype=bool))
+                     body=np.zeros(n, dtype=bool), h=np.full(n, h))
 
 
 def channel_layout(case: Case, spare: float = 0.25, body: bool = True) -> CylinderScene:
@@ -56,7 +65,15 @@ def channel_layout(case: Case, spare: float = 0.25, body: bool = True) -> Cylind
     vel = np.column_stack([u0 * factor, np.zeros(len(lattice))])
     flow = Particles(pos=lattice, vel=vel, rho=np.full(len(lattice), rho0),
                      mass=mass, kind=kind)
-    walls = wall_rows(case.length, height, dx, case.buffer_layers, rho0)
+    outward = extension_cells(case) * dx
+    regions = case_regions(case)
+    coarse = coarsening(case.config)
+    if regions is not None:
+        flow.h[: flow.n] = case.h
+        coarsen(flow, regions, case.h, np.array([-outward, 0.0]))
+    far_dx = dx * coarse
+    walls = wall_rows(case.length + 2 * outward, height, far_dx, case.buffer_layers, rho0, x0=-outward,
+                      h=case.h * coarse if regions is not None else 0.0)
     bpos, bnormal, bdepth, bmass = cylinder_rings(case.center, case.radius, dx, case.body_layers, rho0)
     if not body:
         bpos, bnormal, bdepth, bmass = np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), np.zeros(0)
@@ -66,16 +83,18 @@ def channel_layout(case: Case, spare: float = 0.25, body: bool = True) -> Cylind
     particles = Particles.concat(flow, walls, cylinder, spare=spare)
     inner = max(case.radius - case.body_layers * dx, 0.0)
     exact = math.pi * (case.radius**2 - inner**2)
-    thickness = case.buffer_layers * dx
+    thickness = case.buffer_layers * far_dx
     return CylinderScene(
         particles=particles,
-        box=Box(lo=(0.0, -thickness), length=(case.length, height + 2 * thickness), periodic=(False, False)),
-        x_in=b, x_out=case.length - b, x_end=case.length, buffer_width=b,
+        box=Box(lo=(-outward, -thickness), length=(case.length + 2 * outward, height + 2 * thickness),
+                periodic=(False, False)),
+        x_in=case.buffer_layers * dx, x_out=case.length - case.buffer_layers * dx, x_end=case.length + outward,
+        buffer_width=b,
         center=case.center, radius=case.radius,
         body_area_error=float((bmass.sum() / rho0 - exact) / exact) if nb_ else 0.0,
         hole_area_error=float(hole_area / (math.pi * case.radius**2) - 1.0) if body else 0.0,
         body_surface_radius=case.radius, n_body=nb_, has_body=body, profile_code=profile,
-        fluid_y0=0.0, fluid_height=height, bin_supports=2.0,
+        fluid_y0=0.0, fluid_height=height, bin_supports=2.0, far_dx=far_dx,
     )
 
 

@@ -5,7 +5,8 @@ Level k's shapes are a circle of radius ``radius + k growth`` around the body's 
 wake, from ``k growth`` upstream of the centre to ``wake_length + k growth`` downstream, ``wake_width + 2 k growth``
 high: each coarser level's shapes hold the finer ones'.  The buffers hold whole layers of the coarsest spacing, so
 that a buffer particle's support is covered as at one spacing: they reach outward beyond the domain's ends, the
-thresholds staying where one spacing puts them, so that a refined run's fluid is the uniform run's."""
+thresholds staying where one spacing puts them, so that a refined run's fluid is the uniform run's.  In the channel
+the walls are laid at the far field's spacing, and the regions stay one coarse kernel support clear of them."""
 from __future__ import annotations
 
 import math
@@ -14,8 +15,6 @@ from .solver.refinement import Regions
 
 #: what refinement needs of the rest of the run: (parameter, the values that refuse it, why)
 REFUSED = (
-    ("scene", ("channel",), "refines scene=stream only: the channel's walls are laid at one spacing, and a coarse "
-                            "particle's support would reach through them; use scene=stream or refinement.levels=1"),
     ("backend", ("cuda",), "the device step has one smoothing length; use backend=numba or refinement.levels=1"),
     ("integrator", ("paper",), "the split particles carry the last right-hand side into kick-drift-kick's first "
                                "kick; modified Verlet's history is not split: use integrator=kdk"),
@@ -68,27 +67,41 @@ def check_refinement(config: dict, resolution: int, buffer_layers: int, support_
         raise error("refinement.radius", ref["radius"], f"the finest level must hold the body, one kernel support of "
                     f"fluid at h0 around it and the blend of h to the next level (two supports): >= "
                     f"{0.5 + 3.0 * support:.3f} D")
-    side = float(config["side"])
-    width = side if config["domain"] == "square" else side / 2.0
-    for length in (side, width):
+    channel = config["scene"] == "channel"
+    if channel:
+        ch = config["channel"]
+        fluid_x, width = float(ch["length"]), float(ch["height"])
+        xc, yc = buffer_layers / resolution + float(ch["x"]), float(ch["y"])
+    else:
+        fluid_x = float(config["side"])
+        width = fluid_x if config["domain"] == "square" else fluid_x / 2.0
+        xc, yc = fluid_x / 2.0 - float(config["shift"]), width / 2.0
+    for length in (fluid_x, width):
         sites = round(length * resolution)
         if sites % coarse:
-            raise error("resolution", resolution, f"the coarsest spacing ({coarse} dx) must tile the domain: side "
-                        f"times resolution ({sites} sites) a multiple of {coarse}")
+            what = ("channel.length and channel.height" if channel else "side") + " times resolution"
+            raise error("resolution", resolution, f"the coarsest spacing ({coarse} dx) must tile the domain: {what} "
+                        f"({sites} sites) a multiple of {coarse}")
     far_support = support * coarse
     buffer = buffer_layers / resolution  # the thresholds; the buffers reach outward (sphstudy.scene.extension_cells)
-    xc, yc = side / 2.0 - float(config["shift"]), width / 2.0
+    total_x = fluid_x + 2.0 * buffer if channel else fluid_x
     grow = (levels - 2) * ref["growth"]
     x_lo = xc - max(ref["radius"], 0.0) - grow
     x_hi = xc + max(ref["radius"], ref["wake_length"]) + grow
     y_half = max(ref["radius"], 0.5 * ref["wake_width"]) + grow
-    if x_lo - far_support < buffer - 1e-12 or x_hi + far_support > side - buffer + 1e-12:
+    if x_lo - far_support < buffer - 1e-12 or x_hi + far_support > total_x - buffer + 1e-12:
         raise error("refinement.radius" if x_lo - far_support < buffer else "refinement.wake_length",
                     ref["radius"] if x_lo - far_support < buffer else ref["wake_length"],
                     f"the refined regions reach x = {x_lo:.3f} to {x_hi:.3f} D; with one coarse kernel support "
                     f"({far_support:.3f} D) they must stay clear of the buffers' thresholds at {buffer:.3f} and "
-                    f"{side - buffer:.3f} D")
-    if yc - y_half - far_support < -1e-12:
+                    f"{total_x - buffer:.3f} D")
+    key = "refinement.radius" if ref["radius"] >= 0.5 * ref["wake_width"] else "refinement.wake_width"
+    if channel and min(yc, width - yc) - y_half - far_support < -1e-12:
+        # the walls are laid at the far field's spacing (sphstudy.channel): only far-field particles may meet them
+        raise error(key, ref[key.split(".")[1]], f"the refined regions reach {y_half:.3f} D to either side of the "
+                    f"body; with one coarse kernel support ({far_support:.3f} D) they must stay clear of the walls, "
+                    f"{yc:.3f} and {width - yc:.3f} D from its centre")
+    if not channel and yc - y_half - far_support < -1e-12:
         raise error("refinement.wake_width", ref["wake_width"], f"the refined regions reach {y_half:.3f} D to either "
                     f"side of the body; with one coarse kernel support ({far_support:.3f} D) the domain's half width "
                     f"({yc:.3f} D) must hold them")

@@ -328,3 +328,59 @@ def test_a_refined_run_resumes_bit_for_bit_from_a_checkpoint(tmp_path):
     assert resumed.steps == whole.steps and whole.series["n_splits"][-1] > 0
     for key in ("cd", "cl", "n_level0", "n_level1", "n_splits", "n_merges"):
         np.testing.assert_array_equal(resumed.series[key], whole.series[key], err_msg=key)
+
+
+def refined_channel(levels: int, **channel):
+    from test_channel import MODERN
+
+    from sphstudy.config import derive
+
+    return derive(MODERN | {"scene": "channel", "resolution": 20, "re": 20.0, "alpha": 1.3, "eos": "linear",
+                            "channel": channel, "refinement": {"levels": levels}})
+
+
+def test_the_refined_channel_meets_its_walls_with_far_field_particles_only():
+    """Two levels at D/dx 20 in the benchmark's channel: the walls are laid at the far field's spacing and h, as deep
+    as its kernel support; every fluid particle within a coarse support of a wall is of the far level on its own h;
+    the fluid's mass is the uniform lattice's, and the refined run keeps the uniform run's thresholds."""
+    from sphstudy.channel import channel_layout
+    from sphstudy.regions import case_regions
+    from sphstudy.registry import BOUNDARY
+
+    uniform = channel_layout(refined_channel(1)).particles
+    case = refined_channel(2)
+    scene = channel_layout(case)
+    p, n = scene.particles, scene.particles.n
+    kind, pos, h = p.kind[:n], p.pos[:n], p.h[:n]
+    walls = (kind == BOUNDARY) & ~p.body[:n]
+    far_dx, far_h = 2 * case.dx, 2 * case.h
+    far_support = case.support * 2
+    assert np.allclose(p.mass[:n][walls], case.rho0 * far_dx**2) and np.allclose(h[walls], far_h)
+    assert p.depth[:n][walls].max() + 0.5 * far_dx >= far_support
+    gaps = np.diff(np.unique(np.round(pos[walls, 0], 9)))
+    assert np.allclose(gaps, far_dx)
+    flow = kind != BOUNDARY
+    levels = case_regions(case).levels_of(p.mass[:n])
+    near_wall = flow & ((pos[:, 1] < far_support) | (pos[:, 1] > case.width - far_support))
+    assert near_wall.sum() > 0 and np.all(levels[near_wall] == 1) and np.allclose(h[near_wall], far_h)
+    assert set(np.unique(levels[flow])) == {0, 1}
+    fluid = kind == FLUID
+    assert p.mass[:n][fluid].sum() == pytest.approx(uniform.mass[: uniform.n][uniform.kind[: uniform.n] == FLUID].sum(),
+                                                    rel=1e-12)
+    assert (scene.x_in, scene.x_out) == (case.buffer_layers * case.dx, case.length - case.buffer_layers * case.dx)
+    body = p.body[:n]
+    assert np.allclose(h[body], 0.0) or np.allclose(h[body], case.h)  # the body keeps the run's (finest) h
+
+
+@pytest.mark.parametrize("change,parameter", [
+    ({"resolution": 30}, "resolution"),  # 4.1 D x 30 = 123 rows: two levels cannot tile them
+    ({"refinement": {"levels": 2, "wake_width": 3.8}}, "refinement.wake_width"),  # reaches the walls
+    ({"refinement": {"levels": 2, "radius": 1.9}}, "refinement.radius"),  # reaches the inflow's threshold
+])
+def test_a_refined_channel_that_its_walls_or_lattice_cannot_hold_is_refused(change, parameter):
+    from sphstudy.config import ConfigError, validate
+
+    config = refined_channel(2).config | change
+    with pytest.raises(ConfigError) as err:
+        validate(config)
+    assert err.value.parameter == parameter
