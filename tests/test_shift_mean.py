@@ -95,33 +95,80 @@ def test_without_the_shift_the_bundles_shift_mean_is_moot_and_keeps_the_run_hash
     assert config_hash(shifted) != config_hash(validate({**modern, "re": 60.0, "numerics": kept}))
 
 
-def test_the_numba_walk_equals_the_row_function():
-    """The numba engine's block walk of the mean (sphstudy.solver.numba.shift_pass.shift_kernel_mean) and the row
-    function the CUDA engine runs (sphstudy.solver.shifting.shift_mean_row, here on the CPU) give the same average
-    and the same buffer flags beside a wall and both buffers, across the periodic edges."""
+def kept_weights(solver):
+    """The cell lists and sorted fields of ``solver``'s particles and the mean's weights its shift walk keeps (the
+    width grown on the first walk): (fields, skind, grid, sh, sreach, order, kept)."""
+    from sphstudy.solver.cells import build_cells, gather_sorted
+    from sphstudy.solver.numba.shift_pass import KeptWeights, shift_walk
+    from sphstudy.solver.shifting import R_CLUMP
+
+    s, p = solver.settings, solver.p
+    order, cell_start, cell_sorted, _ = build_cells(p.pos, p.kind, p.n, solver._lo, solver._ncell, solver._cell_size)
+    fields, skind, wall = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
+                                        solver.codes[2], s.rho0, s.cs, s.p0)
+    sh, sreach, reach = solver.sorted_h(order, cell_sorted)
+    grid = (cell_start, cell_sorted, solver._ncell, reach, solver._periodic, solver._len, solver.codes[0], s.h)
+    kept = KeptWeights()
+    assert kept.w.shape[1] == 0  # the first walk overflows, grows the width and walks again
+    shift_walk((fields, skind, wall, *grid, s.support, sh, sreach, order, 1e-3 * s.h, R_CLUMP, s.rho0, 0.1 * s.h,
+                False, 0, np.zeros((p.n, 2)), np.zeros(p.n), np.zeros((p.n, 2))), kept, fields.shape[0], p.n)
+    assert kept.w.shape[1] >= kept.m[: fields.shape[0]].max() > 0 and kept.m[: fields.shape[0]].min() >= 0
+    return fields, skind, grid, sh, sreach, order, kept
+
+
+def test_the_kept_weights_mean_equals_the_row_function():
+    """The numba engine's mean from the weights its shift walk keeps (sphstudy.solver.numba.shift_pass.kept_mean) and
+    the row function the CUDA engine runs (sphstudy.solver.shifting.shift_mean_row, here on the CPU) give the same
+    average and the same buffer flags beside a wall and both buffers, across the periodic edges."""
     from test_shifting import FLUID, buffers_and_wall_scene
 
-    from sphstudy.solver.cells import CELL_REACH, build_cells, gather_sorted
-    from sphstudy.solver.numba.shift_pass import shift_kernel_mean
+    from sphstudy.solver.numba.shift_pass import kept_mean
     from sphstudy.solver.shifting import shift_mean_by_rows
 
     n, dx, pos, kind = buffers_and_wall_scene()
     solver = make(pos, dx, kind=kind, regularisation="shift", shift_mean="removed")
     s, p = solver.settings, solver.p
+    fields, skind, grid, _sh, _sreach, order, kept = kept_weights(solver)
     shift = np.random.default_rng(4).normal(0.0, 1e-3 * dx, (p.n, 2))
-    order, cell_start, cell_sorted, _ = build_cells(p.pos, p.kind, p.n, solver._lo, solver._ncell, solver._cell_size)
-    fields, skind, _wall = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
-                                         solver.codes[2], s.rho0, s.cs, s.p0)
-    sh, sreach = solver.sorted_h(order, cell_sorted)[:2]
-    grid = (cell_start, cell_sorted, solver._ncell, CELL_REACH, solver._periodic, solver._len, solver.codes[0], s.h)
-    fast = (np.zeros((p.n, 2)), np.zeros(p.n))
-    shift_kernel_mean(fields, skind, *grid, s.support / s.h, sh, sreach, order, shift[order], *fast)
+    mean = np.zeros((p.n, 2))
+    m = fields.shape[0]
+    kept_mean(fields, skind, solver.codes[0], order, shift[order], kept.w[:m], kept.b[:m], kept.m[:m], mean)
     rows = (np.zeros((p.n, 2)), np.zeros(p.n))
     shift_mean_by_rows(fields, skind, *grid, s.support, order, shift, *rows)
     fl = kind == FLUID
     assert np.abs(rows[0][fl]).max() > 1e-5 * dx and set(np.unique(rows[1][fl])) >= {0.0, 1.0, 2.0}
-    assert np.abs(fast[0] - rows[0]).max() <= 1e-12 * np.abs(rows[0]).max()
-    assert np.array_equal(fast[1], rows[1])
+    assert np.abs(mean[fl] - rows[0][fl]).max() <= 1e-12 * np.abs(rows[0]).max()
+    assert np.array_equal(kept.beside[: p.n][fl], rows[1][fl])
+
+
+def test_with_h_per_particle_the_kept_mean_is_the_numpy_average_at_each_particles_own_h():
+    """With a smoothing length per particle (the refinement's), the mean takes each particle's own kernel, W(r, h_a),
+    over its FLUID neighbours: equal to a NumPy all-pairs average with the buffers and the wall weighted 0."""
+    from test_shifting import FLUID, buffers_and_wall_scene
+
+    from sphstudy.solver.numba.shift_pass import kept_mean
+
+    n, dx, pos, kind = buffers_and_wall_scene()
+    solver = make(pos, dx, kind=kind, regularisation="shift", shift_mean="removed")
+    s, p = solver.settings, solver.p
+    h = np.where(p.pos[: p.n, 0] > 0.5, 1.5 * s.h, s.h)
+    p.h[: p.n] = h
+    solver.smoothing_changed()
+    assert solver.variable_h
+    fields, skind, _grid, _sh, _sreach, order, kept = kept_weights(solver)
+    shift = np.random.default_rng(5).normal(0.0, 1e-3 * dx, (p.n, 2))
+    mean = np.zeros((p.n, 2))
+    m = fields.shape[0]
+    kept_mean(fields, skind, solver.codes[0], order, shift[order], kept.w[:m], kept.b[:m], kept.m[:m], mean)
+    d = pos[:, None, :] - pos[None, :, :]
+    d -= np.round(d)
+    q = np.hypot(d[..., 0], d[..., 1]) / h[:, None]
+    f = sum(c * np.clip(r - q, 0.0, None) ** 5 for c, r in ((1.0, 3.0), (-6.0, 2.0), (15.0, 1.0)))
+    fl = kind == FLUID
+    w = f[fl] * (fl * dx * dx)[None, :]
+    reference = (w @ shift) / w.sum(axis=1)[:, None]
+    assert np.abs(reference - shift[fl]).max() > 1e-4 * dx  # the average is not the shift itself
+    assert np.abs(mean[fl] - reference).max() <= 1e-12 * np.abs(reference).max()
 
 
 def test_beside_a_wall_the_shift_keeps_its_mean():

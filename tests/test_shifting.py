@@ -291,12 +291,17 @@ def test_the_numba_walk_equals_the_row_function(taylor, wall_rule):
                                   s.rho0, s.cs, s.p0)
     outs = []
     smoothing_rows = solver.sorted_h(order, cell_sorted)[:2]
-    for walk, smoothing in ((delta_plus_shift, smoothing_rows), (delta_plus_shift_by_rows, ())):
+    m = sorted_fields[0].shape[0]
+    # the numba walk keeping the mean's weights as it goes (the bundle's shift_mean=removed), which must not change
+    # the shift
+    kept = (np.zeros((m, 256)), np.zeros((m, 256), dtype=np.int64), np.zeros(m, dtype=np.int64), np.zeros(p.n))
+    for walk, smoothing, keep in ((delta_plus_shift, smoothing_rows, kept), (delta_plus_shift_by_rows, (), ())):
         out = (np.zeros((p.n, 2)), np.zeros(p.n), np.zeros((p.n, 2)))
         walk(*sorted_fields, cell_start, cell_sorted, solver._ncell, CELL_REACH, solver._periodic, solver._len,
              solver.codes[0], s.h, s.support, *smoothing, order, 0.05 * dx * dx, R_CLUMP, s.rho0, 0.1 * s.h, taylor,
-             SHIFT_WALL_RULES.index(wall_rule), *out)
+             SHIFT_WALL_RULES.index(wall_rule), *out, *keep)
         outs.append(out)
+    assert kept[2][sorted_fields[1] == FLUID].min() > 0
     assert np.abs(outs[1][0]).max() > 1e-4 * dx and (not taylor or np.abs(outs[1][1]).max() > 0)
     for fast, rows in zip(outs[0], outs[1], strict=True):
         assert np.abs(fast - rows).max() <= 1e-12 * max(np.abs(rows).max(), 1e-300)

@@ -143,7 +143,7 @@ def shift_mean_row(a, fields, skind, cell_start, cell_sorted, nx, ny, reach, per
     ``out_beside`` the bits 1 where an INFLOW particle is within the support, 2 where an OUTFLOW one is, 4 where a
     wall (BOUNDARY) one is.  Written
     once as plain Python, compiled for the GPU (sphstudy.solver.cuda.sph.shift_mean_kernel) and for the CPU (the
-    reference the numba engine's walk, sphstudy.solver.numba.shift_pass.shift_kernel_mean, is tested against)."""
+    reference the numba engine's mean, sphstudy.solver.numba.shift_pass.kept_mean, is tested against)."""
     if skind[a] != FLUID:
         return
     inv_h = 1.0 / h

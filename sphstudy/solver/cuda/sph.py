@@ -249,7 +249,7 @@ _shift_mean_one = cuda.jit(device=True)(shift_mean_row)
 def shift_mean_kernel(fields, skind, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly, kernel_code, h,
                       support, order, shift, out_mean, out_beside):
     """The Shepard average of the shift around one FLUID particle (numerics.shift_mean=removed): the device form of
-    sphstudy.solver.numba.shift_pass.shift_kernel_mean."""
+    sphstudy.solver.numba.shift_pass.kept_mean."""
     for a in range(cuda.grid(1), cell_start[nx * ny], cuda.gridsize(1)):
         _shift_mean_one(a, fields, skind, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly, kernel_code,
                         h, support, order, shift, out_mean, out_beside)

@@ -19,7 +19,7 @@ from ..settings import SolverSettings, solver_settings  # noqa: F401 - re-export
 from ..shifting import R_CLUMP, SHIFT_WALL_RULES, apply_shift, fickian_shift
 from ..walls import adami_wall_state
 from .density_pass import boundary_fluid_average, kernel_sum_density
-from .shift_pass import delta_plus_shift, shift_less_mean
+from .shift_pass import KeptWeights, shift_less_mean, shift_walk
 from .step import BLOCK, pair_sums
 from .transport import transport_step
 
@@ -83,6 +83,7 @@ class Solver:
         self._lists = None
         self._list_room = 0
         self._shift = None  # shift_particles allocates it: the default run needs no such array
+        self._kept = KeptWeights()
         self.rhs_current = False  # acc / drho hold the right-hand side of the present state
         self.regions = None  # sphstudy.solver.refinement.Regions: split and merge after every step
         self.refined = (0, 0)  # (splits, merges) of the run so far
@@ -382,21 +383,19 @@ class Solver:
         along it (and with ``history`` the step's history).  ``regularisation=tvf``: numba.transport (Adami et al.)."""
         s, p = self.settings, self.p
         found = self._shift_pass() if s.regularisation != "none" else None
-        if found is None:
-            return
-        if s.regularisation == "tvf":
-            return transport_step(self, found)
+        if found is None or s.regularisation == "tvf":
+            return None if found is None else transport_step(self, found)
         fluid, coef_d, order, cell_start, cell_sorted, (fields, skind, wall) = found
         taylor = s.shift_correction == "taylor"
         sh, sreach, reach = self.sorted_h(order, cell_sorted)
-        delta_plus_shift(fields, skind, wall, cell_start, cell_sorted, self._ncell, reach, self._periodic,
-                         self._len, self.codes[0], s.h, s.support, sh, sreach, order, coef_d, R_CLUMP, s.rho0,
-                         s.shift_cap * s.h, taylor, SHIFT_WALL_RULES.index(s.shift_wall), self._shift, self._shift_drho,
-                         self._shift_dvel)
-        if s.shift_mean == "removed":
-            shift_less_mean(fields, skind, cell_start, cell_sorted, self._ncell, reach, self._periodic, self._len,
-                            self.codes[0], s.h, s.support, sh, sreach, order, self._shift, fluid,
-                            s.shift_cap * (p.h[: p.n] if self.variable_h else np.full(p.n, s.h)))
+        kept = self._kept if s.shift_mean == "removed" else None
+        shift_walk((fields, skind, wall, cell_start, cell_sorted, self._ncell, reach, self._periodic, self._len,
+                    self.codes[0], s.h, s.support, sh, sreach, order, coef_d, R_CLUMP, s.rho0, s.shift_cap * s.h,
+                    taylor, SHIFT_WALL_RULES.index(s.shift_wall), self._shift, self._shift_drho, self._shift_dvel),
+                   kept, fields.shape[0], p.n)
+        if kept is not None:
+            shift_less_mean(fields, skind, self.codes[0], order, self._shift, fluid,
+                            s.shift_cap * (p.h[: p.n] if self.variable_h else np.full(p.n, s.h)), kept)
         apply_shift(p.pos, p.kind, p.n, self._shift, self._lo, self._len, self._periodic)
         for taken, target, change in ((taylor, p.rho, self._shift_drho), (taylor, p.vel, self._shift_dvel),
                                       (taylor and history, self.rho_prev, self._shift_drho),

@@ -22,10 +22,35 @@ from .step import BLOCK, FASTMATH
 
 
 @nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _keep_weights(a, m, variable_h, wf, nbr, cb, fields, skind, kept_w, kept_b, kept_m, kept_beside, order):
+    """Keep sorted particle a's weights V_b W(r_ab, h_a) (the kernel's shape, without its normalisation: the same
+    numbers in every row, so they cancel) and neighbours for its mean, or -m in ``kept_m`` where its ``m`` neighbours
+    overflow the kept width; in ``kept_beside`` (particle order) the bits 1 where an INFLOW particle is within its
+    support, 2 where an OUTFLOW one is, 4 where a wall (BOUNDARY) one is."""
+    beside = 0
+    for j in range(m):
+        kind_b = skind[cb[nbr[j]]]
+        beside |= (1 if kind_b == INFLOW else 0) | (2 if kind_b == OUTFLOW else 0) | (
+            4 if kind_b == BOUNDARY_KIND else 0)
+    kept_beside[order[a]] = beside
+    if m > kept_w.shape[1]:
+        kept_m[a] = -m
+        return
+    kept_m[a] = m
+    for j in range(m):
+        b = cb[nbr[j]]
+        f = kept_w[a, j] if variable_h else wf[j]
+        kept_w[a, j] = f * (fields[b, VOL] if skind[b] == FLUID else 0.0)
+        kept_b[a, j] = b
+
+
+@nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _shift_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly,
                  kernel_code, h, support, sh, sreach, order, coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift,
-                 out_drho, out_dvel):
+                 out_drho, out_dvel, kept_w, kept_b, kept_m, kept_beside):
     """The shift of the FLUID particles a0 <= a < a1 of cell order (one work item); see ``delta_plus_shift``."""
+    keep = kept_m.shape[0] > 0
+    width = kept_w.shape[1]
     inv_h = 1.0 / h
     sigma = SIGMA[kernel_code, 1] * inv_h * inv_h
     norm_f = sigma * inv_h * inv_h
@@ -69,6 +94,8 @@ def _shift_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, r
                     inv_hab = 1.0 / h_a
                     q = math.sqrt(nr2[j]) * inv_hab
                     f, d1, _d2 = shape(kernel_code, q)
+                    if keep and m <= width:
+                        kept_w[a, j] = f
                     sigma_ab = SIGMA[kernel_code, 1] * inv_hab * inv_hab
                     wf[j] = sigma_ab * f
                     fg[j] = sigma_ab * inv_hab * inv_hab * d1 / q
@@ -95,6 +122,8 @@ def _shift_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, r
                     f, d1, _d2 = shape(kernel_code, q)
                     wf[j] = f
                     fg[j] = norm_f * d1 / q
+            if keep:
+                _keep_weights(a, m, variable_h, wf, nbr, cb, fields, skind, kept_w, kept_b, kept_m, kept_beside, order)
             if variable_h:
                 sigma_a = SIGMA[kernel_code, 1] / (h_a * h_a)
                 w0 = sigma_a * shape(kernel_code, math.sqrt(fields[a, MASS] / rho0) / h_a)[0]
@@ -171,113 +200,105 @@ def _shift_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, r
 @nb.njit(cache=True, parallel=True)
 def delta_plus_shift(fields, skind, wall, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h,
                      support, sh, sreach, order, coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift, out_drho,
-                     out_dvel):
+                     out_dvel, kept_w, kept_b, kept_m, kept_beside):
     """The delta+-SPH shift of ``regularisation=shift`` for every FLUID particle, written to ``out_shift`` (and, with
     ``taylor``, ``out_drho`` and ``out_dvel``) in particle order: the formula of
     sphstudy.solver.shifting.delta_plus_shift_row (Sun, Colagrossi, Marrone & Zhang 2017, Eq. (31)), walked by
     blocks of sorted particles.  Rows of other kinds are left as they are.  With per-particle smoothing lengths
     (``sh``, ``sreach`` of sphstudy.solver.cells.sorted_smoothing; ``reach`` their largest) each particle sums with
-    its own kernel, W(r, h_a), and its W(dx_a), D and cap take its own h."""
+    its own kernel, W(r, h_a), and its W(dx_a), D and cap take its own h.  With ``kept_m`` one row per sorted particle
+    (empty: nothing kept) the walk keeps each particle's mean weights for ``shift_less_mean`` (``KeptWeights``)."""
     n = fields.shape[0]
     for blk in nb.prange((n + BLOCK - 1) // BLOCK):
         _shift_block(blk * BLOCK, min(n, (blk + 1) * BLOCK), fields, skind, wall, cell_start, cell_sorted, ncell[0],
                      ncell[1], reach, periodic[0], periodic[1], box_len[0], box_len[1], kernel_code, h, support,
-                     sh, sreach, order, coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift, out_drho, out_dvel)
+                     sh, sreach, order, coef_d, r_clump, rho0, cap, taylor, wall_rule, out_shift, out_drho, out_dvel,
+                     kept_w, kept_b, kept_m, kept_beside)
 
 
 
 
-@nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _mean_block(a0, a1, fields, skind, cell_start, cell_sorted, nx, ny, reach, per_x, per_y, lx, ly, kernel_code, h,
-                kappa, sh, sreach, order, sorted_shift, out_mean, out_beside):
-    """``shift_kernel_mean`` for the sorted particles a0 <= a < a1 (one work item), walked as ``_shift_block``."""
-    variable_h = sh.shape[0] > 0
-    seg_lo, seg_hi, seg_sx, seg_sy = segment_scratch(reach)
-    room = 256
-    start = a0
-    while start < a1:
-        cx, cy, cb, nbr, nr2 = candidate_scratch(room)
-        wv = np.empty(room)
-        cur = -1
-        cur_reach = -1
-        ncand = 0
-        resume = -1
-        for a in range(start, a1):
-            if skind[a] != FLUID:
-                continue
-            c = cell_sorted[a]
-            reach_a = sreach[a] if variable_h else reach
-            if c != cur or reach_a != cur_reach:
-                ncand = cell_candidates(c, fields, nx, ny, reach_a, per_x, per_y, lx, ly, cell_start, seg_lo, seg_hi,
-                                        seg_sx, seg_sy, cx, cy, cb)
-                if ncand < 0:
-                    resume = a
-                    break
-                cur = c
-                cur_reach = reach_a
-            h_a = sh[a] if variable_h else h
-            inv_h = 1.0 / h_a
-            m = within_support(fields[a, X], fields[a, Y], cx, cy, ncand, (kappa * h_a) ** 2, nbr, nr2)
-            # the kernel values one loop per kernel (as the shift's walk), so that each vectorises
-            if kernel_code == 3:
-                for j in range(m):
-                    wv[j] = shape(3, math.sqrt(nr2[j]) * inv_h)[0]
-            elif kernel_code == 2:
-                for j in range(m):
-                    wv[j] = shape(2, math.sqrt(nr2[j]) * inv_h)[0]
-            else:
-                for j in range(m):
-                    wv[j] = shape(kernel_code, math.sqrt(nr2[j]) * inv_h)[0]
-            beside = 0
-            for j in range(m):
-                b = cb[nbr[j]]
-                kind_b = skind[b]
-                beside |= (1 if kind_b == INFLOW else 0) | (2 if kind_b == OUTFLOW else 0) | (
-                    4 if kind_b == BOUNDARY_KIND else 0)
-                wv[j] *= fields[b, VOL] if kind_b == FLUID else 0.0
-            # the particle itself (r = 0), which within_support leaves out
-            w_self = fields[a, VOL] * shape(kernel_code, 0.0)[0]
-            sum_w = w_self
-            sum_x = w_self * sorted_shift[a, 0]
-            sum_y = w_self * sorted_shift[a, 1]
-            for j in range(m):
-                b = cb[nbr[j]]
-                sum_w += wv[j]
-                sum_x += wv[j] * sorted_shift[b, 0]
-                sum_y += wv[j] * sorted_shift[b, 1]
-            i = order[a]
-            out_mean[i, 0] = sum_x / sum_w
-            out_mean[i, 1] = sum_y / sum_w
-            out_beside[i] = beside
-        if resume < 0:
-            break
-        start = resume
-        room *= 2
-
-
-@nb.njit(cache=True, parallel=True)
-def shift_kernel_mean(fields, skind, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h, kappa,
-                      sh, sreach, order, sorted_shift, out_mean, out_beside):
-    """<dr>_a = sum_b V_b W(r_ab, h_a) dr_b / sum_b V_b W(r_ab, h_a) over the FLUID neighbours b of each FLUID
-    particle a (a included): the Shepard average (Shepard 1968) of the shift at the kernel's scale, from
-    ``sorted_shift`` (cell order) into ``out_mean`` (particle order), and in ``out_beside`` the bits 1 where an
-    INFLOW particle is within the support, 2 where an OUTFLOW one is, 4 where a wall (BOUNDARY) one is.  ``sh``,
-    ``sreach`` as in
-    ``delta_plus_shift`` (empty: every particle at ``h`` with cell reach ``reach``)."""
+@nb.njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
+def kept_mean(fields, skind, kernel_code, order, sorted_shift, kept_w, kept_b, kept_m, out_mean):
+    """<dr>_a = sum_b V_b W(r_ab, h_a) dr_b / sum_b V_b W(r_ab, h_a) of each FLUID sorted particle a, from
+    ``sorted_shift`` (cell order) into ``out_mean`` (particle order), over the weights and neighbours that
+    ``delta_plus_shift`` kept (``kept_m`` >= 0 on every FLUID row): the mean without a walk of its own."""
     n = fields.shape[0]
-    for blk in nb.prange((n + BLOCK - 1) // BLOCK):
-        _mean_block(blk * BLOCK, min(n, (blk + 1) * BLOCK), fields, skind, cell_start, cell_sorted, ncell[0],
-                    ncell[1], reach, periodic[0], periodic[1], box_len[0], box_len[1], kernel_code, h, kappa, sh,
-                    sreach, order, sorted_shift, out_mean, out_beside)
+    w_zero = shape(kernel_code, 0.0)[0]
+    for a in nb.prange(n):
+        if skind[a] != FLUID:
+            continue
+        w_self = fields[a, VOL] * w_zero
+        sum_w = w_self
+        sum_x = w_self * sorted_shift[a, 0]
+        sum_y = w_self * sorted_shift[a, 1]
+        for j in range(kept_m[a]):
+            w = kept_w[a, j]
+            b = kept_b[a, j]
+            sum_w += w
+            sum_x += w * sorted_shift[b, 0]
+            sum_y += w * sorted_shift[b, 1]
+        i = order[a]
+        out_mean[i, 0] = sum_x / sum_w
+        out_mean[i, 1] = sum_y / sum_w
 
 
-def shift_less_mean(fields, skind, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h, support,
-                    sh, sreach, order, shift, fluid, caps):
+class KeptWeights:
+    """The shift walk's neighbour weights, kept for the shift's mean (``numerics.shift_mean=removed``) so that the
+    mean is a sum over them instead of a second walk: ``width`` weights per sorted particle, grown to the largest
+    neighbour count (with an eighth to spare) whenever a walk overflows it (``shift_walk``)."""
+
+    def __init__(self):
+        self.w = np.zeros((0, 0))
+        self.b = np.zeros((0, 0), dtype=np.int64)
+        self.m = np.zeros(0, dtype=np.int64)
+        self.beside = np.zeros(0)
+
+    def arrays(self, n: int, rows: int) -> tuple:
+        """(kept_w, kept_b, kept_m, kept_beside) for a walk of n sorted particles (``delta_plus_shift``) of a
+        particle array of ``rows`` rows (the beside bits are kept in particle order)."""
+        if self.m.shape[0] < n:
+            width = self.w.shape[1]
+            self.w, self.b = np.zeros((n, width)), np.zeros((n, width), dtype=np.int64)
+            self.m = np.zeros(n, dtype=np.int64)
+        if self.beside.shape[0] < rows:
+            self.beside = np.zeros(rows)
+        self.m[:n] = 0
+        return self.w[:n], self.b[:n], self.m[:n], self.beside[:rows]
+
+    def overflowed(self, n: int) -> bool:
+        """Whether the last walk of n sorted particles overflowed the width; if so the width grows for the next."""
+        least = int(self.m[:n].min()) if n else 0
+        if least >= 0:
+            return False
+        width = -least + max(-least // 8, 4)
+        self.w = np.zeros((self.m.shape[0], width))
+        self.b = np.zeros((self.m.shape[0], width), dtype=np.int64)
+        return True
+
+
+#: what ``delta_plus_shift`` keeps when no mean follows
+NOTHING_KEPT = (np.zeros((0, 0)), np.zeros((0, 0), dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0))
+
+
+def shift_walk(args: tuple, kept: KeptWeights | None, n: int, rows: int) -> None:
+    """``delta_plus_shift(*args, ...)`` over n sorted particles of ``rows`` rows, keeping the mean's weights in
+    ``kept`` (None: nothing kept).  A walk whose neighbours overflow the kept width is walked again on the grown
+    width, so that the mean always comes from kept weights and a resumed run ends bit for bit where the whole one
+    does."""
+    while True:
+        delta_plus_shift(*args, *(kept.arrays(n, rows) if kept is not None else NOTHING_KEPT))
+        if kept is None or not kept.overflowed(n):
+            return
+
+
+def shift_less_mean(fields, skind, kernel_code, order, shift, fluid, caps, kept: KeptWeights) -> None:
     """``numerics.shift_mean=removed``: the shift ``shift`` (particle order) of the rows where ``fluid``, less its
-    Shepard average (``shift_kernel_mean``), with the shift's rules beside the buffers and its cap ``caps`` (one
-    per particle row) applied again (sphstudy.solver.shifting.remove_shift_mean)."""
+    Shepard average <dr>_a = sum_b V_b W(r_ab, h_a) dr_b / sum_b V_b W(r_ab, h_a) over the FLUID neighbours b (a
+    included; Shepard 1968) from the weights the shift's walk ``kept`` (``kept_mean``), with the shift's rules beside
+    the buffers and its cap ``caps`` (one per particle row) applied again (sphstudy.solver.shifting.
+    remove_shift_mean)."""
+    n = fields.shape[0]
     mean = np.zeros_like(shift)
-    beside = np.zeros(shift.shape[0])
-    shift_kernel_mean(fields, skind, cell_start, cell_sorted, ncell, reach, periodic, box_len, kernel_code, h,
-                      support / h, sh, sreach, order, shift[order], mean, beside)
-    remove_shift_mean(shift, mean, beside, fluid, caps)
+    kept_mean(fields, skind, kernel_code, order, shift[order], kept.w[:n], kept.b[:n], kept.m[:n], mean)
+    remove_shift_mean(shift, mean, kept.beside[: shift.shape[0]], fluid, caps)
