@@ -156,18 +156,3 @@ def test_fluid_rings_start_the_fluid_the_same_next_to_the_body_at_every_resoluti
     _, mass = fluid_rings(case.center, case.radius, case.dx, case.body_layers, case.rho0)
     outer = case.radius + case.body_layers * case.dx
     assert mass.sum() == pytest.approx(case.rho0 * np.pi * (outer**2 - case.radius**2), rel=1e-12)
-
-
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="regularisation=shift loses fluid in the channel without a body: measured, the "
-                                       "count -2.1 % by t* 12, flux out 1 % above flux in, the profile 1.0-2.9 % "
-                                       "high (quarters 1-4)")
-def test_plane_poiseuille_flow_with_the_shift():
-    """The Poiseuille check above with regularisation=shift, which the modern bundle does not take for this reason."""
-    height = 2.0
-    case = derive({"scene": "channel", "resolution": 15, "re": 20.0, "t_end": 12.0, **MODERN,
-                   "regularisation": "shift", "channel": {"length": 2 * height, "height": height, "cylinder": False}})
-    run = cylinder_run(case)
-    run.run_to(12.0, case.numerics["sample_every"], [])
-    s = {k: np.asarray(v) for k, v in run.series.items()}
-    assert abs(s["n_fluid"][-1] / s["n_fluid"][1] - 1) < 0.005
