@@ -174,6 +174,12 @@ def test_the_shift_less_its_mean_decay_rate_until_amplitude_halves_50x50():
 
 
 @pytest.mark.slow
+def test_the_shift_less_its_mean_decay_rate_until_amplitude_halves_100x100():
+    """The modern bundle's shift (numerics.shift_mean=removed), P0 = 0, at 100 x 100: measured 0.998-0.999."""
+    check(decay_rates(100, T_HALF, regularisation="shift", p0=0.0, shift_mean="removed", **MODERN), tol=0.01)
+
+
+@pytest.mark.slow
 def test_the_shift_less_its_mean_velocity_error_converges_at_second_order():
     """numerics.shift_mean=removed, P0 = 0: the velocity error at T_HALF measured 0.0064 at 50 x 50 and 0.0012 at
     100 x 100, an observed order of 2.4 (the plain shift's 1.79)."""
