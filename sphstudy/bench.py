@@ -283,9 +283,9 @@ def startup_times(kernel: str) -> dict:
 # ----------------------------------------------------------------------------- main
 
 def scene_case(scene: str, n_target: int, scheme: str, kernel: str, levels: int = 1):
-    """A cylinder case of about ``n_target`` particles in ``scene`` at D/dx 20: the stream's square side, or
-    the channel's length at the benchmark's height 4.1 D, chosen for that count (the channel's wall rows,
-    0.2 D on each side, counted in); ``levels`` > 1 refines the stream's far field (the count is the uniform one's)."""
+    """A cylinder case of about ``n_target`` particles in ``scene`` at D/dx 20: the stream's square side, or the
+    channel's length at the benchmark's height 4.1 D, chosen for that count (its wall rows, 0.2 D on each side,
+    counted in); ``levels`` > 1 refines the far field (the count is the uniform one's; the channel tiles two)."""
     from .config import derive
     from .schemes import BUNDLES
 
@@ -294,7 +294,7 @@ def scene_case(scene: str, n_target: int, scheme: str, kernel: str, levels: int 
     if scene == "stream":
         cfg["side"] = max(round((n_target ** 0.5) / resolution / 0.4) * 0.4, 5.2)  # 8 dx: four levels tile it
     else:
-        cfg["channel"] = {"length": max(round(n_target / (4.5 * resolution**2), 2), 5.0), "height": 4.1}
+        cfg["channel"] = {"length": max(round(n_target / (4.5 * resolution**2) / 0.4) * 0.4, 5.2), "height": 4.1}
     if scheme.startswith("modern"):
         cfg.update({k: v for k, v in BUNDLES["modern"].items() if k != "numerics"})
         cfg["numerics"] = dict(BUNDLES["modern"]["numerics"])
@@ -359,7 +359,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scenes", nargs="+", choices=("stream", "channel"), default=None,
                     help="time whole run steps of these scenes (solver step, force, boundary updates) at about "
                          "each --sizes count instead of the solver step in the periodic box")
-    ap.add_argument("--levels", nargs="+", type=int, default=[1], help="with --scenes stream: refinement.levels")
+    ap.add_argument("--levels", nargs="+", type=int, default=[1], help="with --scenes: refinement.levels")
     ap.add_argument("--backend", choices=("numba", "cuda"), default="numba",
                     help="cuda: time backend=cuda's step on the GPU (sphstudy.bench_cuda; default sizes 60k-4M)")
     ap.add_argument("--precisions", nargs="+", choices=("float64", "float32"), default=["float64", "float32"],

@@ -15,3 +15,12 @@ def test_the_refined_bench_case_is_the_uniform_box_with_fewer_particles(levels):
     n_uniform = cylinder_scene(uniform).particles.n
     n_refined = cylinder_scene(refined).particles.n
     assert n_refined < 0.6 * n_uniform
+
+
+def test_the_refined_channel_bench_case_is_the_uniform_channel_with_fewer_particles():
+    from sphstudy.channel import channel_layout
+
+    uniform = scene_case("channel", 30000, "modern_shift_mean", "quintic")
+    refined = scene_case("channel", 30000, "modern_shift_mean", "quintic", 2)
+    assert refined.config["channel"] == uniform.config["channel"]
+    assert channel_layout(refined).particles.n < 0.6 * channel_layout(uniform).particles.n
