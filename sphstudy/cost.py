@@ -18,6 +18,10 @@ MAX_T_END = 1.0e4
 BYTES_PER_PARTICLE = 600
 #: the interpreter, NumPy, Numba and the compiled kernels, independent of the particle count
 BASE_BYTES = 400 * 2**20
+#: the shift's mean keeps a weight and an index per neighbour slot (sphstudy.solver.numba.shift_pass.KeptWeights),
+#: slots for the widest row: the lattice's neighbours with room for disorder, four times that with refinement
+#: (the blend band's h reaches twice the level's)
+KEPT_SLOT_BYTES, KEPT_SLACK = 12, 1.5
 
 
 def machine_memory() -> int:
@@ -49,9 +53,19 @@ def particle_estimate(config: dict, support_over_dx: float) -> int:
     return nx * (ny + 2 * layers) if config["scene"] == "channel" else nx * ny
 
 
-def memory_estimate(particles: int) -> int:
-    """Peak bytes of a run of ``particles`` particles (BYTES_PER_PARTICLE, BASE_BYTES)."""
-    return BASE_BYTES + BYTES_PER_PARTICLE * particles
+def bytes_per_particle(config: dict, support_over_dx: float) -> float:
+    """Peak bytes per particle of a run's step: BYTES_PER_PARTICLE, and with the shift less its mean
+    (``numerics.shift_mean=removed``) the kept weights' slots."""
+    numerics = config.get("numerics", {})
+    if config.get("regularisation") != "shift" or numerics.get("shift_mean", "kept") != "removed":
+        return BYTES_PER_PARTICLE
+    widest = KEPT_SLACK * math.pi * support_over_dx**2 * (4 if config.get("refinement", {}).get("levels", 1) > 1 else 1)
+    return BYTES_PER_PARTICLE + KEPT_SLOT_BYTES * widest
+
+
+def memory_estimate(particles: int, per_particle: float = BYTES_PER_PARTICLE) -> int:
+    """Peak bytes of a run of ``particles`` particles (``per_particle`` bytes each, BASE_BYTES)."""
+    return int(BASE_BYTES + per_particle * particles)
 
 
 def check_bounds(config: dict, support_over_dx: float, error) -> None:
@@ -61,7 +75,7 @@ def check_bounds(config: dict, support_over_dx: float, error) -> None:
         raise error("t_end", config["t_end"], f"at most {MAX_T_END:g} t* (a cylinder wake is steady or periodic "
                                               "long before; a longer run is a mistyped value)")
     particles = particle_estimate(config, support_over_dx)
-    need, have = memory_estimate(particles), machine_memory()
+    need, have = memory_estimate(particles, bytes_per_particle(config, support_over_dx)), machine_memory()
     if have and need > have:
         raise error("resolution", config["resolution"],
                     f"about {particles:.3g} particles need about {need / 2**30:.3g} GiB, more than this machine's "
@@ -102,7 +116,9 @@ class CostMeter:
             t_end = self.case.t_end * self.case.diameter / self.case.velocity
             to_go = max(t_end - run.backend.time, 0.0) / dt * run.backend.n
             total = run.particle_steps + to_go
-            self.estimate = {"particles": int(run.backend.n), "memory_bytes": memory_estimate(run.backend.n),
+            case = self.case
+            memory = memory_estimate(run.backend.n, bytes_per_particle(case.config, case.support / case.dx))
+            self.estimate = {"particles": int(run.backend.n), "memory_bytes": memory,
                              "particle_steps": float(total), "rate": float(rate),
                              "wall_s": float(run.wall_seconds() + to_go / rate)}
             self.report(f"sphstudy: cost: {run.backend.n} particles (about {self.estimate['memory_bytes'] / 2**20:.0f}"

@@ -212,7 +212,9 @@ class StreamScene:
         # per lateral bin, the characteristic buffers' state (sphstudy.solver.boundaries.characteristic_state)
         # bins four kernel supports wide: the strip beside a threshold is one lattice column (a wider strip lags
         # the wave it averages: a pulse's reflection was 7.4 % with the buffer width, 4.7 % with one column)
-        bins = max(int(self.layout.fluid_height / (self.layout.bin_supports * case.support)), 1)
+        # and at least one and a half rows of the buffers' spacing, so that every bin holds buffer particles
+        width = max(self.layout.bin_supports * case.support, 1.5 * (self.layout.far_dx or case.dx))
+        bins = max(int(self.layout.fluid_height / width), 1)
         self.boundary_state = np.zeros((bins, 6))
         self.outlet_rate = float(num["outlet_sigma"]) * case.cs * (1.0 - case.mach**2) / case.length
         self.eos_code = EOS.code(case.eos)

@@ -2,7 +2,7 @@
 far field coarsened, so the two rows compare per particle-step."""
 import pytest
 
-from sphstudy.bench import scene_case
+from sphstudy.bench_scenes import scene_case
 from sphstudy.scene import cylinder_scene
 
 

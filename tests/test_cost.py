@@ -60,3 +60,20 @@ def test_a_run_to_t_end_1e300_is_refused_before_any_folder(tmp_path, capsys):
         cli.main(["t_end=1e300", f"output={tmp_path / 'out'}"])
     assert exc.value.code == 2 and "t_end=1e+300 is not allowed" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("levels", [1, 2])
+def test_the_memory_bound_holds_the_weights_the_shifts_mean_keeps(levels):
+    """The modern bundle (the shift less its mean) keeps a weight and an index per neighbour slot: the bound's
+    bytes per particle above the plain step's hold what a run's first steps keep, one lattice or two levels."""
+    from test_refinement import refined_case
+
+    from sphstudy.cost import BYTES_PER_PARTICLE, bytes_per_particle
+
+    case = refined_case(refinement={"levels": levels}, t_end=0.05, steady={"enabled": False})
+    run = cylinder_run(case)
+    run.run_to(0.05, case.numerics["sample_every"], [])
+    kept = run.backend.solver._kept
+    extra = bytes_per_particle(case.config, case.support / case.dx) - BYTES_PER_PARTICLE
+    assert kept.w.shape[1] > 0 and kept.w.nbytes + kept.b.nbytes <= extra * run.backend.n
+    assert bytes_per_particle({**case.config, "numerics": {"shift_mean": "kept"}}, 3.3) == BYTES_PER_PARTICLE

@@ -386,6 +386,24 @@ def test_a_refined_channel_that_its_walls_or_lattice_cannot_hold_is_refused(chan
     assert err.value.parameter == parameter
 
 
+def test_the_refined_channels_checks_take_the_body_where_it_is():
+    """Each check binds alone: in a channel twice as tall a circle reaching the inflow's threshold is refused by x
+    alone; with the body 2.5 D above the bottom wall the top wall (1.6 D away) binds: a circle of 1.25 D plus a
+    coarse support (0.39 D) is refused, one of 1.20 D accepted."""
+    from sphstudy.config import ConfigError, validate
+
+    base = refined_channel(2).config
+    tall = base | {"channel": base["channel"] | {"height": 8.2, "y": 4.1}, "refinement": {"levels": 2, "radius": 1.9}}
+    with pytest.raises(ConfigError, match="buffers' thresholds") as err:
+        validate(tall)
+    assert err.value.parameter == "refinement.radius"
+    high = base | {"channel": base["channel"] | {"y": 2.5}}
+    with pytest.raises(ConfigError, match="walls") as err:
+        validate(high | {"refinement": {"levels": 2, "radius": 1.25}})
+    assert err.value.parameter == "refinement.radius"
+    assert validate(high | {"refinement": {"levels": 2, "radius": 1.20}})["refinement"]["radius"] == 1.20
+
+
 @pytest.mark.slow
 def test_plane_poiseuille_flow_holds_across_the_refined_channels_levels():
     """The modern bundle's channel without a body, H = 4.4 D at D/dx 10 (44 across the circle of level 0, 22 across

@@ -294,7 +294,7 @@ def test_the_numba_walk_equals_the_row_function(taylor, wall_rule):
     m = sorted_fields[0].shape[0]
     # the numba walk keeping the mean's weights as it goes (the bundle's shift_mean=removed), which must not change
     # the shift
-    kept = (np.zeros((m, 256)), np.zeros((m, 256), dtype=np.int64), np.zeros(m, dtype=np.int64), np.zeros(p.n))
+    kept = (np.zeros((m, 256)), np.zeros((m, 256), dtype=np.int32), np.zeros(m, dtype=np.int64), np.zeros(p.n))
     for walk, smoothing, keep in ((delta_plus_shift, smoothing_rows, kept), (delta_plus_shift_by_rows, (), ())):
         out = (np.zeros((p.n, 2)), np.zeros(p.n), np.zeros((p.n, 2)))
         walk(*sorted_fields, cell_start, cell_sorted, solver._ncell, CELL_REACH, solver._periodic, solver._len,

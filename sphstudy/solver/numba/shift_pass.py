@@ -250,19 +250,19 @@ class KeptWeights:
 
     def __init__(self):
         self.w = np.zeros((0, 0))
-        self.b = np.zeros((0, 0), dtype=np.int64)
+        self.b = np.zeros((0, 0), dtype=np.int32)
         self.m = np.zeros(0, dtype=np.int64)
         self.beside = np.zeros(0)
 
     def arrays(self, n: int, rows: int) -> tuple:
         """(kept_w, kept_b, kept_m, kept_beside) for a walk of n sorted particles (``delta_plus_shift``) of a
         particle array of ``rows`` rows (the beside bits are kept in particle order)."""
-        if self.m.shape[0] < n:
-            width = self.w.shape[1]
-            self.w, self.b = np.zeros((n, width)), np.zeros((n, width), dtype=np.int64)
-            self.m = np.zeros(n, dtype=np.int64)
+        if self.m.shape[0] < n:  # room for a quarter more, as Particles.ensure_capacity, so growth reallocates rarely
+            size, width = n + n // 4, self.w.shape[1]
+            self.w, self.b = np.zeros((size, width)), np.zeros((size, width), dtype=np.int32)
+            self.m = np.zeros(size, dtype=np.int64)
         if self.beside.shape[0] < rows:
-            self.beside = np.zeros(rows)
+            self.beside = np.zeros(rows + rows // 4)
         self.m[:n] = 0
         return self.w[:n], self.b[:n], self.m[:n], self.beside[:rows]
 
@@ -273,12 +273,12 @@ class KeptWeights:
             return False
         width = -least + max(-least // 8, 4)
         self.w = np.zeros((self.m.shape[0], width))
-        self.b = np.zeros((self.m.shape[0], width), dtype=np.int64)
+        self.b = np.zeros((self.m.shape[0], width), dtype=np.int32)
         return True
 
 
 #: what ``delta_plus_shift`` keeps when no mean follows
-NOTHING_KEPT = (np.zeros((0, 0)), np.zeros((0, 0), dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0))
+NOTHING_KEPT = (np.zeros((0, 0)), np.zeros((0, 0), dtype=np.int32), np.zeros(0, dtype=np.int64), np.zeros(0))
 
 
 def shift_walk(args: tuple, kept: KeptWeights | None, n: int, rows: int) -> None:

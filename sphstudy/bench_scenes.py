@@ -1,0 +1,71 @@
+"""The bench's whole-step rows (``python -m sphstudy.bench --scenes stream channel --levels 1 2``): run steps of
+a cylinder case of each scene at D/dx 20, the force recorder and the boundary updates included, uniform or refined,
+so that a refined row compares with the uniform one per particle-step."""
+from __future__ import annotations
+
+import itertools
+import json
+import statistics
+import sys
+import time
+
+from .bench import SCHEME_SETTINGS
+from .config import ConfigError
+
+
+def scene_case(scene: str, n_target: int, scheme: str, kernel: str, levels: int = 1):
+    """A cylinder case of about ``n_target`` particles in ``scene`` at D/dx 20: the stream's square side, or the
+    channel's length at the benchmark's height 4.1 D, chosen for that count (its wall rows, 0.2 D on each side,
+    counted in); ``levels`` > 1 refines the far field (the count is the uniform one's; the channel tiles two)."""
+    from .config import derive
+    from .schemes import BUNDLES
+
+    resolution = 20
+    cfg = {"scene": scene, "kernel": kernel, "resolution": resolution, "re": 100.0}
+    if scene == "stream":
+        cfg["side"] = max(round((n_target ** 0.5) / resolution / 0.4) * 0.4, 5.2)  # 8 dx: four levels tile it
+    else:
+        cfg["channel"] = {"length": max(round(n_target / (4.5 * resolution**2) / 0.4) * 0.4, 5.2), "height": 4.1}
+    if scheme.startswith("modern"):
+        cfg.update({k: v for k, v in BUNDLES["modern"].items() if k != "numerics"})
+        cfg["numerics"] = dict(BUNDLES["modern"]["numerics"])
+        cfg["integrator"] = SCHEME_SETTINGS[scheme]["integrator"]
+        cfg["regularisation"] = SCHEME_SETTINGS[scheme].get("regularisation", "none")
+        cfg["numerics"]["shift_mean"] = SCHEME_SETTINGS[scheme].get("shift_mean", "kept")
+    return derive(cfg | ({"refinement": {"levels": levels}} if levels > 1 else {}))
+
+
+def time_scene(scene: str, n_target: int, scheme: str, kernel: str, steps: int, repeat: int, levels: int = 1) -> dict:
+    """Particle-steps per second of whole run steps (the solver's step, the force recorder and the scene's
+    boundary updates, ``sphstudy.loop.Run.advance``) from a run 50 steps past its start."""
+    from .run import cylinder_run
+
+    run = cylinder_run(scene_case(scene, n_target, scheme, kernel, levels))
+    for _ in range(50):
+        run.advance()
+    rates = []
+    for _ in range(repeat):
+        before = run.particle_steps
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            run.advance()
+        rates.append((run.particle_steps - before) / (time.perf_counter() - t0))
+    return {"scene": scene, "scheme": scheme, "kernel": kernel, "N": int(run.backend.n), "rate": max(rates),
+            "rate_median": statistics.median(rates), "threads": run.backend.threads(), "levels": levels}
+
+
+def run_scenes(args) -> int:
+    """Print a row per size, scheme, scene and refinement level of ``args`` (sphstudy.bench's options); a level the
+    scene's lattice does not tile is skipped with the reason."""
+    print(f"{'scene':<8} {'scheme':<17} {'kernel':<9} {'lev':>3} {'N':>8} {'thr':>3} {'rate [M/s]':>10} "
+          f"{'median':>7}")
+    for size, scheme, scene, lev in itertools.product(args.sizes, args.schemes, args.scenes, args.levels):
+        try:
+            r = time_scene(scene, size, scheme, args.kernels[0], args.steps, args.repeat, lev)
+        except ConfigError as err:
+            print(f"skipping {scene} with refinement.levels={lev}: {err}", file=sys.stderr)
+            continue
+        print(json.dumps(r) if args.json else
+              f"{r['scene']:<8} {r['scheme']:<17} {r['kernel']:<9} {lev:>3d} {r['N']:>8d} {r['threads']:>3d} "
+              f"{r['rate'] / 1e6:>10.2f} {r['rate_median'] / 1e6:>7.2f}", flush=True)
+    return 0
