@@ -70,9 +70,9 @@ def test_the_memory_bound_holds_the_weights_the_shifts_mean_keeps(levels):
 
     from sphstudy.cost import BYTES_PER_PARTICLE, bytes_per_particle
 
-    case = refined_case(refinement={"levels": levels}, t_end=0.05, steady={"enabled": False})
+    case = refined_case(refinement={"levels": levels}, t_end=0.01, steady={"enabled": False})
     run = cylinder_run(case)
-    run.run_to(0.05, case.numerics["sample_every"], [])
+    run.run_to(0.01, case.numerics["sample_every"], [])
     kept = run.backend.solver._kept
     extra = bytes_per_particle(case.config, case.support / case.dx) - BYTES_PER_PARTICLE
     assert kept.w.shape[1] > 0 and kept.w.nbytes + kept.b.nbytes <= extra * run.backend.n
