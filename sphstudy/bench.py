@@ -53,20 +53,12 @@ import sys
 import tempfile
 import time
 
+from .bench_scenes import SCHEME_SETTINGS
+
 DEFAULT_KERNELS = ("quintic", "wendland")
 DEFAULT_SIZES = (60000, 250000)
 DEFAULT_THREADS = (1, 2)
 DEFAULT_SCHEMES = ("paper", "modern", "modern_shift", "modern_shift_mean", "modern_one_search")
-#: the SolverSettings of each scheme's step in the box: modern is kick-drift-kick with delta-SPH and no
-#: regularisation, modern_shift adds regularisation=shift, modern_shift_mean the shift less its kernel average (the
-#: modern bundle), modern_one_search is modern with integrator=kdk_one_search (one neighbour search per step)
-_MODERN = {"density": "delta", "integrator": "kdk", "c_visc": 0.125, "delta_form": "antuono"}
-SCHEME_SETTINGS = {"paper": {}, "modern": _MODERN, "modern_shift": {**_MODERN, "regularisation": "shift"},
-                   "modern_one_search": {**_MODERN, "integrator": "kdk_one_search"},
-                   "modern_tvf": {**_MODERN, "regularisation": "tvf"},
-                   "modern_shift_mean": {**_MODERN, "regularisation": "shift", "shift_mean": "removed"}}
-
-
 def make_solver(kernel: str, n_target: int, seed: int = 0, scheme: str = "paper"):
     """Jittered periodic lattice of about ``n_target`` particles (n = round(sqrt(n_target)))."""
     import numpy as np

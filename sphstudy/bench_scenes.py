@@ -1,6 +1,7 @@
 """The bench's whole-step rows (``python -m sphstudy.bench --scenes stream channel --levels 1 2``): run steps of
 a cylinder case of each scene at D/dx 20, the force recorder and the boundary updates included, uniform or refined,
-so that a refined row compares with the uniform one per particle-step."""
+so that a refined row compares with the uniform one per particle-step; and the solver settings of each scheme the
+bench times (``SCHEME_SETTINGS``).  Light to import: sphstudy.bench imports it before it measures the start-up."""
 from __future__ import annotations
 
 import itertools
@@ -9,8 +10,14 @@ import statistics
 import sys
 import time
 
-from .bench import SCHEME_SETTINGS
-from .config import ConfigError
+#: the SolverSettings of each scheme's step in the box: modern is kick-drift-kick with delta-SPH and no
+#: regularisation, modern_shift adds regularisation=shift, modern_shift_mean the shift less its kernel average (the
+#: modern bundle), modern_one_search is modern with integrator=kdk_one_search (one neighbour search per step)
+_MODERN = {"density": "delta", "integrator": "kdk", "c_visc": 0.125, "delta_form": "antuono"}
+SCHEME_SETTINGS = {"paper": {}, "modern": _MODERN, "modern_shift": {**_MODERN, "regularisation": "shift"},
+                   "modern_one_search": {**_MODERN, "integrator": "kdk_one_search"},
+                   "modern_tvf": {**_MODERN, "regularisation": "tvf"},
+                   "modern_shift_mean": {**_MODERN, "regularisation": "shift", "shift_mean": "removed"}}
 
 
 def scene_case(scene: str, n_target: int, scheme: str, kernel: str, levels: int = 1):
@@ -57,6 +64,8 @@ def time_scene(scene: str, n_target: int, scheme: str, kernel: str, steps: int, 
 def run_scenes(args) -> int:
     """Print a row per size, scheme, scene and refinement level of ``args`` (sphstudy.bench's options); a level the
     scene's lattice does not tile is skipped with the reason."""
+    from .config import ConfigError
+
     print(f"{'scene':<8} {'scheme':<17} {'kernel':<9} {'lev':>3} {'N':>8} {'thr':>3} {'rate [M/s]':>10} "
           f"{'median':>7}")
     for size, scheme, scene, lev in itertools.product(args.sizes, args.schemes, args.scenes, args.levels):

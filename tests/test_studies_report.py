@@ -302,7 +302,8 @@ def test_one_context_collects_the_runs_once(ci_root, monkeypatch):
     collected again only after missing cases ran."""
     from sphstudy import study as study_file
 
-    report.build("table1", "ci", ci_root)  # every case of the study finished
+    for artefact in ("table1", "table2"):  # every case of both studies finished, whatever ran before on this worker
+        report.build(artefact, "ci", ci_root)
     calls = []
     collect = study_file.collect
     monkeypatch.setattr(study_file, "collect", lambda root: calls.append(root) or collect(root))
