@@ -144,7 +144,7 @@ def test_plain_decay_rate_until_amplitude_halves_100x100():
 MODERN = {"integrator": "kdk", "density": "delta", "delta_form": "antuono", "c_visc": 0.125, "euler_period": 1}
 
 
-@pytest.mark.parametrize("integrator", ["kdk", "kdk_one_search"])
+@pytest.mark.parametrize("integrator", ["kdk", pytest.param("kdk_one_search", marks=pytest.mark.slow)])
 def test_modern_scheme_with_shifting_decay_rate_until_amplitude_halves_50x50(integrator):
     """Measured 0.998-1.000 of the analytic rate at 50 x 50, with either kick-drift-kick step."""
     check(decay_rates(50, T_HALF, shifting="fickian", **(MODERN | {"integrator": integrator})), tol=0.01)
@@ -163,8 +163,10 @@ def test_modern_scheme_with_regularisation_shift_decay_rate_until_amplitude_halv
     check(decay_rates(50, T_HALF, regularisation="shift", shift_correction=correction, **MODERN), tol=0.01)
 
 
+@pytest.mark.slow
 def test_modern_bundle_without_background_pressure_decay_rate_until_amplitude_halves_50x50():
-    """The modern bundle's pieces with its beta 0 (no background pressure: the shift alone keeps the order)."""
+    """The modern bundle's pieces with its beta 0 and the plain shift (numerics.shift_mean=kept; the bundle's own
+    shift less its mean is the default suite's test below)."""
     check(decay_rates(50, T_HALF, regularisation="shift", p0=0.0, **MODERN), tol=0.01)
 
 
