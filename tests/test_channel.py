@@ -102,22 +102,16 @@ def test_probes_are_recorded_and_dp_is_their_difference():
     assert s["u_probe2"][-1] > 1.0  # beside the cylinder the stream is faster than its mean
 
 
-def test_plane_poiseuille_flow_holds_along_the_whole_channel():
-    """scheme=modern, no cylinder, parabolic inflow, 30 particles across (H = 2 D at D/dx 15), Re 20: the
-    velocity profile averaged over t* 6-12, in each quarter of the channel's length, within 1 % (of the
-    maximum) of 6 U y (H - y) / H^2; the mass flux in equals the flux out within 0.5 %; the fluid count
-    holds within 0.5 %."""
-    height = 2.0
-    case = derive({"scene": "channel", "resolution": 15, "re": 20.0, "t_end": 12.0, **MODERN,
-                   "channel": {"length": 2 * height, "height": height, "cylinder": False}})
-    run = cylinder_run(case)
-    b = case.buffer_width
-    length = case.length - 2 * b
+def poiseuille_profile_errors(run, case, length: float, height: float, t0: float, t1: float) -> np.ndarray:
+    """Run ``run`` to t* t1 and, per quarter of the channel's fluid ``length``, the largest departure (over 10
+    bins across the ``height``) of the fluid's u averaged every 0.25 t* from t* t0 from 6 U y (H - y) / H^2, over
+    the maximum 1.5 U."""
+    b = case.buffer_layers * case.dx  # the inflow's threshold
     bins_y, quarters = 10, 4
     total, count, exact = (np.zeros((quarters, bins_y)) for _ in range(3))
-    t = 6.0
+    t = t0
     run.run_to(t, case.numerics["sample_every"], [])
-    while t < 12.0 - 1e-9:
+    while t < t1 - 1e-9:
         t += 0.25
         run.run_to(t, case.numerics["sample_every"], [])
         p = run.scene.particles
@@ -128,7 +122,19 @@ def test_plane_poiseuille_flow_holds_along_the_whole_channel():
         np.add.at(total, (q, j), u)
         np.add.at(count, (q, j), 1)
         np.add.at(exact, (q, j), 6 * y / height * (1 - y / height))
-    error = (np.abs(total / count - exact / count)).max(axis=1) / 1.5
+    return (np.abs(total / count - exact / count)).max(axis=1) / 1.5
+
+
+def test_plane_poiseuille_flow_holds_along_the_whole_channel():
+    """scheme=modern, no cylinder, parabolic inflow, 30 particles across (H = 2 D at D/dx 15), Re 20: the
+    velocity profile averaged over t* 6-12, in each quarter of the channel's length, within 1 % (of the
+    maximum) of 6 U y (H - y) / H^2; the mass flux in equals the flux out within 0.5 %; the fluid count
+    holds within 0.5 %."""
+    height = 2.0
+    case = derive({"scene": "channel", "resolution": 15, "re": 20.0, "t_end": 12.0, **MODERN,
+                   "channel": {"length": 2 * height, "height": height, "cylinder": False}})
+    run = cylinder_run(case)
+    error = poiseuille_profile_errors(run, case, 2 * height, height, 6.0, 12.0)
     assert error.max() < 0.01, error
     s = {k: np.asarray(v) for k, v in run.series.items()}
     late = s["t"] > 6.0

@@ -410,7 +410,7 @@ def test_plane_poiseuille_flow_holds_across_the_refined_channels_levels():
     the far field at the walls), two levels around (2.2 D, 2.2 D), Re 20, started on the profile: the velocity
     averaged over t* 3-6 in each quarter of the 8 D channel within 1 % (of the maximum) of 6 U y (H - y) / H^2 and
     the fluid's mass within 0.5 %.  Measured: 0.25-0.46 % per quarter (one lattice: 0.06-0.28 %), the mass -0.11 %."""
-    from test_channel import MODERN
+    from test_channel import MODERN, poiseuille_profile_errors
 
     from sphstudy.config import derive
     from sphstudy.run import cylinder_run
@@ -422,23 +422,8 @@ def test_plane_poiseuille_flow_holds_across_the_refined_channels_levels():
     run = cylinder_run(case)
     p = run.scene.particles
     mass0 = p.mass[: p.n][p.kind[: p.n] == FLUID].sum()
-    b = case.buffer_layers * case.dx
-    bins_y, quarters = 10, 4
-    total, count, exact = (np.zeros((quarters, bins_y)) for _ in range(3))
-    t = 3.0
-    run.run_to(t, case.numerics["sample_every"], [])
-    while t < 6.0 - 1e-9:
-        t += 0.25
-        run.run_to(t, case.numerics["sample_every"], [])
-        p = run.scene.particles
-        fluid = p.kind[: p.n] == FLUID
-        x, y, u = p.pos[: p.n][fluid, 0], p.pos[: p.n][fluid, 1], p.vel[: p.n][fluid, 0]
-        q = np.clip(((x - b) / (length / quarters)).astype(int), 0, quarters - 1)
-        j = np.clip((y / height * bins_y).astype(int), 0, bins_y - 1)
-        np.add.at(total, (q, j), u)
-        np.add.at(count, (q, j), 1)
-        np.add.at(exact, (q, j), 6 * y / height * (1 - y / height))
-    error = (np.abs(total / count - exact / count)).max(axis=1) / 1.5
+    error = poiseuille_profile_errors(run, case, length, height, 3.0, 6.0)
     assert error.max() < 0.01, error
     assert set(np.unique(np.asarray(run.series["n_level0"]) > 0)) == {True}
+    p = run.scene.particles
     assert abs(p.mass[: p.n][p.kind[: p.n] == FLUID].sum() / mass0 - 1) < 0.005
