@@ -24,7 +24,6 @@ REFUSED = (
     ("numerics.density_filter", ("summation", "shepard"), "the kernel-sum filter walks one smoothing length; use "
                                                           "none or density=delta"),
     ("numerics.kernel_correction", ("all",), "the corrected gradients take one smoothing length; use none"),
-    ("numerics.fluid_start", ("relaxed",), "the packing takes one smoothing length; use lattice or rings"),
     ("numerics.body_density", ("fluid_average",), "the fluid average takes one smoothing length; use continuity"),
 )
 

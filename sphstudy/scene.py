@@ -177,18 +177,28 @@ def cylinder_scene(case: Case, spare: float = 0.25, body: bool = True) -> Cylind
     )
 
 
+def relax_reach(case: Case, radius: float) -> float:
+    """How far from the body's centre the packed start reaches: the surface plus ``numerics.relax_radius`` D, and
+    with refinement no farther than one kernel support inside level 0's circle, so that every particle the packing
+    moves sees only level-0 neighbours, on which its one smoothing length is consistent (sphstudy.regions: the
+    circle holds at least two supports of fluid beyond the surface)."""
+    reach = radius + float(case.numerics["relax_radius"]) * case.diameter
+    if coarsening(case.config) > 1:
+        reach = min(reach, float(case.config["refinement"]["radius"]) * case.diameter - case.support)
+    return reach
+
+
 def relaxed_start(case: Case, layout: CylinderScene) -> dict:
-    """With ``numerics.fluid_start=relaxed`` and a body: pack the layout's fluid within ``numerics.relax_radius``
-    D of the surface (sphstudy.solver.packing.relax_fluid, in place); returns the sweeps taken and the largest
-    shift of the last sweep in dx, for the run's summary (empty otherwise)."""
+    """With ``numerics.fluid_start=relaxed`` and a body: pack the layout's fluid within ``relax_reach`` of the
+    body's centre (sphstudy.solver.packing.relax_fluid, in place); returns the sweeps taken, the largest shift of
+    the last sweep in dx and the reach beyond the surface in D, for the run's summary (empty otherwise)."""
     num = case.numerics
     if not layout.has_body or num.get("fluid_start", "lattice") != "relaxed":
         return {}
+    reach = relax_reach(case, layout.radius)
     sweeps, residual = relax_fluid(layout.particles, layout.box, KERNELS.code(case.kernel), case.h, case.support,
-                                   case.rho0, case.dx, layout.center,
-                                   layout.radius + float(num["relax_radius"]) * case.diameter,
-                                   max_sweeps=int(num["relax_sweeps"]))
-    return {"relax_sweeps": sweeps, "relax_residual": residual}
+                                   case.rho0, case.dx, layout.center, reach, max_sweeps=int(num["relax_sweeps"]))
+    return {"relax_sweeps": sweeps, "relax_residual": residual, "relax_reach": (reach - layout.radius) / case.diameter}
 
 
 class StreamScene:

@@ -44,7 +44,7 @@ BAD = [
     ("scheme=modern refinement.levels=2 scene=channel resolution=30", "resolution"),
     ("refinement.levels=2 backend=cuda", "backend"), ("refinement.levels=2 integrator=paper", "integrator"),
     ("scheme=modern refinement.levels=2 regularisation=tvf", "regularisation"),
-    ("scheme=modern refinement.levels=2 numerics.fluid_start=relaxed", "numerics.fluid_start"),
+    ("scheme=modern refinement.levels=2 numerics.body_density=fluid_average", "numerics.body_density"),
     ("scheme=modern refinement.levels=2 refinement.radius=0.6", "refinement.radius"),
     ("scheme=modern refinement.levels=2 refinement.reinit_every=-1", "refinement.reinit_every"),
     ("scheme=modern refinement.levels=2 resolution=16 refinement.wake_length=3.5", "refinement.wake_length"),

@@ -372,6 +372,45 @@ def test_the_refined_channel_meets_its_walls_with_far_field_particles_only():
     assert np.allclose(h[body], 0.0) or np.allclose(h[body], case.h)  # the body keeps the run's (finest) h
 
 
+def test_the_packed_start_of_a_refined_channel_moves_level_0_as_the_uniform_packing_does():
+    """numerics.fluid_start=relaxed with two levels at D/dx 20: the packing reaches one kernel support inside level
+    0's circle (0.555 D beyond the surface, not relax_radius's 1 D), every particle it moves and every neighbour of
+    one is of level 0, and the moved particles end where the uniform lattice's packing of the same reach puts them."""
+    from sphstudy.channel import channel_layout
+    from sphstudy.regions import case_regions
+    from sphstudy.scene import relaxed_start
+
+    def packed(levels, relax_radius):
+        from test_channel import MODERN
+
+        from sphstudy.config import derive
+
+        numerics = MODERN.get("numerics", {}) | {"fluid_start": "relaxed", "relax_sweeps": 300,
+                                                 "relax_radius": relax_radius}
+        case = derive(MODERN | {"scene": "channel", "resolution": 20, "re": 20.0, "alpha": 1.3, "eos": "linear",
+                                "refinement": {"levels": levels}, "numerics": numerics})
+        layout = channel_layout(case)
+        p = layout.particles
+        before = p.pos[: p.n].copy()
+        info = relaxed_start(case, layout)
+        return case, layout, before, info
+
+    case, refined, before, info = packed(2, 1.0)
+    reach = case.config["refinement"]["radius"] - case.support / case.diameter
+    assert info["relax_reach"] == pytest.approx(reach - 0.5, rel=1e-12) and info["relax_sweeps"] > 1
+    p = refined.particles
+    moved = np.hypot(*(p.pos[: p.n] - before).T) > 0
+    near = np.hypot(before[:, 0] - case.center[0], before[:, 1] - case.center[1]) < reach * case.diameter + case.support
+    levels = case_regions(case).levels_of(p.mass[: p.n])
+    assert moved.sum() > 500 and np.all(levels[near & (p.kind[: p.n] == FLUID)] == 0)
+    _, uniform, before_u, _ = packed(1, reach - 0.5)
+    q = uniform.particles
+    key = {tuple(np.round(x / case.dx, 6)): k for k, x in enumerate(before_u)}
+    match = np.array([key[tuple(np.round(x / case.dx, 6))] for x in before[moved]])
+    np.testing.assert_allclose(p.pos[: p.n][moved], q.pos[match], rtol=0, atol=1e-9 * case.dx)
+    assert np.count_nonzero(np.hypot(*(q.pos[: q.n] - before_u).T) > 0) == moved.sum()
+
+
 @pytest.mark.parametrize("change,parameter", [
     ({"resolution": 30}, "resolution"),  # 4.1 D x 30 = 123 rows: two levels cannot tile them
     ({"refinement": {"levels": 2, "wake_width": 3.8}}, "refinement.wake_width"),  # reaches the walls
