@@ -29,6 +29,9 @@ Columns:
 Compile and cached times do not depend on N or the thread count (one compiled step serves every
 kernel); they are measured once per kernel.
 
+``--precisions float64 float32`` times the numba step with the fields its pair walks read (gathered in cell order)
+stored in each precision, the two solvers taking turns (the state and the arithmetic stay float64).
+
 ``--backend cuda`` times backend=cuda's step instead (sphstudy.bench_cuda: N = 60k to 4M, float64 and float32,
 with the host-device transfer share).
 
@@ -114,42 +117,64 @@ class _Timed:
         return out
 
 
+def _gather_float32(gather):
+    """``gather_sorted`` whose fields (the rows the pair walks read) are stored as float32: the walks' arithmetic
+    and the particles' state stay float64 (``--precisions float32`` of the numba step)."""
+    import numpy as np
+
+    def gathered(*args):
+        fields, skind, wall = gather(*args)
+        return fields.astype(np.float32), skind, wall
+
+    return gathered
+
+
 def time_kernel_size(kernel: str, n_target: int, threads: list[int], steps: int, repeat: int,
-                     scheme: str = "paper") -> list[dict]:
-    """Rate and neighbour-search share for one (kernel, N, scheme) at each thread count."""
+                     scheme: str = "paper", precisions: tuple = ("float64",)) -> list[dict]:
+    """Rate and neighbour-search share for one (kernel, N, scheme) at each thread count and precision; the
+    precisions' solvers take turns within every repeat, so that a loaded machine slows them alike."""
     import numba
 
     from .solver.numba import core
 
-    sol = make_solver(kernel, n_target, scheme=scheme)
-    n = sol.p.n
-    sol.step()  # warm-up: compile or load from cache, first-touch the arrays
-    rows = []
-    timed = {name: _Timed(getattr(core, name)) for name in ("build_cells", "gather_sorted")}
-    for name, wrapper in timed.items():
-        setattr(core, name, wrapper)
+    gather, build = core.gather_sorted, core.build_cells
+    gathers = {p: _Timed(_gather_float32(gather) if p == "float32" else gather) for p in precisions}
+    cells = _Timed(build)
+    solvers = {}
     try:
+        core.build_cells = cells
+        for precision in precisions:
+            core.gather_sorted = gathers[precision]
+            solvers[precision] = make_solver(kernel, n_target, scheme=scheme)
+            solvers[precision].step()  # warm-up: compile or load from cache, first-touch the arrays
+        rows = []
         for nthreads in threads:
             numba.set_num_threads(nthreads)
-            sol.step()
-            rates = []
-            share = []
-            for _ in range(repeat):
-                for wrapper in timed.values():
-                    wrapper.seconds = 0.0
-                t0 = time.perf_counter()
-                for _ in range(steps):
-                    sol.step()
-                wall = time.perf_counter() - t0
-                rates.append(n * steps / wall)
-                share.append(sum(w.seconds for w in timed.values()) / wall)
-            best = max(range(repeat), key=lambda i: rates[i])
-            rows.append(dict(kernel=kernel, scheme=scheme, N=n, threads=nthreads, steps=steps, repeat=repeat,
-                             rate=rates[best], rate_median=statistics.median(rates),
-                             neigh_share=share[best], threading_layer=numba.threading_layer()))
+            rates = {p: [] for p in precisions}
+            share = {p: [] for p in precisions}
+            for turn in range(repeat + 1):
+                for precision in precisions:
+                    sol = solvers[precision]
+                    core.gather_sorted = gathers[precision]
+                    if turn == 0:
+                        sol.step()  # at this thread count, untimed
+                        continue
+                    cells.seconds = gathers[precision].seconds = 0.0
+                    t0 = time.perf_counter()
+                    for _ in range(steps):
+                        sol.step()
+                    wall = time.perf_counter() - t0
+                    rates[precision].append(sol.p.n * steps / wall)
+                    share[precision].append((cells.seconds + gathers[precision].seconds) / wall)
+            for precision in precisions:
+                r = rates[precision]
+                best = max(range(repeat), key=lambda i: r[i])
+                rows.append(dict(kernel=kernel, scheme=scheme, precision=precision, N=solvers[precision].p.n,
+                                 threads=nthreads, steps=steps, repeat=repeat, rate=r[best],
+                                 rate_median=statistics.median(r), neigh_share=share[precision][best],
+                                 threading_layer=numba.threading_layer()))
     finally:
-        for name, wrapper in timed.items():
-            setattr(core, name, wrapper.fn)
+        core.gather_sorted, core.build_cells = gather, build
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     return rows
 
@@ -274,7 +299,7 @@ def startup_times(kernel: str) -> dict:
 # ----------------------------------------------------------------------------- main
 
 def _format(rows: list[dict]) -> str:
-    head = f"{'kernel':<10} {'scheme':<17} {'N':>8} {'thr':>3} {'rate [M/s]':>10} {'median':>7} {'neigh':>6} " \
+    head = f"{'kernel':<10} {'scheme':<21} {'N':>8} {'thr':>3} {'rate [M/s]':>10} {'median':>7} {'neigh':>6} " \
            f"{'mem [B/p]':>9} {'compile [s]':>11} {'cached [s]':>10}"
     lines = [head, "-" * len(head)]
     for r in rows:
@@ -282,7 +307,8 @@ def _format(rows: list[dict]) -> str:
         comp = r.get("compile_s")
         cached = r.get("cached_start_s")
         lines.append(
-            f"{r['kernel']:<10} {r.get('scheme', 'paper'):<17} {r['N']:>8d} {r['threads']:>3d} "
+            f"{r['kernel']:<10} {r.get('scheme', 'paper') + ('/f32' if r.get('precision') == 'float32' else ''):<21} "
+            f"{r['N']:>8d} {r['threads']:>3d} "
             f"{r['rate'] / 1e6:>10.2f} {r['rate_median'] / 1e6:>7.2f} "
             f"{100 * r['neigh_share']:>5.1f}% "
             f"{(f'{mem:.0f}' if mem is not None else '-'):>9} "
@@ -312,8 +338,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--levels", nargs="+", type=int, default=[1], help="with --scenes: refinement.levels")
     ap.add_argument("--backend", choices=("numba", "cuda"), default="numba",
                     help="cuda: time backend=cuda's step on the GPU (sphstudy.bench_cuda; default sizes 60k-4M)")
-    ap.add_argument("--precisions", nargs="+", choices=("float64", "float32"), default=["float64", "float32"],
-                    help="with --backend cuda: the storage of the device arrays")
+    ap.add_argument("--precisions", nargs="+", choices=("float64", "float32"), default=None,
+                    help="the storage of the device arrays (--backend cuda; default both), or of the fields the "
+                         "pair walks read, gathered in cell order (numba; default float64)")
     ap.add_argument("--passes", action="store_true",
                     help="time each pair pass of the two schemes' steps (full and density-only) on one cell list, "
                          "in ms per call and against the paper's full pass")
@@ -336,7 +363,7 @@ def main(argv: list[str] | None = None) -> int:
                   file=sys.stderr)
         schemes = [s for s in args.schemes if s not in refused]
         return bench_cuda.run(make_solver, args.kernels, args.sizes or list(bench_cuda.DEFAULT_SIZES), schemes,
-                              args.precisions, args.steps, args.repeat, args.json)
+                              args.precisions or ["float64", "float32"], args.steps, args.repeat, args.json)
     args.sizes = args.sizes or list(DEFAULT_SIZES)
     if args.scenes:
         from .bench_scenes import run_scenes
@@ -377,7 +404,8 @@ def main(argv: list[str] | None = None) -> int:
                 mem = {} if args.no_memory else _run_child(
                     ["--_child", "mem", "--kernels", kernel, "--sizes", str(size), "--schemes", scheme],
                     dict(os.environ))
-                for row in time_kernel_size(kernel, size, threads, args.steps, args.repeat, scheme):
+                for row in time_kernel_size(kernel, size, threads, args.steps, args.repeat, scheme,
+                                            tuple(args.precisions or ["float64"])):
                     row.update(startup)
                     if mem:
                         row.update(bytes_per_particle=mem["bytes_per_particle"],

@@ -60,7 +60,8 @@ def own_options_dropped(argv: list[str], options: dict | None = None) -> list[st
 
 
 def _key(row: dict) -> tuple:
-    return row["kernel"], row.get("scheme", "paper"), row["N"], row["threads"]
+    scheme = row.get("scheme", "paper") + ("/f32" if row.get("precision") == "float32" else "")
+    return row["kernel"], scheme, row["N"], row["threads"]
 
 
 def compare(rev: str, bench_args: list[str], rounds: int) -> int:
