@@ -174,7 +174,9 @@ class ProbeRecorder:
     """Pressure and velocity at the probes (``probes``: points in D from the cylinder centre), Shepard
     interpolated from the fluid (sphstudy.solver.probes): series ``p_probe<k>`` (gauge pressure P - P(rho0),
     rho0 U^2 units), ``u_probe<k>``, ``v_probe<k>``, and ``dp_probes`` = p_probe0 - p_probe1 where there are
-    two or more."""
+    two or more; beside them ``p_probe<k>_linear`` and ``dp_probes_linear`` from the linear moving-least-squares
+    fit (probes.linear_probe), which on a surface point extrapolates the fluid's gradient to the surface where the
+    Shepard average reads the mean over the fluid's half of the support (first order in h)."""
 
     def __init__(self, case):
         cx, cy = case.center
@@ -191,8 +193,11 @@ class ProbeRecorder:
             out[f"p_probe{k}"] = p / self.scale
             out[f"u_probe{k}"] = u / run.case.velocity
             out[f"v_probe{k}"] = v / run.case.velocity
+        for k, (p, _u, _v) in enumerate(run.backend.probe_values(self.points, linear=True)):
+            out[f"p_probe{k}_linear"] = p / self.scale
         if len(values) >= 2:
             out["dp_probes"] = out["p_probe0"] - out["p_probe1"]
+            out["dp_probes_linear"] = out["p_probe0_linear"] - out["p_probe1_linear"]
         return out
 
     def state(self) -> dict:

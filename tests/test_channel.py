@@ -8,7 +8,7 @@ from sphstudy.config import ConfigError, derive, validate
 from sphstudy.registry import BOUNDARY, FLUID, INFLOW, OUTFLOW
 from sphstudy.run import cylinder_run, run_case
 from sphstudy.schemes import BUNDLES
-from sphstudy.solver.probes import shepard_probe
+from sphstudy.solver.probes import linear_probe, shepard_probe
 
 MODERN = {k: v for k, v in BUNDLES["modern"].items() if k != "numerics"} | {
     "numerics": dict(BUNDLES["modern"]["numerics"])}
@@ -92,13 +92,41 @@ def test_shepard_probe_is_exact_for_constant_fields_and_close_for_linear_ones():
                                   1, rho0, cs, 0.0)).all()
 
 
+def test_the_linear_probe_reads_a_linear_field_exactly_on_a_surface_where_the_shepard_one_is_off():
+    """A linear pressure and velocity field on the fluid side of a straight surface (x > 0, the support half
+    empty at x = 0): the moving-least-squares probe reads every field at the surface to round-off, the Shepard
+    probe reads the mean over the fluid's half, off by the gradient times about a third of the support; inside
+    the fluid the two agree; a point with no fluid near is NaN for both."""
+    dx = 0.05
+    g = (np.arange(-20, 21) + 0.5) * dx
+    gx, gy = np.meshgrid(g, g, indexing="ij")
+    pos = np.c_[gx.ravel(), gy.ravel()]
+    pos = pos[pos[:, 0] > 0]
+    n = len(pos)
+    kind = np.full(n, FLUID, dtype=np.int8)
+    mass = np.full(n, dx * dx)
+    cs, rho0, h = 10.0, 1.0, 1.3 * dx
+    p = 0.3 + 2.0 * pos[:, 0] - 1.0 * pos[:, 1]
+    rho = rho0 + p / cs**2  # linear EOS (code 1)
+    vel = np.c_[3.0 * pos[:, 0], 0.5 + pos[:, 1]]
+    points = np.array([[0.0, 0.1], [0.0, -0.2], [0.4, 0.1]])
+    exact = np.c_[0.3 + 2.0 * points[:, 0] - points[:, 1], 3.0 * points[:, 0], 0.5 + points[:, 1]]
+    args = (pos, vel, rho, mass, kind, n, 3, h, 3 * h, 1, rho0, cs, 0.0)
+    np.testing.assert_allclose(linear_probe(points, *args), exact, rtol=0, atol=1e-12)
+    shepard = shepard_probe(points, *args)
+    assert np.all(shepard[:2, 0] - exact[:2, 0] > 0.2 * 2.0 * h) and np.all(shepard[:2, 1] > 0.2 * 3.0 * h)
+    np.testing.assert_allclose(shepard[2], exact[2], rtol=0, atol=5e-4)  # the volumes m / rho vary a little
+    assert np.isnan(linear_probe(np.array([[-1.0, 0.0]]), *args)).all()
+
+
 def test_probes_are_recorded_and_dp_is_their_difference():
     result = run_case(derive({"scene": "channel", "resolution": 8, "t_end": 0.3, "channel": {"length": 5.0},
                               "probes": [[-0.6, 0.0], [0.6, 0.0], [0.0, 1.2]]}))
     s = result.series
-    for key in ("p_probe0", "u_probe1", "v_probe2", "dp_probes"):
+    for key in ("p_probe0", "u_probe1", "v_probe2", "dp_probes", "p_probe2_linear", "dp_probes_linear"):
         assert key in s and len(s[key]) == len(s["t"]) and np.isfinite(s[key][1:]).all()
     np.testing.assert_allclose(s["dp_probes"], s["p_probe0"] - s["p_probe1"], rtol=1e-12)
+    np.testing.assert_allclose(s["dp_probes_linear"], s["p_probe0_linear"] - s["p_probe1_linear"], rtol=1e-12)
     assert s["u_probe2"][-1] > 1.0  # beside the cylinder the stream is faster than its mean
 
 

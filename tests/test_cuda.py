@@ -214,6 +214,8 @@ def test_the_diagnostics_snapshot_and_probes_agree():
         assert b[key] == pytest.approx(a[key], rel=1e-12), key
     points = np.asarray(center) + np.array([[-0.8, 0.0], [0.8, 0.0], [0.0, 0.7], [-9.0, 0.0]])
     np.testing.assert_allclose(gpu.probe_values(points), cpu.probe_values(points), rtol=1e-10, atol=1e-13)
+    np.testing.assert_allclose(gpu.probe_values(points, linear=True), cpu.probe_values(points, linear=True),
+                               rtol=1e-10, atol=1e-13)
     snap_a, snap_b = cpu.snapshot_fields(), gpu.snapshot_fields()
     np.testing.assert_array_equal(snap_a["kind"], snap_b["kind"])
     for key in ("pos", "vel", "rho"):

@@ -44,7 +44,7 @@ class ToyBackend:
     def snapshot_fields(self):
         return {"pos": np.zeros((1, 2)), "vel": np.zeros((1, 2)), "rho": np.ones(1)}
 
-    def probe_values(self, points):
+    def probe_values(self, points, linear=False):
         return np.zeros((len(points), 3))
 
     def ring_force(self, center, radius, spacing):  # the circle sees the same force as the body's particles

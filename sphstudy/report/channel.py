@@ -25,19 +25,22 @@ def channel_reference():
 
 def window_values(ds, run_id) -> dict:
     """Over a run's steady window (the last window when the steady rule did not hold): the means of Cd, Cl
-    and the front-back pressure difference ``dp_probes``, and the largest Cd and Cl of their running means over
-    0.5 t* (the periodic case's amplitudes are read as maxima, as the benchmark reports them; the raw force's
-    particle noise would set the maximum otherwise)."""
+    and the front-back pressure difference ``dp_probes`` (and ``dp_surface``, its linear probes' value,
+    ``dp_probes_linear``: the surface's, where the Shepard probes read the fluid half's mean), and the largest Cd and
+    Cl of their running means over 0.5 t* (the periodic case's amplitudes are read as maxima, as the benchmark
+    reports them; the raw force's particle noise would set the maximum otherwise)."""
     from ..steady import running_mean
 
     r = ds.sel(run=run_id)
     t, cd = run_series(ds, run_id, "cd")
     _, cl = run_series(ds, run_id, "cl")
-    dp = run_series(ds, run_id, "dp_probes")[1] if "dp_probes" in ds else np.full(len(t), np.nan)
+    dp, dp_surface = (run_series(ds, run_id, key)[1] if key in ds else np.full(len(t), np.nan)
+                      for key in ("dp_probes", "dp_probes_linear"))
     sel = in_window(t, float(r["window_start"].values), float(r["window_end"].values), str(r["window_kind"].values))
     if not sel.any():
-        return dict.fromkeys(("cd_mean", "cl", "dp", "cd_max", "cl_max"), math.nan)
+        return dict.fromkeys(("cd_mean", "cl", "dp", "dp_surface", "cd_max", "cl_max"), math.nan)
     return {"cd_mean": float(np.mean(cd[sel])), "cl": float(np.mean(cl[sel])), "dp": float(np.nanmean(dp[sel])),
+            "dp_surface": float(np.nanmean(dp_surface[sel])) if np.isfinite(dp_surface[sel]).any() else math.nan,
             "cd_max": float(np.max(running_mean(t, cd, 0.5)[sel])),
             "cl_max": float(np.max(running_mean(t, cl, 0.5)[sel]))}
 
@@ -67,7 +70,8 @@ def channel_frame(ds, df, dual: bool = False):
         w = window_values(ds, r.run)
         rows.append({"re": r.re, "alpha": r.alpha, "resolution": int(r.resolution), "cd": r.cd,
                      "cd_uncertainty": r.cd_uncertainty,
-                     "cl": w["cl"], "dp": w["dp"], "cd_max": w["cd_max"], "cl_max": w["cl_max"],
+                     "cl": w["cl"], "dp": w["dp"], "dp_surface": w.get("dp_surface", math.nan),
+                     "cd_max": w["cd_max"], "cl_max": w["cl_max"],
                      **strouhal_of(r), "status": r.status, "ended": how_it_ended(r), "t_stop": r.t_stop,
                      "wall_s": r.wall_s, "particle_steps": r.particle_steps})
     out = pd.DataFrame(rows)
@@ -99,7 +103,8 @@ def channel(ctx: ReportContext, study: str = "channel") -> list[Path]:
     else:
         frame = channel_frame(ds, df, dual=dual)
     note = (f"{ctx.fidelity} fidelity.  Cd, Cl on the mean inflow velocity U and D; dp = p(front) - p(back) of the "
-            "cylinder over rho U^2 (probes at -0.5 D and +0.5 D from the centre); '_change_%' is the change from the "
+            "cylinder over rho U^2 (probes at -0.5 D and +0.5 D from the centre; dp Shepard averages, dp_surface the "
+            "linear moving-least-squares values, which extrapolate to the surface); '_change_%' is the change from the "
             "next coarser D/dx; '_reference' the midpoint of the interval of Schaefer & Turek (1996).  St from the "
             "whole-period rule where it held, else ('spectrum') the largest peak of the lift's spectrum over the "
             "second half of the record where it is shedding (Fisher's g test: noise would give so large a peak less "

@@ -16,7 +16,7 @@ import numpy as np
 from ..registry import DEAD, FLUID, INFLOW, OUTFLOW
 from .boundaries import characteristic_state, impose_profile, impose_velocity, update_buffers
 from .numba.core import Box, Particles, Solver, SolverSettings, solver_settings
-from .probes import ring_force, shepard_probe
+from .probes import linear_probe, ring_force, shepard_probe
 from .refinement import level_counts
 
 
@@ -46,7 +46,7 @@ class Backend(Protocol):
 
     def snapshot_fields(self) -> dict: ...  # pos, vel, rho, kind of the fluid and buffer particles
 
-    def probe_values(self, points: np.ndarray) -> np.ndarray: ...  # (gauge pressure, u, v) at each point
+    def probe_values(self, points: np.ndarray, linear: bool = False) -> np.ndarray: ...  # (gauge p, u, v) per point
 
     def ring_force(self, center, radius: float, spacing: float) -> tuple: ...  # (Fx_p, Fy_p, Fx_rest, Fy_rest)
 
@@ -141,12 +141,14 @@ class NumbaBackend:
             out["level"] = self.solver.regions.levels_of(p.mass[:n][keep])
         return out
 
-    def probe_values(self, points: np.ndarray) -> np.ndarray:
-        """Gauge pressure and velocity at the points (sphstudy.solver.probes.shepard_probe)."""
+    def probe_values(self, points: np.ndarray, linear: bool = False) -> np.ndarray:
+        """Gauge pressure and velocity at the points (sphstudy.solver.probes.shepard_probe, or with ``linear`` its
+        linear moving-least-squares fit, linear_probe)."""
         p, st = self.particles, self.solver.settings
         code, visc, eos = self.solver.codes
-        return shepard_probe(np.ascontiguousarray(points, dtype=float), p.pos, p.vel, p.rho, p.mass, p.kind, p.n,
-                             code, st.h, st.support, eos, st.rho0, st.cs, st.p0)
+        probe = linear_probe if linear else shepard_probe
+        return probe(np.ascontiguousarray(points, dtype=float), p.pos, p.vel, p.rho, p.mass, p.kind, p.n, code, st.h,
+                     st.support, eos, st.rho0, st.cs, st.p0)
 
     def ring_force(self, center, radius: float, spacing: float) -> tuple:
         """The circle integral of the flow's traction (sphstudy.solver.probes.ring_force), a point every ``spacing``

@@ -60,6 +60,63 @@ def shepard_probe(points, pos, vel, rho, mass, kind, n, kernel_code, h, support,
 
 
 @nb.njit(cache=True)
+def linear_probe(points, pos, vel, rho, mass, kind, n, kernel_code, h, support, eos_code, rho0, cs, p0):
+    """Gauge pressure and velocity at each point from the linear moving-least-squares fit of the FLUID particles
+    within the support: f(x_b) ~ a + g . (x_b - x) minimising sum_b W(x - x_b) V_b (f_b - a - g . (x_b - x))^2,
+    f(x) = a (Lancaster & Salkauskas 1981; the first-order consistent interpolant of SPH, Belytschko, Krongauz,
+    Dolbow & Gerlach 1998).  Exact for a linear field wherever the support holds three particles not on a line,
+    so on a surface, where half the support is empty, it extrapolates the fluid's gradient to the point: the
+    Shepard average (``shepard_probe``) reads the mean over the fluid's half instead, off by the normal gradient
+    times about a third of the support.  The Shepard value where the moments are singular (fewer than three
+    particles, or all on a line); NaN where no fluid particle is within the support."""
+    out = np.full((points.shape[0], 3), np.nan)
+    p_ref = pressure(eos_code, rho0, rho0, cs, p0)
+    sigma = SIGMA[kernel_code, 1] / (h * h)
+    support2 = support * support
+    for k in range(points.shape[0]):
+        px = points[k, 0]
+        py = points[k, 1]
+        # the moments of the basis (1, dx, dy) in units of the support, and their products with the values
+        m00 = m01 = m02 = m11 = m12 = m22 = 0.0
+        b = np.zeros((3, 3))
+        for i in range(n):
+            if kind[i] != FLUID:
+                continue
+            dx = pos[i, 0] - px
+            dy = pos[i, 1] - py
+            r2 = dx * dx + dy * dy
+            if r2 >= support2:
+                continue
+            w = sigma * shape(kernel_code, math.sqrt(r2) / h)[0] * mass[i] / rho[i]
+            sx = dx / support
+            sy = dy / support
+            m00 += w
+            m01 += w * sx
+            m02 += w * sy
+            m11 += w * sx * sx
+            m12 += w * sx * sy
+            m22 += w * sy * sy
+            fp = pressure(eos_code, rho[i], rho0, cs, p0) - p_ref
+            for c, f in enumerate((fp, vel[i, 0], vel[i, 1])):
+                b[0, c] += w * f
+                b[1, c] += w * sx * f
+                b[2, c] += w * sy * f
+        if m00 <= 0.0:
+            continue
+        # the first row of the inverse moment matrix (its cofactors over the determinant)
+        c0 = m11 * m22 - m12 * m12
+        c1 = m02 * m12 - m01 * m22
+        c2 = m01 * m12 - m02 * m11
+        det = m00 * c0 + m01 * c1 + m02 * c2
+        for c in range(3):
+            if det > 1e-8 * m00 * m00 * m00:
+                out[k, c] = (c0 * b[0, c] + c1 * b[1, c] + c2 * b[2, c]) / det
+            else:
+                out[k, c] = b[0, c] / m00
+    return out
+
+
+@nb.njit(cache=True)
 def ring_traction(center_x, center_y, radius, count, pos, vel, rho, mass, kind, n, kernel_code, h, support, eos_code,
                   rho0, cs, p0, mu):
     """The force on what a circle encloses from the fluid outside it, the control-volume momentum balance of a

@@ -330,12 +330,12 @@ class CudaBackend:
 
     ring_force = cuda_shift.ring_force  # the circle integral of the flow's traction, on the host
 
-    def probe_values(self, points: np.ndarray) -> np.ndarray:
-        """Gauge pressure and velocity at the points, Shepard sums on the device (probes.shepard_probe)."""
+    def probe_values(self, points: np.ndarray, linear: bool = False) -> np.ndarray:
+        """Shepard sums on the device (probes.shepard_probe); ``linear``: on a host copy (shift.linear_probe_values)."""
         points = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
         out = np.full((len(points), 3), np.nan)
-        if not len(points):
-            return out
+        if linear or not len(points):
+            return cuda_shift.linear_probe_values(self, points) if linear else out
         s, d = self.settings, self.d
         sums = cuda.to_device(np.zeros((len(points), 4)))
         probe_kernel[len(points), THREADS](cuda.to_device(points), d.pos, d.vel, d.rho, d.mass, d.kind, self.n,

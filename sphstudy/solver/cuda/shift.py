@@ -7,6 +7,7 @@ from __future__ import annotations
 from numba import cuda
 
 from ..integrator import wrapped
+from ..probes import linear_probe
 from ..probes import ring_force as ring_force_host
 from ..shifting import R_CLUMP, SHIFT_WALL_RULES, remove_shift_mean_row
 from .cells import THREADS, blocks
@@ -77,3 +78,11 @@ def ring_force(backend, center, radius: float, spacing: float) -> tuple:
     rows, s = backend._host_rows(("pos", "vel", "rho", "mass", "kind")), backend.settings
     return ring_force_host(center, radius, spacing, rows["pos"], rows["vel"], rows["rho"], rows["mass"], rows["kind"],
                            backend.n, backend.codes[0], s.h, s.support, backend.codes[2], s.rho0, s.cs, s.p0, s.mu)
+
+
+def linear_probe_values(backend, points):
+    """Gauge pressure and velocity at the points from the linear moving-least-squares fit (sphstudy.solver.probes.
+    linear_probe) on a copy of the rows."""
+    rows, s = backend._host_rows(("pos", "vel", "rho", "mass", "kind")), backend.settings
+    return linear_probe(points, rows["pos"], rows["vel"], rows["rho"], rows["mass"], rows["kind"], backend.n,
+                        backend.codes[0], s.h, s.support, backend.codes[2], s.rho0, s.cs, s.p0)
