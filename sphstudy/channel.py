@@ -25,7 +25,7 @@ from .config import Case
 from .regions import case_regions, coarsening
 from .registry import BOUNDARY
 from .scene import CylinderScene, StreamScene, cylinder_rings, extension_cells, fluid_lattice
-from .solver.boundaries import PROFILES
+from .solver.boundaries import PROFILES, perturbation_velocity
 from .solver.numba.core import Box, Particles
 from .solver.refinement import coarsen
 
@@ -100,8 +100,28 @@ def channel_layout(case: Case, spare: float = 0.25, body: bool = True) -> Cylind
 
 class ChannelScene(StreamScene):
     """The channel as a run sees it: the particles of :func:`channel_layout`, and after every step the same
-    boundary updates as the stream's, carrying the inflow profile (sphstudy.scene.StreamScene)."""
+    boundary updates as the stream's, carrying the inflow profile (sphstudy.scene.StreamScene).
+
+    Between walls a uniform cross-stream push would stand as a pressure, so here ``numerics.perturb_amplitude``
+    spins the body instead (the brief rotation of Braza, Chassaing & Ha Minh 1986): its surface moves
+    counter-clockwise at amplitude U sin^2(pi s) over s in [0, 1] of ``perturb_start`` + ``perturb_time``
+    (sphstudy.solver.boundaries.perturbation_velocity), which puts a circulation, and so a lift, on the
+    starting wake; the body's particles carry that velocity in the wall conditions and stay in place."""
+
+    def __init__(self, case: Case, body: bool = True):
+        super().__init__(case, body)
+        self.spin, self.perturbation = self.perturbation, None
+        self.spin_over = self.spin is None or not self.layout.has_body
 
     @staticmethod
     def build_layout(case: Case, body: bool) -> CylinderScene:
         return channel_layout(case, body=body)
+
+    def update(self, backend) -> None:
+        super().update(backend)
+        if self.spin_over:
+            return
+        start, duration, _ = self.spin
+        surface_speed = perturbation_velocity(backend.time, *self.spin)[0]
+        backend.spin_body(self.layout.center, surface_speed / self.layout.radius)
+        self.spin_over = backend.time >= start + duration

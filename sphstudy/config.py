@@ -355,10 +355,10 @@ def validate(cfg) -> dict:
         for key, (kind, lo, lo_open, hi) in _RANGES[sub].items():
             _check_range(merged[sub], sub, key, kind, lo, lo_open, hi)
     check_refinement(merged, resolution, buffer_layers, support_over_dx, ConfigError)
-    if numerics["perturb_amplitude"] and merged["scene"] != "stream":
+    if numerics["perturb_amplitude"] and merged["scene"] == "channel" and merged["backend"] != "numba":
         raise ConfigError("numerics.perturb_amplitude", numerics["perturb_amplitude"],
-                          f"pushes the laterally periodic stream only (scene={merged['scene']}'s walls would hold a "
-                          "uniform cross-stream force as a pressure); use 0, or scene=stream")
+                          f"spins the channel's body on backend=numba only (backend={merged['backend']}); use 0, or "
+                          "backend=numba")
     for sub, key in (("numerics", "final_snapshot"), ("steady", "enabled"), ("steady", "dp_probes"),
                      ("channel", "cylinder")):
         if not isinstance(merged[sub][key], bool):

@@ -103,7 +103,8 @@ class Numerics:
     tvf_pb: float = 16.0
     # a cross-stream push that breaks the wake's symmetry so that a run which must shed gets there (scene=stream):
     # a uniform body force makes the fluid's cross-stream velocity perturb_amplitude U sin^2(pi s),
-    # s = (t* - perturb_start) / perturb_time, and returns it to rest; 0 (the default) is no push
+    # s = (t* - perturb_start) / perturb_time, and returns it to rest (scene=channel: the body's surface
+    # turns counter-clockwise at that speed, sphstudy.channel.ChannelScene); 0 (the default) is no push
     perturb_amplitude: float = 0.0
     perturb_start: float = 2.0  # t* at which the push begins (after the ramp of start=ramp)
     perturb_time: float = 2.0  # t* the push lasts: about a quarter of a shedding period at Re 60

@@ -34,7 +34,7 @@ BAD = [
     ("scene=channel resolution=100000", "resolution"),
     ("numerics.perturb_amplitude=2", "numerics.perturb_amplitude"),
     ("numerics.perturb_time=0", "numerics.perturb_time"),
-    ("scene=channel numerics.perturb_amplitude=0.1", "numerics.perturb_amplitude"),
+    ("scene=channel backend=cuda numerics.perturb_amplitude=0.1", "numerics.perturb_amplitude"),
     ("numerics.kernel_correction=some", "numerics.kernel_correction"),
     ("backend=cuda numerics.kernel_correction=all", "numerics.kernel_correction"),
     ("scheme=paper regularisation=tvf", "regularisation"), ("scheme=modern backend=cuda regularisation=tvf",

@@ -52,3 +52,39 @@ def test_no_push_keeps_the_hash_of_a_run_without_the_option():
     assert "perturb_amplitude" not in physics_config(base)["numerics"]
     pushed = derive({"re": 60.0, "numerics": {"perturb_amplitude": 0.05}}).config
     assert physics_config(pushed)["numerics"]["perturb_amplitude"] == 0.05
+
+
+def test_the_channels_spin_turns_the_surface_not_the_body_and_lifts_it_as_the_magnus_effect_does():
+    """scene=channel with numerics.perturb_amplitude spins the body (sphstudy.channel.ChannelScene): at D/dx 8, Re 20,
+    a surface speed of 0.3 U sin^2 over t* 0.2-1.2, the body's particles keep their places exactly, carry the
+    rigid rotation at the pulse's speed while it lasts and rest after it, and the counter-clockwise turn against
+    a stream from the left lifts the body downwards (Kutta-Joukowski: Cl = -2 pi v_s / U for potential flow, less
+    in viscous flow) where the same run without the spin has a window-mean Cl near 0."""
+    from test_channel import MODERN
+
+    def lifts(amplitude):
+        num = MODERN.get("numerics", {}) | {"perturb_amplitude": amplitude, "perturb_start": 0.2, "perturb_time": 1.0}
+        case = derive(MODERN | {"scene": "channel", "resolution": 8, "re": 20.0, "t_end": 1.5, "numerics": num,
+                                "channel": {"length": 5.0}})
+        run = cylinder_run(case)
+        p, s = run.scene.particles, run.backend.solver
+        t_unit, cx, cy = case.diameter / case.velocity, *run.scene.center
+        rest = p.pos[: p.n][p.body[: p.n]].copy()
+        cl, worst_place, worst_speed = [], 0.0, 0.0
+        while s.time < case.t_end * t_unit:
+            run.advance()
+            body = p.body[: p.n]
+            worst_place = max(worst_place, float(np.abs(p.pos[: p.n][body] - rest).max()))
+            speed = perturbation_velocity(s.time / t_unit, 0.2, 1.0, amplitude)[0] * case.velocity
+            omega = speed / case.radius
+            spun = np.column_stack([-omega * (rest[:, 1] - cy), omega * (rest[:, 0] - cx)])
+            worst_speed = max(worst_speed, float(np.abs(p.vel[: p.n][body] - spun).max()))
+            if s.time >= 0.6 * t_unit:
+                fy = sum(s.body_force()[1::2])
+                cl.append(fy / (0.5 * case.rho0 * case.velocity**2 * case.diameter))
+        return float(np.mean(cl)), worst_place, worst_speed, np.abs(p.vel[: p.n][p.body[: p.n]]).max()
+
+    cl_spun, place, speed, after = lifts(0.3)
+    assert place == 0.0 and speed < 1e-12 and after == 0.0
+    cl_still = lifts(0.0)[0]
+    assert abs(cl_still) < 0.05 and cl_spun < -0.15, (cl_spun, cl_still)

@@ -189,6 +189,19 @@ class NumbaBackend:
     def invalidate_rhs(self) -> None:
         self.solver.rhs_current = False
 
+    def spin_body(self, center, omega: float) -> None:
+        """Give the body's particles the velocity of a rigid rotation at ``omega`` (counter-clockwise, 1 / time)
+        about ``center``, and put them back where they stood before the first call: the rotation enters the wall
+        conditions and the pair terms only, the body does not turn (its particles would drift |u| dt per step)."""
+        p = self.particles
+        body = np.flatnonzero(p.body[: p.n])
+        if getattr(self, "_body_rest", None) is None or len(self._body_rest) != len(body):
+            self._body_rest = p.pos[body].copy()
+        rest = self._body_rest
+        p.pos[body] = rest
+        p.vel[body, 0] = -omega * (rest[:, 1] - center[1])
+        p.vel[body, 1] = omega * (rest[:, 0] - center[0])
+
     def impose_inflow(self, kinds, u: float, profile_code: int, y0: float, height: float) -> None:
         """The velocity (u f(y), 0) on every row of the given kinds (sphstudy.solver.boundaries.impose_profile)."""
         p = self.particles
