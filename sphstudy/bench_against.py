@@ -2,7 +2,9 @@
 
 REV is checked out into a temporary git worktree; each round runs the bench of each tree once, in a fresh
 process (``python -m sphstudy.bench ... --json --repeat 1``, its Numba cache next to its own sources), the two
-trees' order alternating from round to round, so that a load on the machine slows both alike.  Per row (kernel,
+trees' order alternating from round to round, so that a load on the machine slows both alike.  An untimed run of
+each tree comes first: a fresh worktree has no Numba cache, and without it the first timed turn of the reference
+tree read 30-50 times slower than its others.  Per row (kernel,
 scheme, N, threads) it prints both trees' median rates and the ratio here / REV with its spread over the rounds.
 A commit whose bench has no ``--schemes`` times its one (paper) step; only the paper rows compare then.
 """
@@ -76,8 +78,11 @@ def compare(rev: str, bench_args: list[str], rounds: int) -> int:
         try:
             old_has_schemes = "--schemes" in (tree / "sphstudy" / "bench.py").read_text()
             rates: dict[tuple, dict[str, list[float]]] = {}
+            turns = [("rev", tree, old_has_schemes), ("here", root, True)]
+            for _name, where, has_schemes in turns:  # untimed: fills each tree's Numba cache (see the docstring)
+                _bench_rows(where, bench_args, has_schemes)
+            print("both trees compiled", file=sys.stderr, flush=True)
             for k in range(rounds):
-                turns = [("rev", tree, old_has_schemes), ("here", root, True)]
                 for name, where, has_schemes in (turns if k % 2 == 0 else turns[::-1]):
                     for row in _bench_rows(where, bench_args, has_schemes):
                         rates.setdefault(_key(row), {"rev": [], "here": []})[name].append(row["rate"])
