@@ -63,6 +63,8 @@ def own_options_dropped(argv: list[str], options: dict | None = None) -> list[st
 
 def _key(row: dict) -> tuple:
     scheme = row.get("scheme", "paper") + ("/f32" if row.get("precision") == "float32" else "")
+    if "scene" in row:  # a whole-step row (--scenes): its scene and refinement levels
+        scheme += f"/{row['scene']}/L{row.get('levels', 1)}"
     return row["kernel"], scheme, row["N"], row["threads"]
 
 
@@ -89,14 +91,14 @@ def compare(rev: str, bench_args: list[str], rounds: int) -> int:
                 print(f"round {k + 1} of {rounds} done", file=sys.stderr, flush=True)
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=root, capture_output=True)
-    print(f"{'kernel':<9} {'scheme':<18} {'N':>8} {'thr':>3} {rev[:10]:>12} {'here':>8} {'here/rev':>9} "
+    print(f"{'kernel':<9} {'scheme':<30} {'N':>8} {'thr':>3} {rev[:10]:>12} {'here':>8} {'here/rev':>9} "
           f"{'spread':>13}   [M particle-steps/s, medians of {rounds} rounds]")
     for key, both in sorted(rates.items()):
         old, new = both["rev"], both["here"]
         if not old or not new:
             continue
         pairs = [n / o for n, o in zip(new, old, strict=False)]  # rounds one side did not finish are left out
-        print(f"{key[0]:<9} {key[1]:<18} {key[2]:>8d} {key[3]:>3d} {statistics.median(old) / 1e6:>12.3f} "
+        print(f"{key[0]:<9} {key[1]:<30} {key[2]:>8d} {key[3]:>3d} {statistics.median(old) / 1e6:>12.3f} "
               f"{statistics.median(new) / 1e6:>8.3f} {statistics.median(pairs):>9.3f} "
               f"{min(pairs):>6.3f}-{max(pairs):.3f}")
     return 0

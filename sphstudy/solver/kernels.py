@@ -80,17 +80,33 @@ def grad_factor(code, q):
 
 
 @nb.njit(inline="always")
-def mixed_gradients(code, ha, ch, nbr, nr2, m, need_d2, fg, d2):
+def mixed_gradients(code, nhs, nr2, m, need_d2, fg, d2):
     """F = (1/r) dW/dr (into fg) and, with ``need_d2``, d2W/dr2 (into d2) of the m pairs of a neighbour list at
-    h_ab = (h_a + h_b) / 2 (the candidates' h in ``ch``, indexed by ``nbr``; 2D): the pair's kernel of the pair
-    loop with a smoothing length per particle, symmetric in a and b (Vacondio et al. 2013)."""
+    h_ab = (h_a + h_b) / 2 (``nhs``: h_a + h_b per pair, beside ``nr2``; 2D): the pair's kernel of the pair loop with
+    a smoothing length per particle, symmetric in a and b (Vacondio et al. 2013).  One loop per kernel over
+    contiguous rows, as the uniform walk has (sphstudy.solver.numba.step): inside each branch the compiler knows
+    ``code`` and folds the other kernels out of grad_factor, so the loop is branch-free."""
+    if code == 3:
+        _mixed_gradient_loop(3, nhs, nr2, m, fg)
+    elif code == 2:
+        _mixed_gradient_loop(2, nhs, nr2, m, fg)
+    elif code == 1:
+        _mixed_gradient_loop(1, nhs, nr2, m, fg)
+    else:
+        _mixed_gradient_loop(0, nhs, nr2, m, fg)
+    if need_d2:
+        sigma = SIGMA[code, 1]
+        for j in range(m):
+            inv_hab = 2.0 / nhs[j]
+            d2[j] = sigma * inv_hab * inv_hab * inv_hab * inv_hab * shape(code, math.sqrt(nr2[j]) * inv_hab)[2]
+
+
+@nb.njit(inline="always")
+def _mixed_gradient_loop(code, nhs, nr2, m, fg):
+    sigma = SIGMA[code, 1]
     for j in range(m):
-        inv_hab = 2.0 / (ha + ch[nbr[j]])
-        norm_ab = SIGMA[code, 1] * inv_hab * inv_hab * inv_hab * inv_hab
-        q = math.sqrt(nr2[j]) * inv_hab
-        fg[j] = norm_ab * grad_factor(code, q)
-        if need_d2:
-            d2[j] = norm_ab * shape(code, q)[2]
+        inv_hab = 2.0 / nhs[j]
+        fg[j] = sigma * inv_hab * inv_hab * inv_hab * inv_hab * grad_factor(code, math.sqrt(nr2[j]) * inv_hab)
 
 
 @nb.njit(cache=True)

@@ -169,19 +169,32 @@ def within_support(xa, ya, cx, cy, ncand, support2, nbr, nr2):
 
 
 @nb.njit(inline="always")
-def within_mixed_support(xa, ya, ha, cx, cy, ch, cb, skind, ncand, kappa_q, fluid_only, nbr, nr2):
+def within_mixed_support(xa, ya, ha, cx, cy, ch, cb, skind, ncand, kappa_q, fluid_only, nbr, nr2, nhs):
     """``within_support`` for smoothing lengths per particle (``ch``: the candidates'): the candidates k with
     0 < r^2 < (kappa h_ab)^2, h_ab = (h_a + h_b) / 2, written kappa_q (h_a + h_b)^2; with ``fluid_only`` the FLUID
-    ones alone (kind 0).  Returns their number."""
+    ones alone (kind 0).  Returns their number.  As the uniform walk's: a loop for each case and unsigned indices,
+    so that neither loop carries a branch or a negative-index check and both vectorise."""
     m = 0
-    for k in range(ncand):
-        rx = xa - cx[k]
-        ry = ya - cy[k]
-        r2 = rx * rx + ry * ry
-        s_ab = ha + ch[k]
-        nbr[m] = k
-        nr2[m] = r2
-        m += (r2 < kappa_q * s_ab * s_ab) & (r2 != 0.0) & (not fluid_only or skind[cb[k]] == 0)
+    if fluid_only:
+        for k in range(np.uint64(ncand)):
+            rx = xa - cx[k]
+            ry = ya - cy[k]
+            r2 = rx * rx + ry * ry
+            s_ab = ha + ch[k]
+            nbr[m] = k
+            nr2[m] = r2
+            nhs[m] = s_ab
+            m += (r2 < kappa_q * s_ab * s_ab) & (r2 != 0.0) & (skind[cb[k]] == 0)
+    else:
+        for k in range(np.uint64(ncand)):
+            rx = xa - cx[k]
+            ry = ya - cy[k]
+            r2 = rx * rx + ry * ry
+            s_ab = ha + ch[k]
+            nbr[m] = k
+            nr2[m] = r2
+            nhs[m] = s_ab
+            m += (r2 < kappa_q * s_ab * s_ab) & (r2 != 0.0)
     return m
 
 

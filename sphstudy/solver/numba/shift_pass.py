@@ -21,6 +21,16 @@ from ..shifting import BOUNDARY_KIND, FLUID, INFLOW, OUTFLOW, remove_shift_mean,
 from .step import BLOCK, FASTMATH
 
 
+@nb.njit(inline="always")
+def _own_h_shapes(kernel_code, inv_ha, sigma_a, nr2, m, wf, fg):
+    """The shape f(q) (into wf) and (1/r) dW/dr (into fg) of m neighbours at the particle's own h (1 / inv_ha)."""
+    for j in range(m):
+        q = math.sqrt(nr2[j]) * inv_ha
+        f, d1, _d2 = shape(kernel_code, q)
+        wf[j] = f
+        fg[j] = sigma_a * inv_ha * inv_ha * d1 / q
+
+
 @nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _keep_weights(a, m, variable_h, wf, nbr, cb, fields, skind, kept_w, kept_b, kept_m, kept_beside, order):
     """Keep sorted particle a's weights V_b W(r_ab, h_a) (the kernel's shape, without its normalisation: the same
@@ -90,15 +100,20 @@ def _shift_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, r
                 # the particle's own kernel, W(r, h_a): a lattice whose h varies across it (the refinement's blend)
                 # still sums to no shift, where W(r, h_ab) leans toward the larger h and drifts the fluid along it
                 m = within_support(xa, ya, cx, cy, ncand, 4.0 * kappa_q * h_a * h_a, nbr, nr2)
+                inv_ha = 1.0 / h_a
+                sigma_a = SIGMA[kernel_code, 1] * inv_ha * inv_ha
+                # one loop per kernel, as below: the raw shape into wf, then the kept copy and the normalisation
+                if kernel_code == 3:
+                    _own_h_shapes(3, inv_ha, sigma_a, nr2, m, wf, fg)
+                elif kernel_code == 2:
+                    _own_h_shapes(2, inv_ha, sigma_a, nr2, m, wf, fg)
+                else:
+                    _own_h_shapes(kernel_code, inv_ha, sigma_a, nr2, m, wf, fg)
+                if keep and m <= width:
+                    for j in range(m):
+                        kept_w[a, j] = wf[j]
                 for j in range(m):
-                    inv_hab = 1.0 / h_a
-                    q = math.sqrt(nr2[j]) * inv_hab
-                    f, d1, _d2 = shape(kernel_code, q)
-                    if keep and m <= width:
-                        kept_w[a, j] = f
-                    sigma_ab = SIGMA[kernel_code, 1] * inv_hab * inv_hab
-                    wf[j] = sigma_ab * f
-                    fg[j] = sigma_ab * inv_hab * inv_hab * d1 / q
+                    wf[j] = sigma_a * wf[j]
             else:
                 m = within_support(xa, ya, cx, cy, ncand, support2, nbr, nr2)
             # W and (1/r) dW/dr, one loop per kernel (as the pair loop's pass 2)

@@ -89,6 +89,7 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
         fg = np.empty(cap)
         d2 = np.zeros(cap)
         ch = np.empty(cap if variable_h else 0)  # the candidates' h
+        nhs = np.empty(cap if variable_h else 0)  # h_a + h_b of each neighbour, beside nr2
         cur, cur_reach = -1, -1
         ncand = 0
         all_fluid = True
@@ -156,7 +157,7 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
                 ha = sh[a] if variable_h else h
                 if variable_h:
                     m = within_mixed_support(xa, ya, ha, cx, cy, ch, cb, skind, ncand, kappa_q, not is_fluid_a, nbr,
-                                             nr2)
+                                             nr2, nhs)
                 elif is_fluid_a:
                     for k in range(np.uint64(ncand)):
                         rx = xa - cx[k]
@@ -179,7 +180,7 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
                 # folds the other kernels out of the inlined grad_factor, so each loop is branch-free
                 # and vectorises; passing literals instead would compile grad_factor once per kernel.
                 if variable_h:
-                    mixed_gradients(kernel_code, ha, ch, nbr, nr2, m, need_d2, fg, d2)
+                    mixed_gradients(kernel_code, nhs, nr2, m, need_d2, fg, d2)
                 elif kernel_code == 3:
                     for j in range(m):
                         fg[j] = norm_f * grad_factor(kernel_code, np.sqrt(nr2[j]) * inv_h)
