@@ -42,8 +42,9 @@ pass reading them), in ms per call and against the paper's pass, interleaved so 
 
 ``--scenes stream channel`` times whole run steps instead (``sphstudy.loop.Run.advance``: the solver step,
 the force recorder and the scene's boundary updates) of a cylinder case of about each size in each scene,
-D/dx 20, so the two scenes' costs per particle-step compare at the same N; ``--levels 1 2`` adds the stream
-refined (sphstudy.regions) beside it: the per-particle smoothing length's cost per particle-step."""
+D/dx 20, so the two scenes' costs per particle-step compare at the same N; ``--levels 1 2`` adds the case
+refined (sphstudy.regions) beside it, the levels timed in alternating turns, and its cost per particle-step against
+the uniform one's (``cost/uniform``)."""
 from __future__ import annotations
 
 import argparse

@@ -42,39 +42,51 @@ def scene_case(scene: str, n_target: int, scheme: str, kernel: str, levels: int 
     return derive(cfg | ({"refinement": {"levels": levels}} if levels > 1 else {}))
 
 
-def time_scene(scene: str, n_target: int, scheme: str, kernel: str, steps: int, repeat: int, levels: int = 1) -> dict:
+def time_scenes(scene: str, n_target: int, scheme: str, kernel: str, steps: int, repeat: int, levels) -> list[dict]:
     """Particle-steps per second of whole run steps (the solver's step, the force recorder and the scene's
-    boundary updates, ``sphstudy.loop.Run.advance``) from a run 50 steps past its start."""
+    boundary updates, ``sphstudy.loop.Run.advance``) of the case at each of ``levels``, from runs 50 steps past
+    their start, timed in turns that alternate their order, so that a load on the machine slows every level alike;
+    each row's ``cost_vs_uniform`` is the median over the turns of the uniform rate over its own (per particle-step).
+    Raises ConfigError where a level does not tile the scene."""
     from .run import cylinder_run
 
-    run = cylinder_run(scene_case(scene, n_target, scheme, kernel, levels))
-    for _ in range(50):
-        run.advance()
-    rates = []
-    for _ in range(repeat):
-        before = run.particle_steps
-        t0 = time.perf_counter()
-        for _ in range(steps):
+    runs = {lev: cylinder_run(scene_case(scene, n_target, scheme, kernel, lev)) for lev in levels}
+    for run in runs.values():
+        for _ in range(50):
             run.advance()
-        rates.append((run.particle_steps - before) / (time.perf_counter() - t0))
-    return {"scene": scene, "scheme": scheme, "kernel": kernel, "N": int(run.backend.n), "rate": max(rates),
-            "rate_median": statistics.median(rates), "threads": run.backend.threads(), "levels": levels}
+    rates = {lev: [] for lev in levels}
+    for turn in range(repeat):
+        for lev in (levels if turn % 2 == 0 else levels[::-1]):
+            run = runs[lev]
+            before = run.particle_steps
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                run.advance()
+            rates[lev].append((run.particle_steps - before) / (time.perf_counter() - t0))
+    base = rates.get(1)
+    return [{"scene": scene, "scheme": scheme, "kernel": kernel, "N": int(run.backend.n), "rate": max(rates[lev]),
+             "rate_median": statistics.median(rates[lev]), "threads": run.backend.threads(), "levels": lev,
+             "cost_vs_uniform": statistics.median(u / r for u, r in zip(base, rates[lev], strict=True)) if base else
+             float("nan")} for lev, run in runs.items()]
 
 
 def run_scenes(args) -> int:
-    """Print a row per size, scheme, scene and refinement level of ``args`` (sphstudy.bench's options); a level the
-    scene's lattice does not tile is skipped with the reason."""
+    """Print a row per size, scheme, scene and refinement level of ``args`` (sphstudy.bench's options), the levels
+    of one scene timed in alternating turns; a scene whose lattice does not tile a level is skipped with the
+    reason."""
     from .config import ConfigError
 
+    levels = list(dict.fromkeys(args.levels))
     print(f"{'scene':<8} {'scheme':<17} {'kernel':<9} {'lev':>3} {'N':>8} {'thr':>3} {'rate [M/s]':>10} "
-          f"{'median':>7}")
-    for size, scheme, scene, lev in itertools.product(args.sizes, args.schemes, args.scenes, args.levels):
+          f"{'median':>7} {'cost/uniform':>12}")
+    for size, scheme, scene in itertools.product(args.sizes, args.schemes, args.scenes):
         try:
-            r = time_scene(scene, size, scheme, args.kernels[0], args.steps, args.repeat, lev)
+            rows = time_scenes(scene, size, scheme, args.kernels[0], args.steps, args.repeat, levels)
         except ConfigError as err:
-            print(f"skipping {scene} with refinement.levels={lev}: {err}", file=sys.stderr)
+            print(f"skipping {scene} with refinement.levels={levels}: {err}", file=sys.stderr)
             continue
-        print(json.dumps(r) if args.json else
-              f"{r['scene']:<8} {r['scheme']:<17} {r['kernel']:<9} {lev:>3d} {r['N']:>8d} {r['threads']:>3d} "
-              f"{r['rate'] / 1e6:>10.2f} {r['rate_median'] / 1e6:>7.2f}", flush=True)
+        for r in rows:
+            print(json.dumps(r) if args.json else
+                  f"{r['scene']:<8} {r['scheme']:<17} {r['kernel']:<9} {r['levels']:>3d} {r['N']:>8d} {r['threads']:>3d} "
+                  f"{r['rate'] / 1e6:>10.2f} {r['rate_median'] / 1e6:>7.2f} {r['cost_vs_uniform']:>12.2f}", flush=True)
     return 0
