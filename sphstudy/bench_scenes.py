@@ -87,6 +87,7 @@ def run_scenes(args) -> int:
             continue
         for r in rows:
             print(json.dumps(r) if args.json else
-                  f"{r['scene']:<8} {r['scheme']:<17} {r['kernel']:<9} {r['levels']:>3d} {r['N']:>8d} {r['threads']:>3d} "
-                  f"{r['rate'] / 1e6:>10.2f} {r['rate_median'] / 1e6:>7.2f} {r['cost_vs_uniform']:>12.2f}", flush=True)
+                  f"{r['scene']:<8} {r['scheme']:<17} {r['kernel']:<9} {r['levels']:>3d} {r['N']:>8d} "
+                  f"{r['threads']:>3d} {r['rate'] / 1e6:>10.2f} {r['rate_median'] / 1e6:>7.2f} "
+                  f"{r['cost_vs_uniform']:>12.2f}", flush=True)
     return 0
