@@ -55,6 +55,9 @@ class SolverSettings:
     shift_wall: str = _NUM.shift_wall  # regularisation=shift next to a wall (sphstudy.solver.shifting.SHIFT_WALL_RULES)
     shift_mean: str = _NUM.shift_mean  # regularisation=shift: "removed" subtracts its kernel average (SHIFT_MEANS)
     kernel_correction: str = _NUM.kernel_correction  # "all": Bonet-Lok gradients (sphstudy.solver.correction)
+    # the neighbour search's cells are cell_support / CELL_REACH wide (0: the run's support); with refinement
+    # twice the finest support, so that the far field's cells hold their particles (docs/numerics.md)
+    cell_support: float = 0.0
 
     def __post_init__(self):
         for slot, reg in (("kernel", KERNELS), ("viscosity", VISCOSITIES), ("eos", EOS), ("wall", WALLS),
@@ -108,5 +111,9 @@ def solver_settings(case) -> SolverSettings:
         delta_form=num["delta_form"], integrator=case.config["integrator"],
         regularisation=case.config["regularisation"], shift_correction=num["shift_correction"],
         shift_wall=num["shift_wall"], kernel_correction=num["kernel_correction"], tvf_pb=float(num["tvf_pb"]),
-        shift_mean=num["shift_mean"],
+        shift_mean=num["shift_mean"], cell_support=2.0 * case.support if _refined(case.config) else 0.0,
     )
+
+
+def _refined(config: dict) -> bool:
+    return int(config.get("refinement", {}).get("levels", 1)) > 1

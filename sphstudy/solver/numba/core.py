@@ -62,7 +62,7 @@ class Solver:
         self._lo = np.asarray(box.lo, dtype=float)
         self._len = np.asarray(box.length, dtype=float)
         self._periodic = np.asarray(box.periodic, dtype=np.bool_)
-        ncell = cell_grid(self._len, self._periodic, settings.support)
+        ncell = cell_grid(self._len, self._periodic, settings.cell_support or settings.support)
         self._ncell = ncell
         self._cell_size = self._len / ncell
         cap = self.p.pos.shape[0]
