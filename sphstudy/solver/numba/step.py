@@ -88,8 +88,7 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
         nr2 = np.empty(cap)
         fg = np.empty(cap)
         d2 = np.zeros(cap)
-        ch = np.empty(cap if variable_h else 0)  # the candidates' h
-        nhs = np.empty(cap if variable_h else 0)  # h_a + h_b of each neighbour, beside nr2
+        ch, nhs = np.empty(cap if variable_h else 0), np.empty(cap if variable_h else 0)  # candidates' h; h_a + h_b
         cur, cur_reach = -1, -1
         ncand = 0
         all_fluid = True
