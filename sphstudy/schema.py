@@ -101,7 +101,7 @@ class Numerics:
     # regularisation=tvf: the background pressure p_b that drives the transport velocity, in rho0 Cs^2; 16 keeps
     # Taylor-Green within 1 %, Adami et al. 2013's 1 decays 1.4-1.9x too fast here, 32 overshoots (docs/numerics.md)
     tvf_pb: float = 16.0
-    # a cross-stream push that breaks the wake's symmetry so that a run which must shed gets there (scene=stream):
+    # a push that breaks the wake's symmetry so that a run which must shed gets there: in the stream
     # a uniform body force makes the fluid's cross-stream velocity perturb_amplitude U sin^2(pi s),
     # s = (t* - perturb_start) / perturb_time, and returns it to rest (scene=channel: the body's surface
     # turns counter-clockwise at that speed, sphstudy.channel.ChannelScene); 0 (the default) is no push
