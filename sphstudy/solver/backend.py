@@ -86,6 +86,7 @@ class NumbaBackend:
     def __init__(self, settings: SolverSettings, box: Box, particles: Particles):
         self.particles = particles
         self.solver = Solver(settings, box, particles)
+        self._body_rest = None  # spin_body: the body's particles' places
 
     @classmethod
     def for_case(cls, case, box: Box, particles: Particles) -> NumbaBackend:
@@ -195,7 +196,7 @@ class NumbaBackend:
         conditions and the pair terms only, the body does not turn (its particles would drift |u| dt per step)."""
         p = self.particles
         body = np.flatnonzero(p.body[: p.n])
-        if getattr(self, "_body_rest", None) is None or len(self._body_rest) != len(body):
+        if self._body_rest is None or len(self._body_rest) != len(body):
             self._body_rest = p.pos[body].copy()
         rest = self._body_rest
         p.pos[body] = rest
