@@ -32,13 +32,14 @@ def _own_h_shapes(kernel_code, inv_ha, sigma_a, nr2, m, wf, fg):
 
 
 @nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _keep_weights(a, m, variable_h, wf, nbr, cb, fields, skind, kept_w, kept_b, kept_m, kept_beside, order):
+def _keep_weights(a, m, variable_h, all_fluid, wf, nbr, cb, cvol, skind, kept_w, kept_b, kept_m, kept_beside,
+                  order):
     """Keep sorted particle a's weights V_b W(r_ab, h_a) (the kernel's shape, without its normalisation: the same
     numbers in every row, so they cancel) and neighbours for its mean, or -m in ``kept_m`` where its ``m`` neighbours
     overflow the kept width; in ``kept_beside`` (particle order) the bits 1 where an INFLOW particle is within its
     support, 2 where an OUTFLOW one is, 4 where a wall (BOUNDARY) one is."""
     beside = 0
-    for j in range(m):
+    for j in range(0 if all_fluid else m):
         kind_b = skind[cb[nbr[j]]]
         beside |= (1 if kind_b == INFLOW else 0) | (2 if kind_b == OUTFLOW else 0) | (
             4 if kind_b == BOUNDARY_KIND else 0)
@@ -47,10 +48,17 @@ def _keep_weights(a, m, variable_h, wf, nbr, cb, fields, skind, kept_w, kept_b, 
         kept_m[a] = -m
         return
     kept_m[a] = m
+    if all_fluid and not variable_h:
+        for j in range(m):
+            k = nbr[j]
+            kept_w[a, j] = wf[j] * cvol[k]
+            kept_b[a, j] = cb[k]
+        return
     for j in range(m):
-        b = cb[nbr[j]]
+        k = nbr[j]
+        b = cb[k]
         f = kept_w[a, j] if variable_h else wf[j]
-        kept_w[a, j] = f * (fields[b, VOL] if skind[b] == FLUID else 0.0)
+        kept_w[a, j] = f * (cvol[k] if skind[b] == FLUID else 0.0)
         kept_b[a, j] = b
 
 
@@ -76,9 +84,11 @@ def _shift_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, r
         cx, cy, cb, nbr, nr2 = candidate_scratch(room)
         wf = np.empty(room)
         fg = np.empty(room)
+        cvol = np.empty(room)  # the candidates' volumes, copied with them: one small array for both sums below
         cur = -1
         cur_reach = -1
         ncand = 0
+        all_fluid = False
         resume = -1
         for a in range(start, a1):
             if skind[a] != FLUID:
@@ -93,6 +103,12 @@ def _shift_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, r
                     break
                 cur = c
                 cur_reach = reach_a
+                # all FLUID (most cells): the loops over the neighbours' kinds have nothing to find
+                kinds_or = 0
+                for k in range(np.uint64(ncand)):
+                    kinds_or |= skind[cb[k]]
+                    cvol[k] = fields[cb[k], VOL]
+                all_fluid = kinds_or == FLUID
             xa = fields[a, X]
             ya = fields[a, Y]
             h_a = sh[a] if variable_h else h
@@ -138,7 +154,8 @@ def _shift_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, r
                     wf[j] = f
                     fg[j] = norm_f * d1 / q
             if keep:
-                _keep_weights(a, m, variable_h, wf, nbr, cb, fields, skind, kept_w, kept_b, kept_m, kept_beside, order)
+                _keep_weights(a, m, variable_h, all_fluid, wf, nbr, cb, cvol, skind, kept_w, kept_b, kept_m,
+                              kept_beside, order)
             if variable_h:
                 sigma_a = SIGMA[kernel_code, 1] / (h_a * h_a)
                 w0 = sigma_a * shape(kernel_code, math.sqrt(fields[a, MASS] / rho0) / h_a)[0]
@@ -151,7 +168,7 @@ def _shift_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, r
             sy_sum = 0.0
             for j in range(m):
                 k = nbr[j]
-                weight = shift_weight(wf[j], fg[j], fields[cb[k], VOL], sigma_w, inv_w0, r_clump)
+                weight = shift_weight(wf[j], fg[j], cvol[k], sigma_w, inv_w0, r_clump)
                 sx_sum += weight * (xa - cx[k])
                 sy_sum += weight * (ya - cy[k])
             near_in = False
@@ -159,7 +176,7 @@ def _shift_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, r
             wall_r2 = math.inf
             wnx = 0.0
             wny = 0.0
-            for j in range(m):
+            for j in range(0 if all_fluid else m):
                 b = cb[nbr[j]]
                 kind_b = skind[b]
                 if kind_b == INFLOW:
