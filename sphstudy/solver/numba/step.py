@@ -233,9 +233,8 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
                 m11 = 0.0
                 g0 = 0.0
                 g1 = 0.0
-                # no wall near (all_near_fluid, invariant in the loop): the compiler drops the tests of kind, 5-10 %
-                # off the list-keeping pass; kdk's density pass keeps its loop, and its last bits
-                all_near_fluid = list_mode == 1 and is_fluid_a and all_fluid
+                # no wall near (all_near_fluid, invariant in the loop): the compiler drops the tests of kind
+                all_near_fluid = is_fluid_a and all_fluid
                 for j in range(m):
                     k = nbr[j]
                     b = cb[k]
