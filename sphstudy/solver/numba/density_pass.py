@@ -53,7 +53,7 @@ def _density_block(a0, a1, fields, skind, cell_start, cell_sorted, nx, ny, reach
             # the particle itself is a neighbour here (r = 0): the kernel sum includes W(0)
             m = 0
             if source_kind < 0:
-                for k in range(np.uint64(ncand)):
+                for k in range(ncand):
                     rx = xa - cx[k]
                     ry = ya - cy[k]
                     r2 = rx * rx + ry * ry
@@ -61,7 +61,7 @@ def _density_block(a0, a1, fields, skind, cell_start, cell_sorted, nx, ny, reach
                     nr2[m] = r2
                     m += r2 < support2
             else:
-                for k in range(np.uint64(ncand)):
+                for k in range(ncand):
                     rx = xa - cx[k]
                     ry = ya - cy[k]
                     r2 = rx * rx + ry * ry
