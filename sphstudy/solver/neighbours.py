@@ -143,13 +143,13 @@ def cell_candidates(c, fields, nx, ny, reach, per_x, per_y, lx, ly, cell_start, 
         ncand += seg_hi[s] - seg_lo[s]
     if ncand > cx.shape[0]:
         return -1
-    k = 0
+    k = np.uint64(0)
     for s in range(ns):
         for b in range(seg_lo[s], seg_hi[s]):
             cx[k] = fields[b, X] + seg_sx[s]
             cy[k] = fields[b, Y] + seg_sy[s]
             cb[k] = b
-            k += 1
+            k += np.uint64(1)
     return ncand
 
 
@@ -158,7 +158,7 @@ def within_support(xa, ya, cx, cy, ncand, support2, nbr, nr2):
     """The candidates k with 0 < r^2 < support^2 from (xa, ya), appended to nbr (k) and nr2 (r^2) without a branch;
     returns their number."""
     m = 0
-    for k in range(ncand):
+    for k in range(np.uint64(ncand)):
         rx = xa - cx[k]
         ry = ya - cy[k]
         r2 = rx * rx + ry * ry
@@ -207,6 +207,7 @@ def segment_scratch(reach):
 
 @nb.njit(inline="always")
 def candidate_scratch(room):
-    """The arrays ``cell_candidates`` and ``within_support`` fill (cx, cy, cb, nbr, nr2), for ``room`` candidates."""
-    index = np.empty(room, dtype=np.int64)
-    return np.empty(room), np.empty(room), index, np.empty(room, dtype=np.int64), np.empty(room)
+    """The arrays ``cell_candidates`` and ``within_support`` fill (cx, cy, cb, nbr, nr2), for ``room`` candidates; the
+    indices unsigned, so that the loops they index carry no negative-index wraparound (as the pair loop's)."""
+    return (np.empty(room), np.empty(room), np.empty(room, dtype=np.uint64), np.empty(room, dtype=np.uint64),
+            np.empty(room))

@@ -16,24 +16,9 @@ import numpy as np
 
 from ..cells import MASS, RHO, VOL, VX, VY, X, Y
 from ..kernels import SIGMA, shape
-from ..neighbours import cell_candidates, segment_scratch
+from ..neighbours import candidate_scratch, cell_candidates, segment_scratch, within_support
 from ..shifting import BOUNDARY_KIND, FLUID, INFLOW, OUTFLOW, remove_shift_mean, shift_result, shift_weight
 from .step import BLOCK, FASTMATH
-
-
-@nb.njit(inline="always")
-def _within_support(xa, ya, cx, cy, ncand, support2, nbr, nr2):
-    """sphstudy.solver.neighbours.within_support over an unsigned candidate index (no negative-index wraparound in
-    the scan, as the pair loop's); the kernel-sum walks keep the shared one, whose bits their row functions give."""
-    m = 0
-    for k in range(np.uint64(ncand)):
-        rx = xa - cx[k]
-        ry = ya - cy[k]
-        r2 = rx * rx + ry * ry
-        nbr[m] = k
-        nr2[m] = r2
-        m += (r2 < support2) & (r2 != 0.0)
-    return m
 
 
 @nb.njit(inline="always")
@@ -63,17 +48,12 @@ def _keep_weights(a, m, variable_h, all_fluid, wf, nbr, cb, cvol, skind, kept_w,
         kept_m[a] = -m
         return
     kept_m[a] = m
-    if all_fluid and not variable_h:
-        for j in range(m):
-            k = nbr[j]
-            kept_w[a, j] = wf[j] * cvol[k]
-            kept_b[a, j] = cb[k]
-        return
     for j in range(m):
         k = nbr[j]
         b = cb[k]
         f = kept_w[a, j] if variable_h else wf[j]
-        kept_w[a, j] = f * (cvol[k] if skind[b] == FLUID else 0.0)
+        # all_fluid first: in an all-FLUID cell the neighbour's kind is not read
+        kept_w[a, j] = f * (cvol[k] if all_fluid or skind[b] == FLUID else 0.0)
         kept_b[a, j] = b
 
 
@@ -96,10 +76,7 @@ def _shift_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, r
     while start < a1:
         # scratch arrays are (re)allocated only here: a cell with more candidates than ``room`` ends the particle
         # loop, which resumes at that particle with arrays twice as long
-        # unsigned candidate and neighbour indices, as the pair loop's: the loops they index carry no negative-index
-        # wraparound (the kernel-sum walks keep candidate_scratch's, whose bits the row functions give)
-        cx, cy, nr2 = np.empty(room), np.empty(room), np.empty(room)
-        cb, nbr = np.empty(room, dtype=np.uint64), np.empty(room, dtype=np.uint64)
+        cx, cy, cb, nbr, nr2 = candidate_scratch(room)
         wf = np.empty(room)
         fg = np.empty(room)
         cvol = np.empty(room)  # the candidates' volumes, copied with them: one small array for both sums below
@@ -133,7 +110,7 @@ def _shift_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, r
             if variable_h:
                 # the particle's own kernel, W(r, h_a): a lattice whose h varies across it (the refinement's blend)
                 # still sums to no shift, where W(r, h_ab) leans toward the larger h and drifts the fluid along it
-                m = _within_support(xa, ya, cx, cy, ncand, 4.0 * kappa_q * h_a * h_a, nbr, nr2)
+                m = within_support(xa, ya, cx, cy, ncand, 4.0 * kappa_q * h_a * h_a, nbr, nr2)
                 inv_ha = 1.0 / h_a
                 sigma_a = SIGMA[kernel_code, 1] * inv_ha * inv_ha
                 # one loop per kernel, as below: the raw shape into wf, then the kept copy and the normalisation
@@ -149,7 +126,7 @@ def _shift_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, r
                 for j in range(m):
                     wf[j] = sigma_a * wf[j]
             else:
-                m = _within_support(xa, ya, cx, cy, ncand, support2, nbr, nr2)
+                m = within_support(xa, ya, cx, cy, ncand, support2, nbr, nr2)
             # W and (1/r) dW/dr, one loop per kernel (as the pair loop's pass 2)
             if variable_h:
                 pass
