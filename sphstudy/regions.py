@@ -38,6 +38,19 @@ def _value(config: dict, dotted: str):
     return (config[section] if section else config).get(key)
 
 
+def _tiling_resolutions(lengths, coarse: int, resolution: int, levels: int) -> str:
+    """The nearest resolutions below and above ``resolution`` at which each of ``lengths`` (in D) is a whole number
+    of coarsest spacings, as words for the refusal."""
+    def tiles(res):
+        return all(abs(x * res - round(x * res)) < 1e-6 and round(x * res) % coarse == 0 for x in lengths)
+
+    below = next((r for r in range(resolution - 1, 0, -1) if tiles(r)), None)
+    above = next((r for r in range(resolution + 1, 2 * resolution + 100 * coarse) if tiles(r)), None)
+    near = [str(r) for r in (below, above) if r is not None]
+    return f"the nearest resolutions that tile {levels} levels exactly: {' and '.join(near)}" if near else \
+        f"no resolution up to {2 * resolution + 100 * coarse} tiles {levels} levels exactly"
+
+
 def check_refinement(config: dict, resolution: int, buffer_layers: int, support_over_dx: float, error) -> None:
     """Raise ``error(parameter, value, allowed)`` where the refinement cannot run with the rest of ``config`` (a
     validated dict but for this section): a piece it cannot carry (``REFUSED``), a lattice the coarsest spacing does
@@ -76,11 +89,12 @@ def check_refinement(config: dict, resolution: int, buffer_layers: int, support_
         width = fluid_x if config["domain"] == "square" else fluid_x / 2.0
         xc, yc = fluid_x / 2.0 - float(config["shift"]), width / 2.0
     for length in (fluid_x, width):
-        sites = round(length * resolution)
-        if sites % coarse:
+        sites = length * resolution
+        if abs(sites - round(sites)) > 1e-6 or round(sites) % coarse:
             what = ("channel.length and channel.height" if channel else "side") + " times resolution"
             raise error("resolution", resolution, f"the coarsest spacing ({coarse} dx) must tile the domain: {what} "
-                        f"({sites} sites) a multiple of {coarse}")
+                        f"({sites:g} sites) a whole multiple of {coarse}; "
+                        f"{_tiling_resolutions((fluid_x, width), coarse, resolution, levels)}")
     far_support = support * coarse
     buffer = buffer_layers / resolution  # the thresholds; the buffers reach outward (sphstudy.scene.extension_cells)
     total_x = fluid_x + 2.0 * buffer if channel else fluid_x

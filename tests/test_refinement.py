@@ -425,6 +425,25 @@ def test_a_refined_channel_that_its_walls_or_lattice_cannot_hold_is_refused(chan
     assert err.value.parameter == parameter
 
 
+def test_a_resolution_the_coarsest_spacing_cannot_tile_is_refused_with_the_nearest_that_can():
+    """The channel's 4.1 D holds 246 sites at D/dx 60, not a multiple of 4: three levels are refused, and the
+    refusal names D/dx 40 and 80, where 4.1 D and 22 D are whole numbers of coarse spacings.  D/dx 44 (180.4 sites,
+    a multiple of 4 once rounded) is refused too: its lattice would leave 0.4 dx of the height unfilled.  The
+    stream's 5 D side at D/dx 30 (150 sites) names 28 and 32."""
+    from sphstudy.config import ConfigError, validate
+
+    config = refined_channel(2).config | {"resolution": 60, "refinement": {"levels": 3}}
+    with pytest.raises(ConfigError, match="tile 3 levels exactly: 40 and 80") as err:
+        validate(config)
+    assert err.value.parameter == "resolution"
+    stream = {k: v for k, v in config.items() if k not in ("scene", "channel", "probes")} | {
+        "side": 5.0, "resolution": 30}
+    with pytest.raises(ConfigError, match="tile 3 levels exactly: 28 and 32"):
+        validate(stream)
+    with pytest.raises(ConfigError, match="180.4 sites"):
+        validate(config | {"resolution": 44})
+
+
 def test_the_refined_channels_checks_take_the_body_where_it_is():
     """Each check binds alone: in a channel twice as tall a circle reaching the inflow's threshold is refused by x
     alone; with the body 2.5 D above the bottom wall the top wall (1.6 D away) binds: a circle of 1.25 D plus a
