@@ -42,14 +42,20 @@ def scene_case(scene: str, n_target: int, scheme: str, kernel: str, levels: int 
     return derive(cfg | ({"refinement": {"levels": levels}} if levels > 1 else {}))
 
 
-def time_scenes(scene: str, n_target: int, scheme: str, kernel: str, steps: int, repeat: int, levels) -> list[dict]:
+def time_scenes(scene: str, n_target: int, scheme: str, kernel: str, steps: int, repeat: int, levels,
+                threads: int | None = None) -> list[dict]:
     """Particle-steps per second of whole run steps (the solver's step, the force recorder and the scene's
     boundary updates, ``sphstudy.loop.Run.advance``) of the case at each of ``levels``, from runs 50 steps past
     their start, timed in turns that alternate their order, so that a load on the machine slows every level alike;
     each row's ``cost_vs_uniform`` is the median over the turns of the uniform rate over its own (per particle-step).
-    Raises ConfigError where a level does not tile the scene."""
+    ``threads``: Numba threads for the timing (None: as they are).  Raises ConfigError where a level does not tile
+    the scene."""
+    import numba
+
     from .run import cylinder_run
 
+    if threads is not None:
+        numba.set_num_threads(threads)
     runs = {lev: cylinder_run(scene_case(scene, n_target, scheme, kernel, lev)) for lev in levels}
     for run in runs.values():
         for _ in range(50):
@@ -74,14 +80,20 @@ def run_scenes(args) -> int:
     """Print a row per size, scheme, scene and refinement level of ``args`` (sphstudy.bench's options), the levels
     of one scene timed in alternating turns; a scene whose lattice does not tile a level is skipped with the
     reason."""
+    import numba
+
     from .config import ConfigError
 
     levels = list(dict.fromkeys(args.levels))
+    available = numba.config.NUMBA_NUM_THREADS
+    threads = [t for t in dict.fromkeys(args.threads) if 1 <= t <= available]
+    for t in sorted(set(args.threads) - set(threads)):
+        print(f"skipping threads={t}: Numba has {available} threads (NUMBA_NUM_THREADS)", file=sys.stderr)
     print(f"{'scene':<8} {'scheme':<17} {'kernel':<9} {'lev':>3} {'N':>8} {'thr':>3} {'rate [M/s]':>10} "
           f"{'median':>7} {'cost/uniform':>12}")
-    for size, scheme, scene in itertools.product(args.sizes, args.schemes, args.scenes):
+    for size, scheme, scene, nthreads in itertools.product(args.sizes, args.schemes, args.scenes, threads):
         try:
-            rows = time_scenes(scene, size, scheme, args.kernels[0], args.steps, args.repeat, levels)
+            rows = time_scenes(scene, size, scheme, args.kernels[0], args.steps, args.repeat, levels, nthreads)
         except ConfigError as err:
             print(f"skipping {scene} with refinement.levels={levels}: {err}", file=sys.stderr)
             continue

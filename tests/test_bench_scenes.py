@@ -29,7 +29,8 @@ def test_the_refined_channel_bench_case_is_the_uniform_channel_with_fewer_partic
 def test_the_levels_of_a_scene_are_timed_in_turns_and_priced_against_the_uniform_one():
     from sphstudy.bench_scenes import time_scenes
 
-    rows = time_scenes("stream", 3000, "modern", "quintic", steps=2, repeat=3, levels=[1, 2])
+    rows = time_scenes("stream", 3000, "modern", "quintic", steps=2, repeat=3, levels=[1, 2], threads=1)
     assert [r["levels"] for r in rows] == [1, 2] and rows[1]["N"] < rows[0]["N"]
+    assert [r["threads"] for r in rows] == [1, 1]  # --threads reaches the scene rows too
     assert rows[0]["cost_vs_uniform"] == 1.0
     assert rows[1]["cost_vs_uniform"] > 0 and rows[1]["rate"] >= rows[1]["rate_median"] > 0
