@@ -38,11 +38,17 @@ def _value(config: dict, dotted: str):
     return (config[section] if section else config).get(key)
 
 
+def _tiles(length: float, resolution: int, coarse: int) -> bool:
+    """Whether ``length`` (in D) at ``resolution`` is a whole number of coarsest spacings (``coarse`` dx)."""
+    sites = length * resolution
+    return abs(sites - round(sites)) <= 1e-6 and round(sites) % coarse == 0
+
+
 def _tiling_resolutions(lengths, coarse: int, resolution: int, levels: int) -> str:
-    """The nearest resolutions below and above ``resolution`` at which each of ``lengths`` (in D) is a whole number
-    of coarsest spacings, as words for the refusal."""
+    """The nearest resolutions below and above ``resolution`` at which each of ``lengths`` (in D) ``_tiles``, as
+    words for the refusal."""
     def tiles(res):
-        return all(abs(x * res - round(x * res)) < 1e-6 and round(x * res) % coarse == 0 for x in lengths)
+        return all(_tiles(x, res, coarse) for x in lengths)
 
     below = next((r for r in range(resolution - 1, 0, -1) if tiles(r)), None)
     above = next((r for r in range(resolution + 1, 2 * resolution + 100 * coarse) if tiles(r)), None)
@@ -89,11 +95,10 @@ def check_refinement(config: dict, resolution: int, buffer_layers: int, support_
         width = fluid_x if config["domain"] == "square" else fluid_x / 2.0
         xc, yc = fluid_x / 2.0 - float(config["shift"]), width / 2.0
     for length in (fluid_x, width):
-        sites = length * resolution
-        if abs(sites - round(sites)) > 1e-6 or round(sites) % coarse:
+        if not _tiles(length, resolution, coarse):
             what = ("channel.length and channel.height" if channel else "side") + " times resolution"
             raise error("resolution", resolution, f"the coarsest spacing ({coarse} dx) must tile the domain: {what} "
-                        f"({sites:g} sites) a whole multiple of {coarse}; "
+                        f"({length * resolution:g} sites) a whole multiple of {coarse}; "
                         f"{_tiling_resolutions((fluid_x, width), coarse, resolution, levels)}")
     far_support = support * coarse
     buffer = buffer_layers / resolution  # the thresholds; the buffers reach outward (sphstudy.scene.extension_cells)
