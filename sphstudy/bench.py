@@ -319,6 +319,18 @@ def _format(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def usable_threads(requested: list[int]) -> list[int]:
+    """The thread counts of ``--threads`` that Numba can run (1 to NUMBA_NUM_THREADS), in order, once each; the
+    others are named on stderr as skipped."""
+    import numba
+
+    available = numba.config.NUMBA_NUM_THREADS
+    threads = [t for t in dict.fromkeys(requested) if 1 <= t <= available]
+    for t in sorted(set(requested) - set(threads)):
+        print(f"skipping threads={t}: Numba has {available} threads (NUMBA_NUM_THREADS)", file=sys.stderr)
+    return threads
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m sphstudy.bench", description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
@@ -369,7 +381,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.scenes:
         from .bench_scenes import run_scenes
 
-        return run_scenes(args)
+        return run_scenes(args, usable_threads(args.threads))
 
     if args.passes:
         print(f"{'kernel':<10} {'N':>8} {'thr':>3} {'pass':<56} {'ms':>7} {'vs paper pass':>13}")
@@ -386,16 +398,12 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(_child_mem(args.kernels[0], args.sizes[0], args.schemes[0])))
         return 0
 
-    import numba
 
     from .registry import KERNELS
 
     for k in args.kernels:
         KERNELS.code(k)
-    available = numba.config.NUMBA_NUM_THREADS
-    threads = [t for t in args.threads if 1 <= t <= available]
-    for t in sorted(set(args.threads) - set(threads)):
-        print(f"skipping threads={t}: Numba has {available} threads (NUMBA_NUM_THREADS)", file=sys.stderr)
+    threads = usable_threads(args.threads)
 
     rows = []
     for kernel in args.kernels:

@@ -76,19 +76,13 @@ def time_scenes(scene: str, n_target: int, scheme: str, kernel: str, steps: int,
              float("nan")} for lev, run in runs.items()]
 
 
-def run_scenes(args) -> int:
+def run_scenes(args, threads: list[int]) -> int:
     """Print a row per size, scheme, scene and refinement level of ``args`` (sphstudy.bench's options), the levels
     of one scene timed in alternating turns; a scene whose lattice does not tile a level is skipped with the
-    reason."""
-    import numba
-
+    reason; each timed on each of ``threads`` (sphstudy.bench.usable_threads)."""
     from .config import ConfigError
 
     levels = list(dict.fromkeys(args.levels))
-    available = numba.config.NUMBA_NUM_THREADS
-    threads = [t for t in dict.fromkeys(args.threads) if 1 <= t <= available]
-    for t in sorted(set(args.threads) - set(threads)):
-        print(f"skipping threads={t}: Numba has {available} threads (NUMBA_NUM_THREADS)", file=sys.stderr)
     print(f"{'scene':<8} {'scheme':<17} {'kernel':<9} {'lev':>3} {'N':>8} {'thr':>3} {'rate [M/s]':>10} "
           f"{'median':>7} {'cost/uniform':>12}")
     for size, scheme, scene, nthreads in itertools.product(args.sizes, args.schemes, args.scenes, threads):
