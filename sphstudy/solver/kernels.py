@@ -33,7 +33,7 @@ SIGMA = np.array(
 )
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(inline="always", error_model="numpy")
 def shape(code, q):
     """Dimensionless kernel shape f(q) and its derivatives f'(q), f''(q); zero outside the support.
 
@@ -41,7 +41,9 @@ def shape(code, q):
     wendland: Eq. (12) (Wendland 1995, C2); quintic: Eq. (13) (Schoenberg 1946, Morris et al. 1997).
     The piecewise splines are written as sums of truncated powers max(k - q, 0)^p, which equal
     the printed pieces and compile without data-dependent branches (q is random from pair to
-    pair, so branches on it mispredict).
+    pair, so branches on it mispredict).  Inlined rather than cached on its own: a cached callee
+    is linked as object code whose rounding depended on which caller filled the cache first, so
+    two walks of the same sum differed in the last bits from run to run.
     """
     if code == 0:
         inside = 1.0 if q < 2.0 else 0.0
