@@ -42,9 +42,9 @@ pass reading them), in ms per call and against the paper's pass, interleaved so 
 
 ``--scenes stream channel`` times whole run steps instead (``sphstudy.loop.Run.advance``: the solver step,
 the force recorder and the scene's boundary updates) of a cylinder case of about each size in each scene,
-D/dx 20, so the two scenes' costs per particle-step compare at the same N; ``--levels 1 2`` adds the case
-refined (sphstudy.regions) beside it, the levels timed in alternating turns, and its cost per particle-step against
-the uniform one's (``cost/uniform``)."""
+D/dx 20 (``--resolution``), so the two scenes' costs per particle-step compare at the same N; ``--levels 1 2``
+adds the case refined (sphstudy.regions) beside it, the levels timed in alternating turns, and its cost per
+particle-step against the uniform one's (``cost/uniform``)."""
 from __future__ import annotations
 
 import argparse
@@ -349,6 +349,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="time whole run steps of these scenes (solver step, force, boundary updates) at about "
                          "each --sizes count instead of the solver step in the periodic box")
     ap.add_argument("--levels", nargs="+", type=int, default=[1], help="with --scenes: refinement.levels")
+    ap.add_argument("--resolution", type=int, default=20,
+                    help="with --scenes: D/dx at the body of the cases")
     ap.add_argument("--backend", choices=("numba", "cuda"), default="numba",
                     help="cuda: time backend=cuda's step on the GPU (sphstudy.bench_cuda; default sizes 60k-4M)")
     ap.add_argument("--precisions", nargs="+", choices=("float64", "float32"), default=None,

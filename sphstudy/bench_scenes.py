@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 import statistics
 import sys
 import time
@@ -20,19 +21,21 @@ SCHEME_SETTINGS = {"paper": {}, "modern": _MODERN, "modern_shift": {**_MODERN, "
                    "modern_shift_mean": {**_MODERN, "regularisation": "shift", "shift_mean": "removed"}}
 
 
-def scene_case(scene: str, n_target: int, scheme: str, kernel: str, levels: int = 1):
-    """A cylinder case of about ``n_target`` particles in ``scene`` at D/dx 20: the stream's square side, or the
-    channel's length at the benchmark's height 4.1 D, chosen for that count (its wall rows, 0.2 D on each side,
-    counted in); ``levels`` > 1 refines the far field (the count is the uniform one's; the channel tiles two)."""
+def scene_case(scene: str, n_target: int, scheme: str, kernel: str, levels: int = 1, resolution: int = 20):
+    """A cylinder case of about ``n_target`` particles in ``scene`` at D/dx ``resolution``: the stream's square side,
+    or the channel's length at the benchmark's height 4.1 D, chosen for that count (its wall rows, 0.2 D on each side,
+    counted in) as a multiple of 8 dx, so that four levels tile it; ``levels`` > 1 refines the far field (the count
+    is the uniform one's)."""
     from .config import derive
     from .schemes import BUNDLES
 
-    resolution = 20
+    unit = 8.0 / resolution
     cfg = {"scene": scene, "kernel": kernel, "resolution": resolution, "re": 100.0}
     if scene == "stream":
-        cfg["side"] = max(round((n_target ** 0.5) / resolution / 0.4) * 0.4, 5.2)  # 8 dx: four levels tile it
+        cfg["side"] = round(max(round((n_target ** 0.5) / resolution / unit), math.ceil(5.2 / unit)) * unit, 9)
     else:
-        cfg["channel"] = {"length": max(round(n_target / (4.5 * resolution**2) / 0.4) * 0.4, 5.2), "height": 4.1}
+        length = max(round(n_target / (4.5 * resolution**2) / unit), math.ceil(5.2 / unit)) * unit
+        cfg["channel"] = {"length": round(length, 9), "height": 4.1}
     if scheme.startswith("modern"):
         cfg.update({k: v for k, v in BUNDLES["modern"].items() if k != "numerics"})
         cfg["numerics"] = dict(BUNDLES["modern"]["numerics"])
@@ -43,7 +46,7 @@ def scene_case(scene: str, n_target: int, scheme: str, kernel: str, levels: int 
 
 
 def time_scenes(scene: str, n_target: int, scheme: str, kernel: str, steps: int, repeat: int, levels,
-                threads: int | None = None) -> list[dict]:
+                threads: int | None = None, resolution: int = 20) -> list[dict]:
     """Particle-steps per second of whole run steps (the solver's step, the force recorder and the scene's
     boundary updates, ``sphstudy.loop.Run.advance``) of the case at each of ``levels``, from runs 50 steps past
     their start, timed in turns that alternate their order, so that a load on the machine slows every level alike;
@@ -56,7 +59,7 @@ def time_scenes(scene: str, n_target: int, scheme: str, kernel: str, steps: int,
 
     if threads is not None:
         numba.set_num_threads(threads)
-    runs = {lev: cylinder_run(scene_case(scene, n_target, scheme, kernel, lev)) for lev in levels}
+    runs = {lev: cylinder_run(scene_case(scene, n_target, scheme, kernel, lev, resolution)) for lev in levels}
     for run in runs.values():
         for _ in range(50):
             run.advance()
@@ -87,7 +90,8 @@ def run_scenes(args, threads: list[int]) -> int:
           f"{'median':>7} {'cost/uniform':>12}")
     for size, scheme, scene, nthreads in itertools.product(args.sizes, args.schemes, args.scenes, threads):
         try:
-            rows = time_scenes(scene, size, scheme, args.kernels[0], args.steps, args.repeat, levels, nthreads)
+            rows = time_scenes(scene, size, scheme, args.kernels[0], args.steps, args.repeat, levels, nthreads,
+                               args.resolution)
         except ConfigError as err:
             print(f"skipping {scene} with refinement.levels={levels}: {err}", file=sys.stderr)
             continue

@@ -6,12 +6,12 @@ from sphstudy.bench_scenes import scene_case
 from sphstudy.scene import cylinder_scene
 
 
-@pytest.mark.parametrize("levels", [2, 3])
-def test_the_refined_bench_case_is_the_uniform_box_with_fewer_particles(levels):
-    uniform = scene_case("stream", 30000, "modern_shift", "quintic")
-    refined = scene_case("stream", 30000, "modern_shift", "quintic", levels)
+@pytest.mark.parametrize(("levels", "resolution", "size"), [(2, 20, 30000), (3, 20, 30000), (3, 40, 102400)])
+def test_the_refined_bench_case_is_the_uniform_box_with_fewer_particles(levels, resolution, size):
+    uniform = scene_case("stream", size, "modern_shift", "quintic", resolution=resolution)
+    refined = scene_case("stream", size, "modern_shift", "quintic", levels, resolution)
     assert refined.config["side"] == uniform.config["side"]  # a multiple of 8 dx: every level tiles it
-    assert refined.config["refinement"]["levels"] == levels
+    assert refined.config["refinement"]["levels"] == levels and refined.config["resolution"] == resolution
     n_uniform = cylinder_scene(uniform).particles.n
     n_refined = cylinder_scene(refined).particles.n
     assert n_refined < 0.6 * n_uniform
