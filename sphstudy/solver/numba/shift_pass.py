@@ -31,7 +31,7 @@ def _own_h_shapes(kernel_code, inv_ha, sigma_a, nr2, m, wf, fg):
         fg[j] = sigma_a * inv_ha * inv_ha * d1 / q
 
 
-@nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+@nb.njit(inline="always")
 def _keep_weights(a, m, variable_h, all_fluid, wf, nbr, cb, cvol, skind, kept_w, kept_b, kept_m, kept_beside,
                   order):
     """Keep sorted particle a's weights V_b W(r_ab, h_a) (the kernel's shape, without its normalisation: the same
