@@ -133,6 +133,29 @@ def test_pareto_front_is_non_dominated():
     assert frame.set_index("resolution").loc[30].error == pytest.approx(0.3)
 
 
+def test_the_cheapest_run_within_one_percent_is_named():
+    df = pd.DataFrame({"study": ["a"] * 4, "kernel": ["quintic"] * 4, "viscosity": ["morris"] * 4,
+                       "alpha": [1.1] * 4, "beta": [0.07] * 4, "lam": [10.0] * 4, "domain": ["square"] * 4,
+                       "side": [8.0] * 4, "shift": [0.0] * 4, "resolution": [10, 20, 30, 40], "re": [60.0] * 4,
+                       "cd": [1.60, 1.512, 1.495, 1.502], "status": ["ok"] * 4, "wall_s": [1.0, 4.0, 20.0, 3.0],
+                       "threads": [1, 1, 1, 2], "particle_steps": [1, 4, 20, 9],
+                       "refinement_levels": [1, 1, 1, 3]})
+    user = pd.DataFrame({"re": [60.0], "domain": ["square"], "side": [8.0], "shift": [0.0], "cd": [1.50],
+                         "source": ["converged elsewhere"]})
+    frame = report.pareto_frame(df, user)
+    # within 1 % of 1.50: D/dx 20 (+0.8 %, 4 core-s), 30 (-0.3 %, 20) and the refined 40 (+0.13 %, 6 core-s on two
+    # threads); D/dx 10 is cheapest of all but 6.7 % off
+    best = report.cheapest_within(frame)
+    assert best.resolution == 20 and best.core_s == 4.0
+    assert report.cheapest_within(frame, tol=0.005).resolution == 40
+    assert report.cheapest_within(frame, tol=0.001) is None
+    from sphstudy.report.tables import cheapest_note
+
+    assert "D/dx 20" in cheapest_note(frame) and "4 core-seconds" in cheapest_note(frame)
+    assert "3 levels" in cheapest_note(frame, 0.005) and "6 core-seconds" in cheapest_note(frame, 0.005)
+    assert cheapest_note(frame, 0.001) == "No run lies within 0.1 % of its reference."
+
+
 def test_pareto_reference_needs_a_ladder_in_its_asymptotic_range():
     """A ladder converged within its noise (changes of 0.5 %, alternating) is its own reference at its
     finest rung; a ladder still climbing at a low order gives no reference, although Richardson would

@@ -21,6 +21,7 @@ from .analysis import (
     METHOD,
     ablation_frame,
     boundary_frame,
+    cheapest_within,
     convergence_frame,
     failure_class,
     geometry_references,
@@ -60,8 +61,8 @@ def main(argv=None) -> int:
 
 
 __all__ = ["ARTEFACTS", "ARTEFACT_STUDIES", "BUILDERS", "COMMON_WINDOW", "FIGURE_STUDY", "GEOMETRY", "METHOD",
-           "ReportContext", "ablation_frame", "boundary_frame", "build", "convergence_frame", "ensure_runs",
-           "failure_class", "fidelity_note", "geometry_references", "how_it_ended", "main", "method_variant",
-           "paper_expectation", "pareto_frame", "parse_override", "plot_cd", "reference_table",
+           "ReportContext", "ablation_frame", "boundary_frame", "build", "cheapest_within", "convergence_frame",
+           "ensure_runs", "failure_class", "fidelity_note", "geometry_references", "how_it_ended", "main",
+           "method_variant", "paper_expectation", "pareto_frame", "parse_override", "plot_cd", "reference_table",
            "relative_difference", "richardson", "run_series", "scheme_label_of", "stability_frame", "table1_frame",
            "table2_frame", "table3_frame", "window_means", "with_overrides", "with_window_means", "write_table"]

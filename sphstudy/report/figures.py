@@ -10,6 +10,7 @@ import numpy as np
 from ..study import START_UP
 from .analysis import (
     COMMON_WINDOW,
+    cheapest_within,
     convergence_frame,
     method_variant,
     pareto_frame,
@@ -243,12 +244,18 @@ def pareto_chart(ctx: ReportContext, studies=None, also=()) -> list[Path]:
     # numbers, not the method text, at the points: the front's methods are listed in pareto.md
     for k, r in f.iterrows():
         ax.annotate(str(k + 1), (r.core_s, r.error), textcoords="offset points", xytext=(3, 3), fontsize=7)
+    best = cheapest_within(frame)
+    if best is not None:
+        ax.scatter([best.core_s], [best.error], s=160, facecolors="none", edgecolors="k", lw=1.2)
     handles = [Line2D([], [], ls="", marker="o", color=colour[name], label=name) for name in study_names]
     handles += [Line2D([], [], ls="", marker=marker[s], color="0.35", label=f"{s} scheme and variants")
                 for s in ("paper", "modern") if s in base]
     if "refined" in base:
         handles.append(Line2D([], [], ls="", marker="^", color="0.35", label="refined (refinement.levels > 1)"))
     handles.append(Line2D([], [], color="k", lw=1, label="Pareto front (numbered as in pareto.md)"))
+    if best is not None:
+        handles.append(Line2D([], [], ls="", marker="o", mfc="none", mec="k", ms=10,
+                              label=f"cheapest within 1 %: {best.core_s:.0f} core-s"))
     ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_xscale("log")
     # errors span three decades (the quadratic kernel's 2 beside converged runs' 0.001); the reference rung

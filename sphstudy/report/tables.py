@@ -9,6 +9,7 @@ from .analysis import (
     COMMON_WINDOW,
     ablation_frame,
     boundary_frame,
+    cheapest_within,
     convergence_frame,
     pareto_frame,
     stability_frame,
@@ -121,7 +122,20 @@ def pareto(ctx: ReportContext, studies=None, also=()) -> list[Path]:
                         "else from that geometry's finest ladder of three or more resolutions: its Richardson limit "
                         "where the extrapolation stays within twice the last change, else its finest rung where the "
                         "last two changes are below 1 %; runs of a geometry with neither are left out. Both schemes' "
-                        "runs where the chart shows both. Pareto: no other run is both cheaper and more accurate.")]
+                        "runs where the chart shows both. Pareto: no other run is both cheaper and more accurate. "
+                        + cheapest_note(frame))]
+
+
+def cheapest_note(frame, tol: float = 0.01) -> str:
+    """The sentence that names the cheapest run within ``tol`` of its reference (``cheapest_within``)."""
+    best = cheapest_within(frame, tol)
+    within = f"{100 * tol:g} %"
+    if best is None:
+        return f"No run lies within {within} of its reference."
+    levels = f", {int(best.levels)} levels" if best.levels > 1 else ""
+    return (f"The cheapest run within {within} of its reference: {best.scheme} ({best.study}, Re {best.re:g}, "
+            f"{best.domain} {best.side:g} D, D/dx {best.resolution:g}{levels}), Cd {best.cd:.3f} against "
+            f"{best.reference:.3f}, {best.core_s:.0f} core-seconds.")
 
 
 def stability(ctx: ReportContext) -> list[Path]:
