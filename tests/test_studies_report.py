@@ -453,6 +453,27 @@ def test_channel_frame_compares_each_rung_within_its_ladder(monkeypatch):
     assert frame["cd_reference"].eq(5.58).all()
 
 
+def test_the_channel_note_names_the_cheapest_drag_within_one_percent(monkeypatch):
+    from sphstudy.report import channel as channel_report
+
+    runs = [(1.1, 10, 5.94, 100.0, 1), (1.3, 10, 5.613, 160.0, 1), (1.3, 15, 5.626, 300.0, 2),
+            (1.3, 20, 5.582, 900.0, 1)]
+    rows = [{"run": f"r{k}", "re": 20.0, "alpha": a, "resolution": res, "cd": cd, "cd_uncertainty": 0.01,
+             "strouhal": math.nan, "status": "ok", "stop_rule": "mean: x", "t_stop": 20.0, "t_fail": math.nan,
+             "reason": "", "wall_s": wall, "threads": threads, "particle_steps": 1}
+            for k, (a, res, cd, wall, threads) in enumerate(runs)]
+    monkeypatch.setattr(channel_report, "window_values",
+                        lambda ds, run: {"cd_mean": math.nan, "cl": 0.0, "dp": 3.0, "cd_max": math.nan,
+                                         "cl_max": math.nan})
+    frame = channel_report.channel_frame(None, pd.DataFrame(rows))
+    assert frame.set_index(["alpha", "resolution"]).loc[(1.3, 15), "core_s"] == 600.0  # wall seconds x threads
+    # 5.94 is 6.5 % off; 5.613 (+0.6 %) at 160 core-seconds is the cheapest of the three within 1 %
+    note = channel_report.cheapest_near_benchmark(frame)
+    assert "D/dx 10, h/dx 1.3" in note and "160 core-seconds" in note and "5.613" in note
+    assert "D/dx 20" in channel_report.cheapest_near_benchmark(frame, tol=0.001)
+    assert channel_report.cheapest_near_benchmark(frame, tol=0.0001).startswith("No run at Re 20")
+
+
 def test_dual_ladder_lets_h_fall_while_the_neighbour_count_grows():
     """The dual-convergence ladder (sphstudy.studies.dual_ladder): h = alpha dx falls and h/dx grows along it,
     h as dx^(1/2) for the default exponent; an exponent that would hold h or h/dx fixed is refused."""

@@ -73,7 +73,8 @@ def channel_frame(ds, df, dual: bool = False):
                      "cl": w["cl"], "dp": w["dp"], "dp_surface": w.get("dp_surface", math.nan),
                      "cd_max": w["cd_max"], "cl_max": w["cl_max"],
                      **strouhal_of(r), "status": r.status, "ended": how_it_ended(r), "t_stop": r.t_stop,
-                     "wall_s": r.wall_s, "particle_steps": r.particle_steps})
+                     "wall_s": r.wall_s, "core_s": r.wall_s * float(r.get("threads", 1)),
+                     "particle_steps": r.particle_steps})
     out = pd.DataFrame(rows)
     out["ladder"] = "dual" if dual else [f"h/dx {a:g}" for a in out.alpha]
     out = out.sort_values(["re", "ladder", "resolution"]).reset_index(drop=True)
@@ -88,6 +89,22 @@ def channel_frame(ds, df, dual: bool = False):
             if len(band):
                 out.loc[out.re == re_, f"{key}_reference"] = float(0.5 * (band.low.iloc[0] + band.high.iloc[0]))
     return out
+
+
+def cheapest_near_benchmark(frame, re: float = 20.0, key: str = "cd", tol: float = 0.01) -> str:
+    """The sentence naming the cheapest finished run (core-seconds) of ``frame`` (``channel_frame``) at ``re`` whose
+    ``key`` lies within ``tol`` (relative) of the midpoint of the benchmark's interval: the cost of a drag good to
+    ``tol``."""
+    within = f"{100 * tol:g} %"
+    ref_key = f"{key}_reference"
+    rows = frame[(frame.re == re) & (frame.status == "ok")] if ref_key in frame else frame.iloc[:0]
+    close = rows[(rows[key] - rows[ref_key]).abs() <= tol * rows[ref_key].abs()]
+    if close.empty:
+        return f"No run at Re {re:g} has its {key} within {within} of the benchmark."
+    best = close.loc[close.core_s.idxmin()]
+    return (f"The cheapest run at Re {re:g} with its {key} within {within} of the benchmark's "
+            f"{best[ref_key]:.3f}: D/dx {best.resolution:g}, {best.ladder}, {key} {best[key]:.3f}, "
+            f"{best.core_s:.0f} core-seconds.")
 
 
 def channel(ctx: ReportContext, study: str = "channel") -> list[Path]:
@@ -109,7 +126,8 @@ def channel(ctx: ReportContext, study: str = "channel") -> list[Path]:
             "whole-period rule where it held, else ('spectrum') the largest peak of the lift's spectrum over the "
             "second half of the record where it is shedding (Fisher's g test: noise would give so large a peak less "
             "than 1 % of the time; and at least 4 periods in the record), with the share of the power below St 1 "
-            "near the peak and 1 / T, the frequency resolution.")
+            "near the peak and 1 / T, the frequency resolution." + (
+                "  " + cheapest_near_benchmark(frame) if frame is not None else ""))
     import pandas as pd
 
     title = "Cylinder in a channel (Schaefer & Turek 1996)" + (", dual-convergence ladder" if dual else "")
