@@ -320,6 +320,19 @@ def test_set_overrides_every_case_and_bad_values_stop_first(tmp_path, capsys):
         "numerics": {"a": 1, "b": 3}}
 
 
+def test_an_override_that_rules_out_some_rungs_leaves_them_out_and_goes_on(tmp_path, capsys):
+    """Three refinement levels fit Table 3's ladder from D/dx 20 (D/dx 10 cannot hold the blend around the body) and
+    fit no rung of the channel, which Table 3 does not read: the report goes on and names the rungs it leaves out;
+    a value no case takes still stops it before any compute."""
+    args = ["table3", "--fidelity", "paper", "--root", str(tmp_path), "--no-run", "--set", "scheme=modern"]
+    assert report.main([*args, "--set", "refinement.levels=3"]) == 0
+    out = capsys.readouterr().out
+    assert "a case left out under the overrides: refinement.radius" in out
+    assert report.main([*args, "--set", "refinement.levels=0"]) == 2
+    assert "refinement.levels" in capsys.readouterr().err
+    assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())
+
+
 def test_one_context_collects_the_runs_once(ci_root, monkeypatch):
     """Every artefact of one build reads the run folders through one collection; the runs are
     collected again only after missing cases ran."""

@@ -1,5 +1,5 @@
 """The command line, ``python -m sphstudy.report ARTEFACT [options]``: arguments checked (the overrides
-against every study) before any compute, then ``build`` with one context."""
+against the artefact's studies) before any compute, then ``build`` with one context."""
 from __future__ import annotations
 
 import argparse
@@ -9,7 +9,7 @@ from pathlib import Path
 from ..studies import FIDELITIES, load_studies
 from . import __doc__ as package_doc
 from .artefacts import build
-from .context import ARTEFACTS, parse_override, with_overrides
+from .context import ARTEFACT_STUDIES, ARTEFACTS, parse_override, with_overrides
 
 
 def main(argv=None) -> int:
@@ -38,11 +38,7 @@ def main(argv=None) -> int:
         overrides = {}
         for text in args.set:
             overrides = with_overrides(overrides, parse_override(text))
-        from ..config import validate
-
-        for study in load_studies().values():  # a bad override fails here, before any compute
-            for cfg in study.cases(args.fidelity if args.fidelity in FIDELITIES else "ci")[:1]:
-                validate(with_overrides(cfg, overrides))
+        check_overrides(args.artefact, args.fidelity, overrides, args.studies)
     except ValueError as exc:
         print(f"sphstudy.report: {exc}", file=sys.stderr)
         return 2
@@ -68,6 +64,29 @@ def main(argv=None) -> int:
         print(f"sphstudy.report: {exc}", file=sys.stderr)
         return 2
     return 0
+
+
+def check_overrides(artefact: str, fidelity: str, overrides: dict, studies: str | None = None) -> None:
+    """Raise the error of the first case where the ``--set`` overrides fit no case of the studies ``artefact``
+    reads (a bad value or key), before any compute; an override that rules out some cases only (three refinement
+    levels on a rung too coarse to hold them) lets the report go on, which names the cases it leaves out."""
+    from ..config import validate
+
+    known = load_studies()
+    if artefact == "all" or artefact not in ARTEFACT_STUDIES:
+        names = list(known)
+    else:
+        names = studies.split(",") if artefact == "pareto" and studies else ARTEFACT_STUDIES[artefact]
+    first = None
+    for name in names:
+        for cfg in known[name].cases(fidelity if fidelity in FIDELITIES else "ci") if name in known else []:
+            try:
+                validate(with_overrides(cfg, overrides))
+                return
+            except ValueError as exc:
+                first = first or exc
+    if first is not None:
+        raise first
 
 
 if __name__ == "__main__":
