@@ -229,6 +229,28 @@ def test_convergence_frame_compares_each_rung_with_the_coarser_one():
     assert math.isnan(extrapolated.set_index("viscosity").loc["morris", "cd_extrapolated"])  # no rungs
 
 
+def test_the_ablation_flips_one_piece_and_keeps_the_rest_of_its_bundle():
+    """Each ablation variant is its bundle with one piece from the other: the modern side keeps the shift less its
+    mean (the bundle's own numerics), the paper side takes it with the shift; a paper run without the paper's
+    background pressure says so in its label."""
+    from sphstudy.report.analysis import ablation_label
+    from sphstudy.studies import load_studies
+
+    ablation = load_studies()["ablation"]
+    by_flip = {}
+    for case in ablation.cases("quick"):
+        numerics = case.get("numerics", {})
+        by_flip[(case["wall"], case["regularisation"], case["beta"], case["integrator"])] = numerics
+    assert by_flip[("adami", "shift", 0.0, "kdk")]["shift_mean"] == "removed"  # the modern bundle itself
+    assert by_flip[("paper", "shift", 0.07, "paper")]["shift_mean"] == "removed"  # paper + the bundle's shift
+    assert "shift_mean" not in by_flip[("adami", "none", 0.0, "kdk")]  # modern without the shift
+    paper = {"wall": "paper", "open_boundary": "paper", "density": "paper", "integrator": "paper",
+             "start": "impulsive", "regularisation": "none"}
+    assert ablation_label(dict(paper, beta=0.07)) == "paper"
+    assert ablation_label(dict(paper, beta=0.0)) == "paper, beta=0"
+    assert ablation_label(dict(paper, wall="adami", beta=0.0)) == "paper+wall, beta=0"
+
+
 def test_method_variant_names_the_options_away_from_the_paper():
     """The paper's method is the config.Numerics defaults: a default run is 'paper' whatever value
     keeps its hash (force_sampling's implicit value is 'instant', its default 'interval_mean')."""

@@ -418,6 +418,18 @@ def boundary_frame(ds, df):
     return pd.DataFrame(rows)
 
 
+def ablation_label(row) -> str:
+    """``method_variant`` with the background pressure named where it is the ablation's flipped piece: a paper-scheme
+    run without the paper's beta (the paper's own beta study is the paper at every beta, so the label leaves it)."""
+    from ..schemes import BUNDLES
+
+    label = method_variant(row)
+    beta = row.get("beta")
+    if not label.startswith("modern") and isinstance(beta, int | float) and beta != BUNDLES["paper"]["beta"]:
+        label = f"{label}, beta={beta:g}"
+    return label
+
+
 def ablation_frame(ds, df):
     """One row per ablation run: its scheme label, Cd and parts, the largest density error after t* 2, the
     change of the fluid count, the rest-pressure share of the pressure drag over the last 4 t*, how it
@@ -431,7 +443,7 @@ def ablation_frame(ds, df):
         _, uniform = run_series(ds, r.run, "cd_pressure_uniform")
         after = t > 2.0
         late = t > t[-1] - 4.0
-        rows.append({"scheme": method_variant(r), "resolution": int(r.resolution), "status": r.status,
+        rows.append({"scheme": ablation_label(r), "resolution": int(r.resolution), "status": r.status,
                      "ended": how_it_ended(r), "cd": r.cd, "cd_pressure": r.cd_pressure, "cd_viscous": r.cd_viscous,
                      "cd_before_fail": r.cd_before_fail,
                      "max_density_error_after_t2": float(np.nanmax(err[after])) if after.any() else math.nan,
