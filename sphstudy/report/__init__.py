@@ -21,7 +21,6 @@ from .analysis import (
     METHOD,
     ablation_frame,
     boundary_frame,
-    cheapest_within,
     convergence_frame,
     failure_class,
     geometry_references,
@@ -50,7 +49,7 @@ from .context import (
     with_overrides,
 )
 from .paper import fidelity_note, paper_expectation, reference_table
-from .tables import write_table
+from .tables import cheapest_within, write_table
 
 
 def main(argv=None) -> int:

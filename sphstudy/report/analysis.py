@@ -370,14 +370,6 @@ def pareto_frame(df, user=None):
     return frame
 
 
-def cheapest_within(frame, tol: float = 0.01):
-    """The row of ``pareto_frame`` with the fewest core-seconds among the runs whose Cd lies within ``tol``
-    (relative) of its geometry's reference, or None where no run does: the cost of an answer good to ``tol``."""
-    if frame.empty:
-        return None
-    close = frame[frame.error <= tol * frame.reference.abs()]
-    return None if close.empty else close.loc[close.core_s.idxmin()]
-
 
 def stability_frame(ds, df):
     """One row per run of the stability study: its parameters, outcome, failure class and time, the

@@ -10,7 +10,6 @@ import numpy as np
 from ..study import START_UP
 from .analysis import (
     COMMON_WINDOW,
-    cheapest_within,
     convergence_frame,
     method_variant,
     pareto_frame,
@@ -20,6 +19,7 @@ from .analysis import (
 )
 from .context import ARTEFACT_STUDIES, FIGURE_STUDY, ReportContext, case_hash, combined_frame, with_overrides
 from .paper import VISCOSITIES, reference_table
+from .tables import cheapest_within
 
 #: the marker of each failure class on the stability map
 FAILURE_MARKERS = {"ok": "o", "nan": "X", "density": "s", "penetration": "^", "clumping": "D", "dt_collapse": "v"}

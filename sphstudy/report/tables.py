@@ -9,7 +9,6 @@ from .analysis import (
     COMMON_WINDOW,
     ablation_frame,
     boundary_frame,
-    cheapest_within,
     convergence_frame,
     pareto_frame,
     stability_frame,
@@ -124,6 +123,15 @@ def pareto(ctx: ReportContext, studies=None, also=()) -> list[Path]:
                         "last two changes are below 1 %; runs of a geometry with neither are left out. Both schemes' "
                         "runs where the chart shows both. Pareto: no other run is both cheaper and more accurate. "
                         + cheapest_note(frame))]
+
+
+def cheapest_within(frame, tol: float = 0.01):
+    """The row of ``pareto_frame`` with the fewest core-seconds among the runs whose Cd lies within ``tol``
+    (relative) of its geometry's reference, or None where no run does: the cost of an answer good to ``tol``."""
+    if frame.empty:
+        return None
+    close = frame[frame.error <= tol * frame.reference.abs()]
+    return None if close.empty else close.loc[close.core_s.idxmin()]
 
 
 def cheapest_note(frame, tol: float = 0.01) -> str:
