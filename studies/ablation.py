@@ -32,7 +32,7 @@ def variant(scheme: str, flip: str | None = None) -> dict:
     # the renormalised delta-SPH takes its gradients from kick-drift-kick's density pass
     form = "antuono" if kdk and chosen["density"] == "delta" else "molteni"
     numerics = dict(c_visc=0.125 if kdk else 0.025, delta_form=form)
-    if chosen["regularisation"] == "shift":  # the modern piece is the shift less its mean, wherever it goes
+    if scheme == "modern" or chosen["regularisation"] == "shift":  # the modern shift is less its mean, wherever it goes
         numerics["shift_mean"] = BUNDLES["modern"]["numerics"]["shift_mean"]
     return dict(chosen, numerics=numerics)
 

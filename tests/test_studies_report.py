@@ -243,7 +243,8 @@ def test_the_ablation_flips_one_piece_and_keeps_the_rest_of_its_bundle():
         by_flip[(case["wall"], case["regularisation"], case["beta"], case["integrator"])] = numerics
     assert by_flip[("adami", "shift", 0.0, "kdk")]["shift_mean"] == "removed"  # the modern bundle itself
     assert by_flip[("paper", "shift", 0.07, "paper")]["shift_mean"] == "removed"  # paper + the bundle's shift
-    assert "shift_mean" not in by_flip[("adami", "none", 0.0, "kdk")]  # modern without the shift
+    assert by_flip[("adami", "none", 0.0, "kdk")]["shift_mean"] == "removed"  # the bundle less its shift
+    assert "shift_mean" not in by_flip[("paper", "none", 0.07, "paper")]  # the paper scheme
     paper = {"wall": "paper", "open_boundary": "paper", "density": "paper", "integrator": "paper",
              "start": "impulsive", "regularisation": "none"}
     assert ablation_label(dict(paper, beta=0.07)) == "paper"
