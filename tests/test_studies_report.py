@@ -275,6 +275,8 @@ def test_method_variant_names_the_options_away_from_the_paper():
         "modern, shift_mean=kept")
     assert report.method_variant(dict(paper_row, **dict(modern, beta=0.07), delta_form="antuono")) == (
         "modern, beta=0.07")
+    assert report.method_variant(dict(paper_row, **dict(modern, regularisation="none", shift_mean="kept"),
+                                      delta_form="antuono")) == "modern-regularisation"  # no shift, no shift_mean
     assert report.method_variant(dict(paper_row, beta=0.02)) == "paper"  # the paper's beta study is the paper
     assert report.method_variant(dict(paper_row, **modern)) == "modern, delta_form=molteni"
     assert report.method_variant(dict(paper_row, **dict(modern, wall="paper"), delta_form="antuono")) == "modern-wall"

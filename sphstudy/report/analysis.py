@@ -81,8 +81,9 @@ def method_variant(row) -> str:
     label = scheme_label_of(row)
     changed = [] if label == "paper" else [label]
     bundle = BUNDLES["modern" if label.startswith("modern") else "paper"]["numerics"]
+    shifted = row.get("regularisation") == "shift"
     for section, key in IMPLICIT_DEFAULTS:
-        if section != "numerics":
+        if section != "numerics" or (key.startswith("shift_") and not shifted):  # the shift's options need a shift
             continue
         default = bundle.get(key, getattr(paper, key))
         value = row.get(key, default)
