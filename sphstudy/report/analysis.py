@@ -371,7 +371,6 @@ def pareto_frame(df, user=None):
     return frame
 
 
-
 def stability_frame(ds, df):
     """One row per run of the stability study: its parameters, outcome, failure class and time, the
     steady Cd and the mean Cd over its last 2 t*, beside what the paper says (``paper_expectation``)."""

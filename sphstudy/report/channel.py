@@ -95,13 +95,13 @@ def cheapest_near_benchmark(frame, re: float = 20.0, key: str = "cd", tol: float
     """The sentence naming the cheapest finished run (core-seconds) of ``frame`` (``channel_frame``) at ``re`` whose
     ``key`` lies within ``tol`` (relative) of the midpoint of the benchmark's interval: the cost of a drag good to
     ``tol``."""
+    from .tables import cheapest_within
+
     within = f"{100 * tol:g} %"
     ref_key = f"{key}_reference"
-    rows = frame[(frame.re == re) & (frame.status == "ok")] if ref_key in frame else frame.iloc[:0]
-    close = rows[(rows[key] - rows[ref_key]).abs() <= tol * rows[ref_key].abs()]
-    if close.empty:
+    best = cheapest_within(frame[(frame.re == re) & (frame.status == "ok")], tol, key, ref_key)
+    if best is None:
         return f"No run at Re {re:g} has its {key} within {within} of the benchmark."
-    best = close.loc[close.core_s.idxmin()]
     return (f"The cheapest run at Re {re:g} with its {key} within {within} of the benchmark's "
             f"{best[ref_key]:.3f}: D/dx {best.resolution:g}, {best.ladder}, {key} {best[key]:.3f}, "
             f"{best.core_s:.0f} core-seconds.")

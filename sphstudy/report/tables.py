@@ -125,12 +125,13 @@ def pareto(ctx: ReportContext, studies=None, also=()) -> list[Path]:
                         + cheapest_note(frame))]
 
 
-def cheapest_within(frame, tol: float = 0.01):
-    """The row of ``pareto_frame`` with the fewest core-seconds among the runs whose Cd lies within ``tol``
-    (relative) of its geometry's reference, or None where no run does: the cost of an answer good to ``tol``."""
-    if frame.empty:
+def cheapest_within(frame, tol: float = 0.01, value: str = "cd", reference: str = "reference"):
+    """The row of ``frame`` (``pareto_frame``'s, or the channel's with ``reference="cd_reference"``) with the fewest
+    core-seconds among the runs whose ``value`` lies within ``tol`` (relative) of its ``reference`` column, or None
+    where no run does: the cost of an answer good to ``tol``."""
+    if frame.empty or reference not in frame:
         return None
-    close = frame[frame.error <= tol * frame.reference.abs()]
+    close = frame[(frame[value] - frame[reference]).abs() <= tol * frame[reference].abs()]
     return None if close.empty else close.loc[close.core_s.idxmin()]
 
 
