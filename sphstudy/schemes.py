@@ -55,6 +55,39 @@ def scheme_label(config: dict) -> str:
     return "paper+" + "+".join(piece(slot) for slot in off_paper)
 
 
+#: the pieces an ablation switches one at a time: the scheme slots and the background pressure beta
+ABLATION_PIECES = ("wall", "open_boundary", "density", "integrator", "start", "regularisation", "beta")
+
+
+def ablation_variant(scheme: str, flip: str | None = None) -> dict:
+    """The slot values of bundle ``scheme`` with the piece ``flip`` taken from the other bundle, and the settings
+    the pieces need: kick-drift-kick runs at Eq. (15)'s c_visc 0.125, modified Verlet at 0.025 (its leapfrog is
+    unstable for the viscous term at 0.125); delta-SPH takes the renormalised form (Antuono et al. 2010) with
+    kick-drift-kick, whose density pass gives its gradients, and the Molteni-Colagrossi one with modified
+    Verlet; a shift goes less its mean wherever it runs (the modern bundle's)."""
+    other = "paper" if scheme == "modern" else "modern"
+    chosen = {piece: BUNDLES[scheme][piece] for piece in ABLATION_PIECES}
+    integrator_from = scheme
+    if flip is not None:
+        chosen[flip] = BUNDLES[other][flip]
+        if flip == "integrator":
+            integrator_from = other
+    kdk = BUNDLES[integrator_from]["integrator"] == "kdk"
+    form = "antuono" if kdk and chosen["density"] == "delta" else "molteni"
+    numerics = dict(c_visc=0.125 if kdk else 0.025, delta_form=form)
+    if scheme == "modern" or chosen["regularisation"] == "shift":
+        numerics["shift_mean"] = BUNDLES["modern"]["numerics"]["shift_mean"]
+    return dict(chosen, numerics=numerics)
+
+
+def ablation_variants() -> list[dict]:
+    """Both bundles, then the paper's with each piece from the modern one, then the modern one with each piece
+    from the paper's (``ablation_variant``)."""
+    return ([ablation_variant("paper"), ablation_variant("modern")]
+            + [ablation_variant("paper", piece) for piece in ABLATION_PIECES]
+            + [ablation_variant("modern", piece) for piece in ABLATION_PIECES])
+
+
 def scheme_group_text(name: str) -> str:
     """The text of ``conf/scheme/<name>.yaml``."""
     bundle = BUNDLES[name]

@@ -233,7 +233,7 @@ def test_the_ablation_flips_one_piece_and_keeps_the_rest_of_its_bundle():
     """Each ablation variant is its bundle with one piece from the other: the modern side keeps the shift less its
     mean (the bundle's own numerics), the paper side takes it with the shift; a paper run without the paper's
     background pressure says so in its label."""
-    from sphstudy.report.analysis import ablation_label
+    from sphstudy.report.ablation import ablation_label
     from sphstudy.studies import load_studies
 
     ablation = load_studies()["ablation"]
@@ -250,6 +250,32 @@ def test_the_ablation_flips_one_piece_and_keeps_the_rest_of_its_bundle():
     assert ablation_label(dict(paper, beta=0.07)) == "paper"
     assert ablation_label(dict(paper, beta=0.0)) == "paper, beta=0"
     assert ablation_label(dict(paper, wall="adami", beta=0.0)) == "paper+wall, beta=0"
+
+
+def test_the_channel_ablation_is_the_channel_benchmark_case_and_judged_on_its_drag():
+    """The 2D-1 ablation's modern bundle is the channel study's 2D-1 run at h/dx 1.3 (one run, one hash); each
+    variant keeps the packed start, which its label leaves out as shared by the case; its reference is the
+    benchmark's Cd."""
+    import pandas as pd
+
+    from sphstudy.report.ablation import ablation_references, without_shared_options
+    from sphstudy.report.context import case_hash
+    from sphstudy.studies import load_studies
+
+    studies = load_studies()
+    cases = studies["ablation_channel"].cases("quick")
+    assert len(cases) == len(studies["ablation"].cases("quick"))
+    assert all(c["numerics"]["fluid_start"] == "relaxed" and c["scene"] == "channel" for c in cases)
+    benchmark = [c for c in studies["channel"].cases("quick") if c["alpha"] == 1.3 and c["resolution"] == 10]
+    assert case_hash(cases[1]) == case_hash(benchmark[0])
+    assert without_shared_options(["fluid_start=relaxed", "modern, fluid_start=relaxed",
+                                   "modern-wall, c_visc=0.025, fluid_start=relaxed"]) == [
+        "paper", "modern", "modern-wall, c_visc=0.025"]
+    assert without_shared_options(["modern, fluid_start=relaxed"]) == ["modern, fluid_start=relaxed"]
+    runs = pd.DataFrame([{"run": "a", "scene": "channel", "re": 20.0, "domain": "square", "side": 8.0, "shift": 0.0,
+                          "status": "ok", "cd": 5.6, "resolution": 10, "kernel": "quintic"}])
+    ref, source = ablation_references(runs)["a"]
+    assert 5.57 <= ref <= 5.59 and "Schaefer" in source
 
 
 def test_method_variant_names_the_options_away_from_the_paper():

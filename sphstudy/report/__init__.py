@@ -15,11 +15,11 @@ statements), ``artefacts`` (``build``) and ``__main__`` (the command line).
 from __future__ import annotations
 
 from ..cdplot import plot_cd
+from .ablation import ablation_frame, ablation_label
 from .analysis import (
     COMMON_WINDOW,
     GEOMETRY,
     METHOD,
-    ablation_frame,
     boundary_frame,
     convergence_frame,
     failure_class,
@@ -60,8 +60,9 @@ def main(argv=None) -> int:
 
 
 __all__ = ["ARTEFACTS", "ARTEFACT_STUDIES", "BUILDERS", "COMMON_WINDOW", "FIGURE_STUDY", "GEOMETRY", "METHOD",
-           "ReportContext", "ablation_frame", "boundary_frame", "build", "cheapest_within", "convergence_frame",
-           "ensure_runs", "failure_class", "fidelity_note", "geometry_references", "how_it_ended", "main",
-           "method_variant", "paper_expectation", "pareto_frame", "parse_override", "plot_cd", "reference_table",
-           "relative_difference", "richardson", "run_series", "scheme_label_of", "stability_frame", "table1_frame",
-           "table2_frame", "table3_frame", "window_means", "with_overrides", "with_window_means", "write_table"]
+           "ReportContext", "ablation_frame", "ablation_label", "boundary_frame", "build", "cheapest_within",
+           "convergence_frame", "ensure_runs", "failure_class", "fidelity_note", "geometry_references",
+           "how_it_ended", "main", "method_variant", "paper_expectation", "pareto_frame", "parse_override", "plot_cd",
+           "reference_table", "relative_difference", "richardson", "run_series", "scheme_label_of", "stability_frame",
+           "table1_frame", "table2_frame", "table3_frame", "window_means", "with_overrides", "with_window_means",
+           "write_table"]

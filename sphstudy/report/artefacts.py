@@ -7,6 +7,7 @@ from pathlib import Path
 
 from ..studies import FIDELITIES
 from . import figures, tables
+from .ablation import ablation
 from .analysis import COMMON_WINDOW
 from .channel import channel
 from .context import ARTEFACTS, FIGURE_STUDY, ReportContext
@@ -31,11 +32,6 @@ def stability(ctx: ReportContext) -> list[Path]:
 def boundary(ctx: ReportContext) -> list[Path]:
     """The wall- and outlet-density study: Cd(t*), then its table."""
     return figures.cd_history_figure(ctx, "boundary") + tables.boundary(ctx)
-
-
-def ablation(ctx: ReportContext) -> list[Path]:
-    """The modern scheme piece by piece: Cd(t*), then its table."""
-    return figures.cd_history_figure(ctx, "ablation") + tables.ablation(ctx)
 
 
 BUILDERS = {"table1": tables.table1, "table1_convergence": table1_convergence, "table2": tables.table2,

@@ -14,13 +14,14 @@ ARTEFACTS = ("table1", "table2", "table3", "fig1", "fig4", "fig5", "fig6", "fig7
 FIGURE_STUDY = {"fig4": "kernel", "fig5": "alpha", "fig6": "viscosity", "fig7": "beta", "fig8": "lam",
                 "fig9": "domain", "fig10": "resolution", "boundary": "boundary", "ablation": "ablation"}
 #: the studies each artefact is built from
-ARTEFACT_STUDIES = {"table1": ["viscosity"], "table1_convergence": ["viscosity_resolution"], "table2": ["domain"],
+ARTEFACT_STUDIES = {**{k: [v] for k, v in FIGURE_STUDY.items()},
+                    "table1": ["viscosity"], "table1_convergence": ["viscosity_resolution"], "table2": ["domain"],
                     "table3": ["reynolds"], "fig1": [],
                     "fig11": ["reynolds"], "fig12": ["reynolds"], "stability": ["stability"],
                     "pareto": ["kernel", "alpha", "viscosity", "beta", "lam", "domain", "resolution", "reynolds",
                                "boundary", "ablation", "refinement"],
-                    "ablation": ["ablation"], "channel": ["channel"], "channel_dual": ["channel_dual"],
-                    **{k: [v] for k, v in FIGURE_STUDY.items()}}
+                    "ablation": ["ablation", "ablation_channel"], "channel": ["channel"],
+                    "channel_dual": ["channel_dual"]}
 
 
 def parse_override(text: str) -> dict:

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..study import START_UP
+from .ablation import CASES as ABLATION_CASES
 from .analysis import (
     COMMON_WINDOW,
     convergence_frame,
@@ -81,12 +82,13 @@ def cd_history_figure(ctx: ReportContext, name: str) -> list[Path]:
 
     plt = _plt()
     study = ctx.studies[FIGURE_STUDY[name]]
-    ds, df = ctx.study_frame([study.name])
+    ds, df = ctx.study_frame(ARTEFACT_STUDIES[name])
     groups = [("", df)]
     if study.name == "resolution":
         groups = [(f"Re = {re:g}", g) for re, g in df.groupby("re")]
-    if study.name == "ablation":
-        groups = [(f"D/dx {int(res)}", g) for res, g in df.groupby("resolution")] or [("", df)]
+    if study.name == "ablation":  # a panel per case (the base case, 2D-1) and resolution
+        groups = [(f"{ABLATION_CASES.get(name, name)}, D/dx {int(res)}", g)
+                  for (name, res), g in df.groupby(["study", "resolution"])] or [("", df)]
     if study.name == "domain":
         groups = [("square, Re 60", df[(df.domain == "square") & (df.re == 60)]),
                   ("shape and shift", df[(df.domain == "rectangle") | (df.re != 60)])]

@@ -7,7 +7,6 @@ from pathlib import Path
 
 from .analysis import (
     COMMON_WINDOW,
-    ablation_frame,
     boundary_frame,
     convergence_frame,
     pareto_frame,
@@ -160,11 +159,3 @@ def boundary(ctx: ReportContext) -> list[Path]:
     ds, df = ctx.study_frame(["boundary"])
     return [write_table(boundary_frame(ds, df), ctx.out / "boundary", f"Wall and outlet density ({ctx.fidelity})",
                         _note(ctx, "boundary"))]
-
-
-def ablation(ctx: ReportContext) -> list[Path]:
-    """Beyond the paper: the modern scheme piece by piece (studies/ablation.py)."""
-    ds, df = ctx.study_frame(["ablation"])
-    return [write_table(ablation_frame(ds, df), ctx.out / "ablation",
-                        f"The modern scheme piece by piece ({ctx.fidelity})",
-                        _note(ctx, "ablation") + " fluid_count_change_%: largest |change| after t* 2.")]
