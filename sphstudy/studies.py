@@ -53,6 +53,28 @@ class Study:
     ci_sweeps: tuple | None = None  # replaces ``sweeps`` at ci fidelity (default: first 2 values of the first sweep)
     notes: str = ""
 
+    def sweeps_at(self, fidelity: str) -> tuple:
+        """The sweeps of the study at a fidelity; at ci without sweeps of its own, the quick ones (of whose first
+        sweep ``cases`` takes the first two values)."""
+        if fidelity == "ci" and self.ci_sweeps is not None:
+            return self.ci_sweeps
+        if fidelity in ("quick", "ci") and self.quick_sweeps is not None:
+            return self.quick_sweeps
+        return self.sweeps
+
+    def swept_keys(self, fidelity: str) -> frozenset:
+        """The parameters the study varies at a fidelity: its sweeps' keys, and the keys of the groups a sweep
+        takes as whole configurations (the ablation's variants)."""
+        keys = set()
+        for sweep in self.sweeps_at(fidelity):
+            for key, values in sweep.items():
+                groups = [v for v in values if isinstance(v, dict)]
+                if groups:
+                    keys.update(k for group in groups for k in group)
+                else:
+                    keys.add(key)
+        return frozenset(keys)
+
     def cases(self, fidelity: str) -> list[dict]:
         """Every run config of the study at a fidelity, in a stable order, without duplicates."""
         if fidelity not in FIDELITIES:

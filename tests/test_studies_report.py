@@ -1,6 +1,7 @@
 """Every study at CI fidelity, and every report artefact built from those runs (so none of them rots)."""
 import math
 import re
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -369,6 +370,26 @@ def test_set_overrides_every_case_and_bad_values_stop_first(tmp_path, capsys):
     assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())
     assert report.with_overrides({"numerics": {"a": 1, "b": 2}}, report.parse_override("numerics.b=3")) == {
         "numerics": {"a": 1, "b": 3}}
+
+
+def test_a_scheme_override_keeps_the_parameters_a_study_sweeps():
+    """``--set scheme=modern`` puts the bundle's beta 0 on every case but the beta study's and the stability map's
+    beta panel, which keep their betas (else each would be one run); an explicit --set wins over both."""
+    from sphstudy.report.context import ReportContext
+
+    def betas(study, *texts):
+        overrides = {}
+        for text in texts:
+            overrides = report.with_overrides(overrides, report.parse_override(text))
+        ctx = ReportContext(Path("/nonexistent"), "quick", Path("/nonexistent"), run_missing=False,
+                            overrides=overrides)
+        return sorted({c["beta"] for c in ctx.cases(study)}), {c.get("wall", "paper") for c in ctx.cases(study)}
+
+    assert betas("beta", "scheme=modern") == ([0.02, 0.07, 0.2, 0.5, 1.0], {"adami"})
+    assert betas("stability", "scheme=modern") == ([0.0, 0.07], {"adami"})
+    assert betas("kernel", "scheme=modern") == ([0.0], {"adami"})
+    assert betas("beta", "beta=0.3", "scheme=modern") == ([0.3], {"adami"})
+    assert betas("kernel") == ([0.07], {"paper"})
 
 
 def test_an_override_that_rules_out_some_rungs_leaves_them_out_and_goes_on(tmp_path, capsys):

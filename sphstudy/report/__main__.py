@@ -9,7 +9,7 @@ from pathlib import Path
 from ..studies import FIDELITIES, load_studies
 from . import __doc__ as package_doc
 from .artefacts import build
-from .context import ARTEFACT_STUDIES, ARTEFACTS, parse_override, with_overrides
+from .context import ARTEFACT_STUDIES, ARTEFACTS, apply_overrides, parse_override, with_overrides
 
 
 def main(argv=None) -> int:
@@ -81,7 +81,7 @@ def check_overrides(artefact: str, fidelity: str, overrides: dict, studies: str 
     for name in names:
         for cfg in known[name].cases(fidelity if fidelity in FIDELITIES else "ci") if name in known else []:
             try:
-                validate(with_overrides(cfg, overrides))
+                validate(apply_overrides(cfg, overrides, known[name].swept_keys(fidelity)))
                 return
             except ValueError as exc:
                 first = first or exc

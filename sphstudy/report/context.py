@@ -26,8 +26,8 @@ ARTEFACT_STUDIES = {**{k: [v] for k, v in FIGURE_STUDY.items()},
 
 def parse_override(text: str) -> dict:
     """'numerics.force_sampling=instant' -> {'numerics': {'force_sampling': 'instant'}} (the value read
-    as YAML, so numbers and booleans keep their type); 'scheme=modern' -> the bundle's slot values and
-    settings (sphstudy.schemes.BUNDLES), which a later --set can override piece by piece."""
+    as YAML, so numbers and booleans keep their type); 'scheme=modern' -> {'scheme': 'modern'}, which
+    ``apply_overrides`` spreads into the bundle's slot values and settings (sphstudy.schemes.BUNDLES)."""
     import yaml
 
     from ..schemes import BUNDLES
@@ -38,8 +38,7 @@ def parse_override(text: str) -> dict:
     if key.strip() == "scheme":
         if value.strip() not in BUNDLES:
             raise ValueError(f"--set scheme={value.strip()!r} is not known; allowed: {', '.join(BUNDLES)}")
-        bundle = BUNDLES[value.strip()]
-        return {k: (dict(v) if isinstance(v, dict) else v) for k, v in bundle.items() if v != {}}
+        return {"scheme": value.strip()}
     out = parsed = {}
     *parents, leaf = key.strip().split(".")
     for name in parents:
@@ -58,6 +57,20 @@ def with_overrides(cfg: dict, overrides: dict) -> dict:
         else:
             merged[key] = value
     return merged
+
+
+def apply_overrides(cfg: dict, overrides: dict, keep=frozenset()) -> dict:
+    """``cfg`` under the ``--set`` overrides: a ``scheme`` first, as its bundle's values (sphstudy.schemes.BUNDLES)
+    except the parameters in ``keep`` (a study's swept ones: the beta study under ``scheme=modern`` still runs its
+    betas, where the bundle's beta 0 would make them one run), then every other override, which wins over both."""
+    from ..schemes import BUNDLES
+
+    explicit = {k: v for k, v in overrides.items() if k != "scheme"}
+    if "scheme" in overrides:
+        bundle = BUNDLES[overrides["scheme"]]
+        cfg = with_overrides(cfg, {k: (dict(v) if isinstance(v, dict) else v) for k, v in bundle.items()
+                                   if v != {} and k not in keep})
+    return with_overrides(cfg, explicit)
 
 
 def case_hash(cfg: dict) -> str:
@@ -134,8 +147,9 @@ class ReportContext:
         from ..config import ConfigError, validate
 
         out = []
-        for case in self.studies[study_name].cases(self.fidelity):
-            case = with_overrides(case, self.overrides)
+        study = self.studies[study_name]
+        for case in study.cases(self.fidelity):
+            case = apply_overrides(case, self.overrides, study.swept_keys(self.fidelity))
             if self.overrides:
                 try:
                     validate(case)

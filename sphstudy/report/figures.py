@@ -18,7 +18,7 @@ from .analysis import (
     stability_frame,
     with_window_means,
 )
-from .context import ARTEFACT_STUDIES, FIGURE_STUDY, ReportContext, case_hash, combined_frame, with_overrides
+from .context import ARTEFACT_STUDIES, FIGURE_STUDY, ReportContext, apply_overrides, case_hash, combined_frame
 from .paper import VISCOSITIES, reference_table
 from .tables import cheapest_within
 
@@ -297,9 +297,9 @@ def stability_map(ctx: ReportContext) -> list[Path]:
         keys = list(sweep)
         xk, yk = keys[0], keys[1] if len(keys) > 1 else keys[0]
         # the panel's runs: the cases this sweep makes at this fidelity, by their hash
-        hashes = {case_hash(with_overrides(c, ctx.overrides))
-                  for c in dataclasses.replace(study, sweeps=(sweep,), quick_sweeps=None, ci_sweeps=(sweep,)).cases(
-                      fidelity)}
+        panel = dataclasses.replace(study, sweeps=(sweep,), quick_sweeps=None, ci_sweeps=(sweep,))
+        hashes = {case_hash(apply_overrides(c, ctx.overrides, panel.swept_keys(fidelity)))
+                  for c in panel.cases(fidelity)}
         sub = frame[frame.run.isin(hashes)] if len(frame) else frame
         xs = {str(v): i for i, v in enumerate(sweep[xk])}
         ys = {str(v): i for i, v in enumerate(sweep[yk])}
