@@ -339,10 +339,6 @@ def validate(cfg) -> dict:
         raise ConfigError("numerics.shift_mean", numerics["shift_mean"],
                           "with shift_correction=taylor the correction follows the shift before its mean is removed; "
                           "use kept, or numerics.shift_correction=none")
-    if numerics["precision"] != "float64" and merged["backend"] != "cuda":
-        raise ConfigError("numerics.precision", numerics["precision"],
-                          f"backend={merged['backend']} computes in float64 only; float32 storage is a backend=cuda "
-                          "option")
     if numerics["buffer_mass"] != "fixed" and merged["open_boundary"] != "characteristic":
         raise ConfigError("numerics.buffer_mass", numerics["buffer_mass"],
                           f"open_boundary={merged['open_boundary']} sets no buffer density from the pressure; "

@@ -238,7 +238,7 @@ def test_the_config_refuses_what_the_device_step_lacks_before_any_compute(tmp_pa
     with pytest.raises(ConfigError, match="numerics.shifting"):
         validate({"backend": "cuda", "numerics": {"shifting": "fickian"}})
     with pytest.raises(ConfigError, match="numerics.precision"):
-        validate({"numerics": {"precision": "float32"}})
+        validate({"numerics": {"precision": "float16"}})
     import sphstudy.solver.cuda.backend as cb
     from sphstudy.job import execute
 

@@ -58,6 +58,9 @@ class SolverSettings:
     # the neighbour search's cells are cell_support / CELL_REACH wide (0: the run's support); with refinement
     # twice the finest support, so that the far field's cells hold their particles (docs/numerics.md)
     cell_support: float = 0.0
+    # storage of the cell-ordered fields the pair walks read (the particles' state and the arithmetic stay float64):
+    # float32 halves their memory traffic, measured slower on the CPU (docs/numerics.md, "The compiled step")
+    precision: str = "float64"
 
     def __post_init__(self):
         for slot, reg in (("kernel", KERNELS), ("viscosity", VISCOSITIES), ("eos", EOS), ("wall", WALLS),
@@ -70,7 +73,7 @@ class SolverSettings:
         for name, allowed in (("density_filter", FILTERS), ("body_density", BODY_DENSITY), ("shifting", SHIFTS),
                               ("shift_correction", SHIFT_CORRECTIONS), ("shift_wall", SHIFT_WALL_RULES),
                               ("shift_mean", SHIFT_MEANS),
-                              ("kernel_correction", KERNEL_CORRECTIONS)):
+                              ("kernel_correction", KERNEL_CORRECTIONS), ("precision", ("float64", "float32"))):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name}={getattr(self, name)!r} is not known; allowed: {', '.join(allowed)}")
         if self.shifting != "none" and self.regularisation != "none":
@@ -112,6 +115,7 @@ def solver_settings(case) -> SolverSettings:
         regularisation=case.config["regularisation"], shift_correction=num["shift_correction"],
         shift_wall=num["shift_wall"], kernel_correction=num["kernel_correction"], tvf_pb=float(num["tvf_pb"]),
         shift_mean=num["shift_mean"], cell_support=2.0 * case.support if _refined(case.config) else 0.0,
+        precision=num.get("precision", "float64"),
     )
 
 

@@ -110,6 +110,12 @@ class Solver:
                 raise ValueError(f"periodic axis {d} of length {self._len[d]} is shorter than 2 {reach} + 1 cells of "
                                  f"{self._cell_size[d]:.4g}: the largest smoothing length ({self.h_max:.4g}) needs it")
 
+    def gathered(self, order, eos_code):
+        """``gather_sorted``, the fields stored in the settings' precision (the walks compute in double)."""
+        p, s = self.p, self.settings
+        out = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth, eos_code, s.rho0, s.cs, s.p0)
+        return (out[0].astype(np.float32), *out[1:]) if s.precision == "float32" else out
+
     def sorted_h(self, order, cell_sorted):
         """(sh, sreach, reach) of the pair walks at this cell order (sphstudy.solver.cells.sorted_smoothing): empty
         arrays and CELL_REACH where every particle has the run's h."""
@@ -150,8 +156,7 @@ class Solver:
         if cells is None:
             cells = build_cells(p.pos, p.kind, p.n, self._lo, self._ncell, self._cell_size)
         order, cell_start, cell_sorted, _ = cells
-        sorted_fields = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
-                                      e_code, s.rho0, s.cs, s.p0)
+        sorted_fields = self.gathered(order, e_code)
         sh, sreach, reach = self.sorted_h(order, cell_sorted)
         if self.wall_code == 1:
             adami_wall_state(*sorted_fields, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic,
@@ -193,8 +198,7 @@ class Solver:
         s, p = self.settings, self.p
         cells = build_cells(p.pos, p.kind, p.n, self._lo, self._ncell, self._cell_size)
         order, cell_start, cell_sorted, _ = cells
-        sorted_fields = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
-                                      self.codes[2], s.rho0, s.cs, s.p0)
+        sorted_fields = self.gathered(order, self.codes[2])
         grad = self.grad_rho[order] if self.antuono else np.zeros((order.shape[0], 2))
         sh, sreach, reach = self.sorted_h(order, cell_sorted)
         lists = None
@@ -349,8 +353,7 @@ class Solver:
         if not target.any():
             return
         order, cell_start, cell_sorted, _ = build_cells(p.pos, p.kind, n, self._lo, self._ncell, self._cell_size)
-        fields, skind, _wall = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
-                                             self.codes[2], s.rho0, s.cs, s.p0)
+        fields, skind, _wall = self.gathered(order, self.codes[2])
         sh, sreach, _ = self.sorted_h(order, cell_sorted)
         rho = p.rho[:n].copy()
         mixed_summation_density(fields, skind, cell_start, cell_sorted, self._ncell, sreach, self._periodic, self._len,
@@ -369,8 +372,7 @@ class Solver:
             return None
         umax = float(np.sqrt((p.vel[: p.n][fluid] ** 2).sum(axis=1).max()))
         order, cell_start, cell_sorted, _ = build_cells(p.pos, p.kind, p.n, self._lo, self._ncell, self._cell_size)
-        sorted_fields = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth, self.codes[2],
-                                      s.rho0, s.cs, s.p0)
+        sorted_fields = self.gathered(order, self.codes[2])
         cap = p.pos.shape[0]
         if self._shift is None or self._shift.shape[0] != cap:
             self._shift, self._shift_drho, self._shift_dvel = np.zeros((cap, 2)), np.zeros(cap), np.zeros((cap, 2))
@@ -421,8 +423,7 @@ class Solver:
         own increment 2 dt D once to the filtered value, whatever the filter and Euler periods."""
         s, p = self.settings, self.p
         order, cell_start, cell_sorted, _ = build_cells(p.pos, p.kind, p.n, self._lo, self._ncell, self._cell_size)
-        fields, skind, _wall = gather_sorted(order, p.pos, p.vel, p.rho, p.mass, p.kind, p.normal, p.depth,
-                                             self.codes[2], s.rho0, s.cs, s.p0)
+        fields, skind, _wall = self.gathered(order, self.codes[2])
         fluid = p.kind[: p.n] == FLUID
         before = p.rho[: p.n][fluid]
         kernel_sum_density(fields, skind, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic, self._len,
