@@ -9,6 +9,7 @@ the parameter, the value and what is allowed.  ``derive`` turns a valid config i
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import asdict, dataclass, fields
 
 from .cost import check_bounds, lattice
@@ -355,6 +356,13 @@ def validate(cfg) -> dict:
         raise ConfigError("numerics.perturb_amplitude", numerics["perturb_amplitude"],
                           f"spins the channel's body on backend=numba only (backend={merged['backend']}); use 0, or "
                           "backend=numba")
+    start = numerics["start_from"]
+    if not isinstance(start, str) or (start and not re.fullmatch(r"[0-9a-f]{12}", start)):
+        raise ConfigError("numerics.start_from", start, "'' (start from rest) or the 12-hex-digit hash of a finished "
+                          "run (quote one of digits alone: numerics.start_from=\"'0123...'\")")
+    if start and merged["backend"] != "numba":
+        raise ConfigError("numerics.start_from", start, f"starts a run on backend=numba only "
+                          f"(backend={merged['backend']}); use '' or backend=numba")
     for sub, key in (("numerics", "final_snapshot"), ("steady", "enabled"), ("steady", "dp_probes"),
                      ("channel", "cylinder")):
         if not isinstance(merged[sub][key], bool):

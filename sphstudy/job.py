@@ -118,13 +118,15 @@ def execute(cfg, label: str | None = None) -> dict:
     Returns a dict with the run folder, whether it was skipped, status and steady Cd (status
     'running' when another process holds the run's lock).
     """
-    from .config import derive
+    from .config import ConfigError, derive
     from .run import run_case
+    from .warmstart import check_source
 
     physics, app = split(cfg)
     case = derive(physics)  # raises ConfigError before anything is written
     _check_backend(case.config["backend"])
     output = Path(app.get("output", "results"))
+    check_source(case.config, output, ConfigError)  # numerics.start_from: before anything is written
     digest = store.config_hash(case.config)
     folder = store.run_dir(output, digest)
     run_file = folder / store.RUN_FILE
@@ -182,7 +184,7 @@ def execute(cfg, label: str | None = None) -> dict:
                 bar.set_postfix_str(f"Cd={cd:.4f}, ETA {max(eta_s, 0.0):.0f} s", refresh=True)
 
         try:
-            result = run_case(case, progress=progress, checkpoint=checkpoint)
+            result = run_case(case, progress=progress, checkpoint=checkpoint, output=output)
         except LockLost as exc:
             print(f"sphstudy: stop {tag}: {exc}; that process computes it", flush=True)
             return dict(run_dir=str(folder), hash=digest, skipped=True, status="running")

@@ -31,6 +31,7 @@ class Run:
         self.particle_steps = 0
         self.compile_s = 0.0
         self.wall_before = 0.0  # wall seconds of earlier segments of a resumed run
+        self.sample_at_start = True  # the state before the first step: t* = 0 of a run from rest
         self.segment_start = time.perf_counter()
         scene.start(backend)
 
@@ -75,7 +76,7 @@ class Run:
         c = self.case
         t_end = t_end_star * c.diameter / c.velocity
         sample_dt = sample_every * c.diameter / c.velocity
-        if not self.series["t"]:
+        if not self.series["t"] and self.sample_at_start:
             self.sample()  # t* = 0, before the first step (the impulsive start)
         first = True
         while self.backend.time < t_end - 1e-12:

@@ -33,6 +33,7 @@ from .registry import KDK_INTEGRATORS
 from .scene import StreamScene
 from .solver.backend import create_backend
 from .steady import lift_growing, running_mean, steady_state
+from .warmstart import warm_start
 
 __all__ = ["SERIES", "RunResult", "cylinder_run", "lift_growing", "run_case", "running_mean", "steady_state"]
 
@@ -78,16 +79,21 @@ def cylinder_run(case: Case, body: bool = True) -> Run:
     return Run(case, scene, backend, recorders)
 
 
-def run_case(case: Case, progress=None, checkpoint: Path | None = None, stop_when_steady: bool | None = None
-             ) -> RunResult:
+def run_case(case: Case, progress=None, checkpoint: Path | None = None, stop_when_steady: bool | None = None,
+             output: Path | None = None) -> RunResult:
     """Run one cylinder case to steady state, t_end, or instability.
 
     ``progress(t_star, cd, eta_s)`` is called at each sample.  With ``checkpoint`` the run saves
     its state there every ``numerics.checkpoint_every_s`` wall seconds and resumes from it if it exists.
+    ``output``: the root whose run ``numerics.start_from`` names (sphstudy.warmstart).
     """
     run = cylinder_run(case)
     if checkpoint is not None and checkpoint_time(checkpoint) is not None:
         run.load_checkpoint(Path(checkpoint))
+    elif case.numerics.get("start_from"):
+        if output is None:
+            raise ValueError("numerics.start_from names a run: run_case needs the output root that holds it")
+        warm_start(run, output)
     rule = case.steady
     if stop_when_steady is None:
         stop_when_steady = bool(rule["enabled"])

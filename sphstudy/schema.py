@@ -116,8 +116,11 @@ class Numerics:
     # its volume (dx^2 on the inlet's lattice, its own at the outlet) and its mass follows m = rho V
     buffer_mass: str = "fixed"
     # storage of the particle arrays on backend=cuda: "float32" halves the memory traffic of the step (the
-    # arithmetic stays float64 in registers); the numba backend is float64 only
+    # arithmetic stays float64 in registers); on numba, of the fields the pair walks read (slower there)
     precision: str = "float64"
+    # the hash of a finished run of the same flow under the same output root whose last fields start this run, at
+    # its last t* (sphstudy.warmstart: a fine run from a coarse one's flow); "" starts from rest
+    start_from: str = ""
     checkpoint_every_s: float = 60.0  # wall seconds between two checkpoints
     snapshot_times: list = field(default_factory=list)  # t* at which to keep a field snapshot
     final_snapshot: bool = True  # keep the fields at the end of the run (paper Fig. 12)

@@ -56,6 +56,7 @@ IMPLICIT_DEFAULTS = {("numerics", "body_density"): "continuity", ("numerics", "o
                      ("numerics", "ramp_time"): 1.0, ("numerics", "outlet_sigma"): 0.25,
                      ("steady", "lift_growth"): 1.1, ("steady", "dp_probes"): False,
                      ("steady", "st_max"): 1.0, ("numerics", "precision"): "float64",
+                     ("numerics", "start_from"): "",
                      (None, "scene"): "stream", (None, "probes"): [], ("refinement", "reinit_every"): 0}
 
 #: the parameters of one scene that another scene does not read: left out of the hash of the other's runs

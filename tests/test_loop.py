@@ -60,6 +60,8 @@ class ToyBackend:
 
     def invalidate_rhs(self): pass
 
+    def set_time(self, t): self.time = t
+
     def impose_inflow(self, kinds, u, profile_code, y0, height): pass
 
     def update_buffers(self, *args): return 0.0, 0.0, 0

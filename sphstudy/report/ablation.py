@@ -9,10 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from .analysis import geometry_references, how_it_ended, method_variant, run_series
+from .context import ABLATION_CASES as CASES
 from .context import ReportContext
-
-#: the ablation's studies, and the name of the case each stands for
-CASES = {"ablation": "base case", "ablation_channel": "2D-1"}
 
 
 def ablation_label(row) -> str:

@@ -13,6 +13,8 @@ ARTEFACTS = ("table1", "table2", "table3", "fig1", "fig4", "fig5", "fig6", "fig7
 #: the study of each Cd-history figure (paper Figs. 4-10 and the two studies beyond the paper)
 FIGURE_STUDY = {"fig4": "kernel", "fig5": "alpha", "fig6": "viscosity", "fig7": "beta", "fig8": "lam",
                 "fig9": "domain", "fig10": "resolution", "boundary": "boundary", "ablation": "ablation"}
+#: the ablation's studies, and the case each stands for
+ABLATION_CASES = {"ablation": "base case", "ablation_channel": "2D-1"}
 #: the studies each artefact is built from
 ARTEFACT_STUDIES = {**{k: [v] for k, v in FIGURE_STUDY.items()},
                     "table1": ["viscosity"], "table1_convergence": ["viscosity_resolution"], "table2": ["domain"],
@@ -20,7 +22,7 @@ ARTEFACT_STUDIES = {**{k: [v] for k, v in FIGURE_STUDY.items()},
                     "fig11": ["reynolds"], "fig12": ["reynolds"], "stability": ["stability"],
                     "pareto": ["kernel", "alpha", "viscosity", "beta", "lam", "domain", "resolution", "reynolds",
                                "boundary", "ablation", "refinement"],
-                    "ablation": ["ablation", "ablation_channel"], "channel": ["channel"],
+                    "ablation": list(ABLATION_CASES), "channel": ["channel"],
                     "channel_dual": ["channel_dual"]}
 
 

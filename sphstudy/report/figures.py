@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 
 from ..study import START_UP
-from .ablation import CASES as ABLATION_CASES
 from .analysis import (
     COMMON_WINDOW,
     convergence_frame,
@@ -18,7 +17,15 @@ from .analysis import (
     stability_frame,
     with_window_means,
 )
-from .context import ARTEFACT_STUDIES, FIGURE_STUDY, ReportContext, apply_overrides, case_hash, combined_frame
+from .context import (
+    ABLATION_CASES,
+    ARTEFACT_STUDIES,
+    FIGURE_STUDY,
+    ReportContext,
+    apply_overrides,
+    case_hash,
+    combined_frame,
+)
 from .paper import VISCOSITIES, reference_table
 from .tables import cheapest_within
 

@@ -60,6 +60,8 @@ class Backend(Protocol):
 
     def invalidate_rhs(self) -> None: ...  # new particles: the stored right-hand side is not theirs
 
+    def set_time(self, t: float) -> None: ...  # the clock of a run started from another run's fields
+
     # the open-boundary operations a scene's update asks for (sphstudy.solver.boundaries gives their rules)
     def impose_inflow(self, kinds, u: float, profile_code: int, y0: float, height: float) -> None: ...
 
@@ -189,6 +191,10 @@ class NumbaBackend:
 
     def invalidate_rhs(self) -> None:
         self.solver.rhs_current = False
+
+    def set_time(self, t: float) -> None:
+        """Set the clock (a run started from another run's fields, sphstudy.warmstart)."""
+        self.solver.time = float(t)
 
     def spin_body(self, center, omega: float) -> None:
         """Give the body's particles the velocity of a rigid rotation at ``omega`` (counter-clockwise, 1 / time)

@@ -128,22 +128,19 @@ class CudaBackend:
         require_device()
         s = self.settings = settings
         self.codes = (KERNELS.code(s.kernel), VISCOSITIES.code(s.viscosity), EOS.code(s.eos))
-        self.wall_code = WALLS.code(s.wall)
-        self.kdk = s.integrator == "kdk"
+        self.wall_code, self.kdk = WALLS.code(s.wall), s.integrator == "kdk"
         self.delta_hc = s.delta_coef * s.h * s.cs if s.density == "delta" else 0.0
         self.antuono = s.density == "delta" and s.delta_form == "antuono" and self.kdk
         self.filtering = s.density == "paper" and s.density_filter != "none"
         self.wall_from_fluid = self.wall_code == 1 or s.body_density == "fluid_average"
         self.body_accel = np.asarray(s.body_accel, dtype=float).copy()
         self.p_rest = pressure(self.codes[2], s.rho0, s.rho0, s.cs, s.p0)
-        lo = np.asarray(box.lo, dtype=float)
-        length = np.asarray(box.length, dtype=float)
+        lo, length = np.asarray(box.lo, dtype=float), np.asarray(box.length, dtype=float)
         periodic = np.asarray(box.periodic, dtype=np.bool_)
         ncell = cell_grid(length, periodic, s.support)
         self.geometry = (float(lo[0]), float(lo[1]), float(length[0]), float(length[1]), bool(periodic[0]),
                          bool(periodic[1]))
-        self.ncell = (int(ncell[0]), int(ncell[1]))
-        self.cell_size = length / ncell
+        self.ncell, self.cell_size = (int(ncell[0]), int(ncell[1])), length / ncell
         self.n = particles.n
         cap = particles.pos.shape[0]
         host = {name: getattr(particles, name) for name in FIELDS}
@@ -377,6 +374,9 @@ class CudaBackend:
 
     def invalidate_rhs(self) -> None:
         self.rhs_current = False
+
+    def set_time(self, t: float) -> None:
+        self.time = float(t)
 
     # -- the scene's boundary operations -------------------------------------------------------------
     def impose_inflow(self, kinds, u, profile_code, y0, height) -> None:
