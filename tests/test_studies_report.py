@@ -273,6 +273,8 @@ def test_the_channel_ablation_is_the_channel_benchmark_case_and_judged_on_its_dr
                                    "modern-wall, c_visc=0.025, fluid_start=relaxed"]) == [
         "paper", "modern", "modern-wall, c_visc=0.025"]
     assert without_shared_options(["modern, fluid_start=relaxed"]) == ["modern, fluid_start=relaxed"]
+    assert without_shared_options(["fluid_start=relaxed, beta=0", "modern, fluid_start=relaxed"]) == [
+        "paper, beta=0", "modern"]
     runs = pd.DataFrame([{"run": "a", "scene": "channel", "re": 20.0, "domain": "square", "side": 8.0, "shift": 0.0,
                           "status": "ok", "cd": 5.6, "resolution": 10, "kernel": "quintic"}])
     ref, source = ablation_references(runs)["a"]

@@ -37,7 +37,9 @@ def without_shared_options(labels: list[str]) -> list[str]:
 
     shared = set.intersection(*(options(tokens) for tokens in parts))
     kept = [[t for t in tokens if t not in shared] for tokens in parts]
-    return [", ".join(tokens) or "paper" for tokens in kept]
+    # method_variant leaves the name 'paper' out where options follow it: put it back before what is left
+    return [", ".join(tokens if tokens and tokens[0].startswith(("paper", "modern")) else ["paper", *tokens])
+            for tokens in kept]
 
 
 def ablation_references(df, user=None) -> dict:
