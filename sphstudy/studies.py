@@ -53,30 +53,21 @@ class Study:
     ci_sweeps: tuple | None = None  # replaces ``sweeps`` at ci fidelity (default: first 2 values of the first sweep)
     notes: str = ""
 
-    def sweeps_at(self, fidelity: str) -> tuple:
-        """The sweeps of the study at a fidelity; at ci without sweeps of its own, the quick ones (of whose first
-        sweep ``cases`` takes the first two values)."""
-        if fidelity == "ci" and self.ci_sweeps is not None:
-            return self.ci_sweeps
-        if fidelity in ("quick", "ci") and self.quick_sweeps is not None:
-            return self.quick_sweeps
-        return self.sweeps
-
-    def swept_keys(self, fidelity: str) -> frozenset:
-        """The parameters the study varies at a fidelity: its sweeps' keys, and the keys of the groups a sweep
-        takes as whole configurations (the ablation's variants)."""
-        keys = set()
-        for sweep in self.sweeps_at(fidelity):
-            for key, values in sweep.items():
-                groups = [v for v in values if isinstance(v, dict)]
-                if groups:
-                    keys.update(k for group in groups for k in group)
-                else:
-                    keys.add(key)
-        return frozenset(keys)
-
     def cases(self, fidelity: str) -> list[dict]:
         """Every run config of the study at a fidelity, in a stable order, without duplicates."""
+        out, seen = [], set()
+        for cfg, _ in self.swept_cases(fidelity):
+            key = case_key(cfg)
+            if key not in seen:
+                seen.add(key)
+                out.append(cfg)
+        return out
+
+    def swept_cases(self, fidelity: str) -> list[tuple[dict, frozenset]]:
+        """(config, the parameters its sweep set) of every product of every sweep at a fidelity, in order and with
+        the duplicates across sweeps kept: the same config may be one sweep's varied beta and another's base beta,
+        which an override of the scheme treats apart (sphstudy.report.context.apply_overrides).  A sweep's key
+        whose values are whole groups of parameters (the ablation's variants) sets the groups' keys."""
         if fidelity not in FIDELITIES:
             raise ValueError(f"fidelity={fidelity!r} is not known; allowed: {', '.join(FIDELITIES)}")
         base = dict(self.base)
@@ -93,21 +84,25 @@ class Study:
                 first = sweeps[0]
                 key = next(iter(first))
                 sweeps = ({key: list(first[key])[:2]},)
-        out, seen = [], set()
+        out = []
         for sweep in sweeps:
             keys = list(sweep)
             for values in itertools.product(*(sweep[k] for k in keys)):
-                cfg = dict(base)
+                cfg, swept = dict(base), set()
                 for k, v in zip(keys, values, strict=True):
                     if isinstance(v, dict):
                         cfg.update(v)
+                        swept.update(v)
                     else:
                         cfg[k] = v
-                key = tuple(sorted((k, repr(v)) for k, v in cfg.items()))
-                if key not in seen:
-                    seen.add(key)
-                    out.append(cfg)
+                        swept.add(k)
+                out.append((cfg, frozenset(swept)))
         return out
+
+
+def case_key(cfg: dict) -> tuple:
+    """A hashable key of a run config (two configs with the same key are one run)."""
+    return tuple(sorted((k, repr(v)) for k, v in cfg.items()))
 
 
 #: folders of a user's own study files, separated by os.pathsep, loaded after the package's

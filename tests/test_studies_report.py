@@ -389,6 +389,10 @@ def test_a_scheme_override_keeps_the_parameters_a_study_sweeps():
 
     assert betas("beta", "scheme=modern") == ([0.02, 0.07, 0.2, 0.5, 1.0], {"adami"})
     assert betas("stability", "scheme=modern") == ([0.0, 0.07], {"adami"})
+    ctx = ReportContext(Path("/nonexistent"), "quick", Path("/nonexistent"), run_missing=False,
+                        overrides=report.parse_override("scheme=modern"))
+    # only the alpha x beta panel varies beta: the other panels (lam and EOS, kernels, Re) run at the bundle's 0
+    assert sorted(c["alpha"] for c in ctx.cases("stability") if c["beta"] == 0.07) == [0.9, 1.0, 1.1]
     assert betas("kernel", "scheme=modern") == ([0.0], {"adami"})
     assert betas("beta", "beta=0.3", "scheme=modern") == ([0.3], {"adami"})
     assert betas("kernel") == ([0.07], {"paper"})

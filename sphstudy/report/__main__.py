@@ -78,10 +78,11 @@ def check_overrides(artefact: str, fidelity: str, overrides: dict, studies: str 
     else:
         names = studies.split(",") if artefact == "pareto" and studies else ARTEFACT_STUDIES[artefact]
     first = None
+    level = fidelity if fidelity in FIDELITIES else "ci"
     for name in names:
-        for cfg in known[name].cases(fidelity if fidelity in FIDELITIES else "ci") if name in known else []:
+        for cfg, swept in known[name].swept_cases(level) if name in known else []:
             try:
-                validate(apply_overrides(cfg, overrides, known[name].swept_keys(fidelity)))
+                validate(apply_overrides(cfg, overrides, swept))
                 return
             except ValueError as exc:
                 first = first or exc

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..studies import load_studies
+from ..studies import case_key, load_studies
 
 ARTEFACTS = ("table1", "table2", "table3", "fig1", "fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "fig10",
              "fig11", "fig12", "pareto", "stability", "boundary", "table1_convergence", "ablation", "channel",
@@ -148,10 +148,12 @@ class ReportContext:
         invalid (``--set scheme=modern`` on a wall option of the paper's wall) is left out, and said so."""
         from ..config import ConfigError, validate
 
-        out = []
-        study = self.studies[study_name]
-        for case in study.cases(self.fidelity):
-            case = apply_overrides(case, self.overrides, study.swept_keys(self.fidelity))
+        out, seen = [], set()
+        for case, swept in self.studies[study_name].swept_cases(self.fidelity):
+            case = apply_overrides(case, self.overrides, swept)
+            if case_key(case) in seen:
+                continue
+            seen.add(case_key(case))
             if self.overrides:
                 try:
                     validate(case)

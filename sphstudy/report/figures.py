@@ -305,8 +305,7 @@ def stability_map(ctx: ReportContext) -> list[Path]:
         xk, yk = keys[0], keys[1] if len(keys) > 1 else keys[0]
         # the panel's runs: the cases this sweep makes at this fidelity, by their hash
         panel = dataclasses.replace(study, sweeps=(sweep,), quick_sweeps=None, ci_sweeps=(sweep,))
-        hashes = {case_hash(apply_overrides(c, ctx.overrides, panel.swept_keys(fidelity)))
-                  for c in panel.cases(fidelity)}
+        hashes = {case_hash(apply_overrides(c, ctx.overrides, swept)) for c, swept in panel.swept_cases(fidelity)}
         sub = frame[frame.run.isin(hashes)] if len(frame) else frame
         xs = {str(v): i for i, v in enumerate(sweep[xk])}
         ys = {str(v): i for i, v in enumerate(sweep[yk])}
