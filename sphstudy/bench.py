@@ -63,8 +63,9 @@ DEFAULT_KERNELS = ("quintic", "wendland")
 DEFAULT_SIZES = (60000, 250000)
 DEFAULT_THREADS = (1, 2)
 DEFAULT_SCHEMES = ("paper", "modern", "modern_shift", "modern_shift_mean", "modern_one_search")
-def make_solver(kernel: str, n_target: int, seed: int = 0, scheme: str = "paper"):
-    """Jittered periodic lattice of about ``n_target`` particles (n = round(sqrt(n_target)))."""
+def make_solver(kernel: str, n_target: int, seed: int = 0, scheme: str = "paper", precision: str = "float64"):
+    """Jittered periodic lattice of about ``n_target`` particles (n = round(sqrt(n_target))); ``precision``: the
+    storage of the fields the pair walks read (SolverSettings.precision)."""
     import numpy as np
 
     from .solver.numba.core import Box, Particles, Solver, SolverSettings
@@ -80,7 +81,7 @@ def make_solver(kernel: str, n_target: int, seed: int = 0, scheme: str = "paper"
     vel = rng.normal(0.0, 0.01, pos.shape)
     particles = Particles(pos=pos, vel=vel, rho=np.ones(n), mass=np.full(n, dx * dx), kind=np.zeros(n))
     settings = SolverSettings(kernel=kernel, viscosity="morris", eos="background", h=1.1 * dx, cs=10.0,
-                              nu=0.01, p0=7.0, **SCHEME_SETTINGS[scheme])
+                              nu=0.01, p0=7.0, precision=precision, **SCHEME_SETTINGS[scheme])
     return Solver(settings, Box((0.0, 0.0), (1.0, 1.0), (True, True)), particles)
 
 
@@ -118,18 +119,6 @@ class _Timed:
         return out
 
 
-def _gather_float32(gather):
-    """``gather_sorted`` whose fields (the rows the pair walks read) are stored as float32: the walks' arithmetic
-    and the particles' state stay float64 (``--precisions float32`` of the numba step)."""
-    import numpy as np
-
-    def gathered(*args):
-        fields, skind, wall = gather(*args)
-        return fields.astype(np.float32), skind, wall
-
-    return gathered
-
-
 def time_kernel_size(kernel: str, n_target: int, threads: list[int], steps: int, repeat: int,
                      scheme: str = "paper", precisions: tuple = ("float64",)) -> list[dict]:
     """Rate and neighbour-search share for one (kernel, N, scheme) at each thread count and precision; the
@@ -139,14 +128,12 @@ def time_kernel_size(kernel: str, n_target: int, threads: list[int], steps: int,
     from .solver.numba import core
 
     gather, build = core.gather_sorted, core.build_cells
-    gathers = {p: _Timed(_gather_float32(gather) if p == "float32" else gather) for p in precisions}
-    cells = _Timed(build)
+    gathered, cells = _Timed(gather), _Timed(build)
     solvers = {}
     try:
-        core.build_cells = cells
+        core.build_cells, core.gather_sorted = cells, gathered
         for precision in precisions:
-            core.gather_sorted = gathers[precision]
-            solvers[precision] = make_solver(kernel, n_target, scheme=scheme)
+            solvers[precision] = make_solver(kernel, n_target, scheme=scheme, precision=precision)
             solvers[precision].step()  # warm-up: compile or load from cache, first-touch the arrays
         rows = []
         for nthreads in threads:
@@ -156,17 +143,16 @@ def time_kernel_size(kernel: str, n_target: int, threads: list[int], steps: int,
             for turn in range(repeat + 1):
                 for precision in precisions:
                     sol = solvers[precision]
-                    core.gather_sorted = gathers[precision]
                     if turn == 0:
                         sol.step()  # at this thread count, untimed
                         continue
-                    cells.seconds = gathers[precision].seconds = 0.0
+                    cells.seconds = gathered.seconds = 0.0
                     t0 = time.perf_counter()
                     for _ in range(steps):
                         sol.step()
                     wall = time.perf_counter() - t0
                     rates[precision].append(sol.p.n * steps / wall)
-                    share[precision].append((cells.seconds + gathers[precision].seconds) / wall)
+                    share[precision].append((cells.seconds + gathered.seconds) / wall)
             for precision in precisions:
                 r = rates[precision]
                 best = max(range(repeat), key=lambda i: r[i])

@@ -28,10 +28,6 @@ NEIGHBOURS = 16
 SAME_FLOW = ("scene", "re", "domain", "side", "shift", "channel")
 
 
-def source_folder(output, digest: str) -> Path:
-    return store.run_dir(output, digest)
-
-
 def check_source(config: dict, output, error) -> None:
     """Refuse ``numerics.start_from`` before any compute (``error(param, value, allowed)``): the source must be a
     finished run of this code's physics version under ``output``, of the same flow (``SAME_FLOW``), with a final
@@ -39,14 +35,14 @@ def check_source(config: dict, output, error) -> None:
     digest = config["numerics"].get("start_from", "")
     if not digest:
         return
-    folder = source_folder(output, digest)
+    folder = store.run_dir(output, digest)
     run_file = folder / store.RUN_FILE
     if not store.is_current(run_file):
         raise error("numerics.start_from", digest, f"the hash of a finished run under {Path(output) / 'runs'} "
                     f"(no current {run_file})")
     source, _ = store.read_config(folder)
     for key in SAME_FLOW:
-        if source.get(key) != config.get(key) and not (key not in source and key not in config):
+        if source.get(key) != config.get(key):
             raise error("numerics.start_from", digest, f"a run of the same flow: its {key} is {source.get(key)!r}, "
                         f"this run's {config.get(key)!r}")
     snapshot = folder / store.SNAPSHOT_FILE
@@ -111,7 +107,7 @@ def warm_start(run, output) -> float:
     """Set ``run`` (a :class:`sphstudy.loop.Run` at t = 0) to the source run's last fields interpolated onto its
     particles, its clock to the source's last t*; returns that t*."""
     case = run.case
-    fields = final_fields(source_folder(output, case.numerics["start_from"]) / store.SNAPSHOT_FILE)
+    fields = final_fields(store.run_dir(output, case.numerics["start_from"]) / store.SNAPSHOT_FILE)
     backend, p = run.backend, run.backend.particles
     n = p.n
     targets = np.isin(p.kind[:n], (FLUID, INFLOW, OUTFLOW))

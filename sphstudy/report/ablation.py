@@ -46,16 +46,16 @@ def ablation_references(df, user=None) -> dict:
     """{run: (reference Cd, source)}: for a channel run at Re 20 the midpoint of the interval of Schaefer & Turek
     (1996) for 2D-1; for a run in the stream its geometry's (``geometry_references``: a ``--reference`` table, or a
     converged ladder among the ablation's own runs); runs with neither are left out."""
-    from .channel import channel_reference
+    from .channel import benchmark_midpoint, channel_reference
 
     refs = {}
     channel = (df.get("scene", "stream") == "channel") if len(df) else df
     if len(df):
         bench = channel_reference()
         for _, r in df[channel].iterrows():
-            band = bench[(bench.re == float(r.re)) & (bench.quantity == "cd")]
-            if len(band):
-                refs[r.run] = (float(0.5 * (band.low.iloc[0] + band.high.iloc[0])), "Schaefer & Turek (1996)")
+            midpoint = benchmark_midpoint(bench, r.re, "cd")
+            if math.isfinite(midpoint):
+                refs[r.run] = (midpoint, "Schaefer & Turek (1996)")
         stream = df[~channel]
         geometry = geometry_references(stream, user)
         for _, r in stream.iterrows():

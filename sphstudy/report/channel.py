@@ -23,6 +23,13 @@ def channel_reference():
         return pd.read_csv(fh)
 
 
+def benchmark_midpoint(ref, re: float, quantity: str) -> float:
+    """The midpoint of the reference interval (``channel_reference``'s frame ``ref``) of ``quantity`` at ``re``, or
+    NaN where the benchmark gives none."""
+    band = ref[(ref.re == float(re)) & (ref.quantity == quantity)]
+    return float(0.5 * (band.low.iloc[0] + band.high.iloc[0])) if len(band) else math.nan
+
+
 def window_values(ds, run_id) -> dict:
     """Over a run's steady window (the last window when the steady rule did not hold): the means of Cd, Cl
     and the front-back pressure difference ``dp_probes`` (and ``dp_surface``, its linear probes' value,
@@ -85,9 +92,9 @@ def channel_frame(ds, df, dual: bool = False):
                 values = out.loc[ladder, key].to_numpy(dtype=float)
                 out.loc[ladder, f"{key}_change_%"] = np.r_[np.nan, 100.0 * np.diff(values) / values[1:]]
         for key in keys:
-            band = ref[(ref.re == re_) & (ref.quantity == key)]
-            if len(band):
-                out.loc[out.re == re_, f"{key}_reference"] = float(0.5 * (band.low.iloc[0] + band.high.iloc[0]))
+            midpoint = benchmark_midpoint(ref, re_, key)
+            if math.isfinite(midpoint):
+                out.loc[out.re == re_, f"{key}_reference"] = midpoint
     return out
 
 
