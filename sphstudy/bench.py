@@ -36,9 +36,10 @@ stored in each precision, the two solvers taking turns (the state and the arithm
 with the host-device transfer share).
 
 ``--passes`` times the pair passes of the two steps instead, on one cell list of the modern box: the paper's
-full pass, the modern full pass, the modern density pass, a bare density pass (the neighbour search and
-the kernel alone), and integrator=kdk_one_search's two (the density pass keeping its neighbour lists, the full
-pass reading them), in ms per call and against the paper's pass, interleaved so that load slows them alike.
+full pass, the modern full pass, the modern density pass, each walked per particle (the gather) and each pair
+once (the steps' walk), a bare density pass (the neighbour search and the kernel alone), and
+integrator=kdk_one_search's two (the density pass keeping its neighbour lists, the full pass reading them), in ms
+per call and against the paper's gather pass, interleaved so that load slows them alike.
 
 ``--scenes stream channel`` times whole run steps instead (``sphstudy.loop.Run.advance``: the solver step,
 the force recorder and the scene's boundary updates) of a cylinder case of about each size in each scene,
@@ -167,13 +168,17 @@ def time_kernel_size(kernel: str, n_target: int, threads: list[int], steps: int,
 
 
 #: the pair passes ``--passes`` times on the modern box's state: (density_only, with delta-SPH, renormalised,
-#: list_mode); list_mode 1 keeps the neighbour lists and 2 reads them (integrator=kdk_one_search's two passes)
-PASSES = {"full, paper (Eqs. 1-2)": (False, False, False, 0),
-          "full, modern (Eqs. 1-2 + delta-SPH)": (False, True, False, 0),
-          "density only, modern (renormalised delta-SPH)": (True, True, True, 0),
-          "density only, bare (Eq. 1, neighbour search and kernel)": (True, False, False, 0),
-          "density only, modern, keeping the lists": (True, True, True, 1),
-          "full, reading the kept lists (Eqs. 1-2)": (False, False, False, 2)}
+#: list_mode, each pair once); list_mode 1 keeps the neighbour lists and 2 reads them (integrator=kdk_one_search's
+#: two passes, which take the gather walk); each pair once: sphstudy.solver.numba.pairs_once, the steps' walk
+PASSES = {"full, paper (Eqs. 1-2), gather": (False, False, False, 0, False),
+          "full, paper, each pair once": (False, False, False, 0, True),
+          "full, modern (Eqs. 1-2 + delta-SPH), gather": (False, True, False, 0, False),
+          "full, modern, each pair once": (False, True, False, 0, True),
+          "density only, modern (renormalised delta-SPH), gather": (True, True, True, 0, False),
+          "density only, modern, each pair once": (True, True, True, 0, True),
+          "density only, bare (Eq. 1, neighbour search and kernel)": (True, False, False, 0, False),
+          "density only, modern, keeping the lists": (True, True, True, 1, False),
+          "full, reading the kept lists (Eqs. 1-2)": (False, False, False, 2, False)}
 
 
 def time_passes(kernel: str, n_target: int, repeat: int, calls: int = 5) -> list[dict]:
@@ -182,6 +187,7 @@ def time_passes(kernel: str, n_target: int, repeat: int, calls: int = 5) -> list
     import numpy as np
 
     from .solver.numba import core
+    from .solver.numba.pairs_once import once_scratch, pairs_once
 
     sol = make_solver(kernel, n_target, scheme="modern")
     for _ in range(3):
@@ -196,7 +202,16 @@ def time_passes(kernel: str, n_target: int, repeat: int, calls: int = 5) -> list
 
     sh, sreach, reach = sol.sorted_h(order, cell_sorted)
 
-    def call(density_only, delta, renormalise, list_mode):
+    once = once_scratch(p.pos.shape[0])
+
+    def call(density_only, delta, renormalise, list_mode, each_pair_once):
+        if each_pair_once:
+            pairs_once(*fields, cell_start, cell_sorted, sol._ncell, reach, sol._periodic, sol._len, sol.codes[0],
+                       sol.codes[1], s.h, s.support, sh, sreach, s.mu, s.beta_max, sol.wall_code,
+                       sol.delta_hc if delta else 0.0, density_only, grad if density_only else sol._no_grad,
+                       scratch["grad_rho"], renormalise, order, scratch["acc_p"], scratch["acc_v"], scratch["drho"],
+                       scratch["min_r2"], once)
+            return
         core.pair_sums(*fields, cell_start, cell_sorted, sol._ncell, reach, sol._periodic, sol._len,
                        sol.codes[0], sol.codes[1], s.h, s.support, sh, sreach, s.mu, s.beta_max, sol.wall_code,
                        sol.delta_hc if delta else 0.0, density_only, grad if density_only else sol._no_grad,

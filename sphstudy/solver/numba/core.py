@@ -19,8 +19,9 @@ from ..settings import SolverSettings, solver_settings  # noqa: F401 - re-export
 from ..shifting import R_CLUMP, SHIFT_WALL_RULES, apply_shift, fickian_shift
 from ..walls import adami_wall_state
 from .density_pass import boundary_fluid_average, kernel_sum_density
+from .pair_pass import pair_pass
 from .shift_pass import KeptWeights, shift_less_mean, shift_walk
-from .step import BLOCK, pair_sums
+from .step import BLOCK, pair_sums  # noqa: F401 - the bench times pair_sums through core
 from .transport import transport_step
 
 
@@ -82,6 +83,7 @@ class Solver:
                           np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
         self._lists = None
         self._list_room = 0
+        self.once_scratch = None  # pairs_once's sorted-order sums (sphstudy.solver.numba.pair_pass)
         self._shift = None  # shift_particles allocates it: the default run needs no such array
         self._kept = KeptWeights()
         self.rhs_current = False  # acc / drho hold the right-hand side of the present state
@@ -162,11 +164,8 @@ class Solver:
             adami_wall_state(*sorted_fields, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic,
                              self._len, k_code, s.h, s.support, sh, sreach, e_code, s.rho0, s.cs, s.p0,
                              float(self.body_accel[0]), float(self.body_accel[1]), order, p.rho)
-        list_mode = 0 if lists is None else 2
-        pair_sums(*sorted_fields, cell_start, cell_sorted, self._ncell, reach, self._periodic,
-                  self._len, k_code, v_code, s.h, s.support, sh, sreach, s.mu, s.beta_max, self.wall_code,
-                  self.delta_hc if lists is None else 0.0, False, self._no_grad, self.grad_rho, False, order,
-                  self.acc_p, self.acc_v, self.drho, self.min_r2, list_mode, *(lists or self._no_lists))
+        pair_pass(self, sorted_fields, cells, (sh, sreach, reach), False, self.delta_hc if lists is None else 0.0,
+                  self._no_grad, False, 0 if lists is None else 2, lists)
         uniform_pressure_accel(sorted_fields[0], sorted_fields[1], cell_start, cell_sorted, self._ncell, CELL_REACH,
                                self._periodic, self._len, k_code, s.h, s.support, sh, sreach, order,
                                pressure(e_code, s.rho0, s.rho0, s.cs, s.p0), self.acc_uniform)
@@ -200,23 +199,17 @@ class Solver:
         order, cell_start, cell_sorted, _ = cells
         sorted_fields = self.gathered(order, self.codes[2])
         grad = self.grad_rho[order] if self.antuono else np.zeros((order.shape[0], 2))
-        sh, sreach, reach = self.sorted_h(order, cell_sorted)
+        smoothing = self.sorted_h(order, cell_sorted)
         lists = None
         if not keep_lists:
-            pair_sums(*sorted_fields, cell_start, cell_sorted, self._ncell, reach, self._periodic, self._len,
-                      self.codes[0], self.codes[1], s.h, s.support, sh, sreach, s.mu, s.beta_max, self.wall_code,
-                      self.delta_hc, True, grad, self.grad_rho, self.antuono, order, self.acc_p, self.acc_v, self.drho,
-                      self.min_r2, 0, *self._no_lists)
+            pair_pass(self, sorted_fields, cells, smoothing, True, self.delta_hc, grad, self.antuono)
         else:
             # a block whose row overflows repeats the pass with more room (rare: the room is 1.3 times the
             # mean neighbour count of a uniform lattice)
             while True:
                 lists = self._neighbour_lists(order.shape[0])
                 lists[-1][:] = 0
-                pair_sums(*sorted_fields, cell_start, cell_sorted, self._ncell, reach, self._periodic,
-                          self._len, self.codes[0], self.codes[1], s.h, s.support, sh, sreach, s.mu, s.beta_max,
-                          self.wall_code, self.delta_hc, True, grad, self.grad_rho, self.antuono, order, self.acc_p,
-                          self.acc_v, self.drho, self.min_r2, 1, *lists)
+                pair_pass(self, sorted_fields, cells, smoothing, True, self.delta_hc, grad, self.antuono, 1, lists)
                 if not lists[-1].any():
                     break
                 self._list_room = int(self._list_room * 1.5) + 1
