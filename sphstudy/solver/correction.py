@@ -24,7 +24,7 @@ import numpy as np
 
 from .cells import MASS, P_RHO2, RHO, VOL, VX, VY, X, Y, grid_neighbour
 from .kernels import SIGMA, grad_factor, shape
-from .physics import viscous_pair
+from .physics import viscous_pair, wall_pair_velocity
 
 FLUID, BOUNDARY, INFLOW, OUTFLOW = 0, 1, 2, 3
 #: the choices of numerics.kernel_correction
@@ -137,25 +137,10 @@ def _corrected_row(a, fields, skind, wall, cell_start, cell_sorted, nx, ny, reac
                 vx = vxa - fields[b, VX]
                 vy = vya - fields[b, VY]
                 if kind_b == BOUNDARY or not is_fluid_a:
-                    if wall_code == 1:
-                        if is_fluid_a:
-                            vx = vxa - wall[b, 0]
-                            vy = vya - wall[b, 1]
-                        else:
-                            vx = wall[a, 0] - fields[b, VX]
-                            vy = wall[a, 1] - fields[b, VY]
-                    else:
-                        if is_fluid_a:
-                            d_wall = wall[b, 2]
-                            d_fluid = rx * wall[b, 0] + ry * wall[b, 1] - d_wall
-                        else:
-                            d_wall = wall[a, 2]
-                            d_fluid = -(rx * wall[a, 0] + ry * wall[a, 1]) - d_wall
-                        beta = beta_max
-                        if d_fluid > 0.0:
-                            beta = min(beta_max, 1.0 + d_wall / d_fluid)
-                        vx *= beta
-                        vy *= beta
+                    w = np.int64(b) if is_fluid_a else np.int64(a)
+                    vx, vy = wall_pair_velocity(wall_code, beta_max, is_fluid_a, wall[w, 0], wall[w, 1], wall[w, 2],
+                                                vx, vy, rx, ry, vxa if is_fluid_a else fields[b, VX],
+                                                vya if is_fluid_a else fields[b, VY])
                 d2w = sigma * inv_h * inv_h * shape(kernel_code, q)[2] if visc_code >= 2 else 0.0
                 dvx, dvy = viscous_pair(visc_code, 2, m_b, fields[b, VOL], rho_a, fields[b, RHO], mu, mu_over_rho_a,
                                         vx, vy, rx, ry, r2, (rx * gx + ry * gy) / r2, d2w)

@@ -82,6 +82,31 @@ def grad_factor(code, q):
 
 
 @nb.njit(inline="always")
+def uniform_gradients(code, nr2, m, need_d2, norm, inv_h, fg, d2):
+    """F = (1/r) dW/dr = ``norm`` f'(q) / q (into fg) and, with ``need_d2``, d2W/dr2 = ``norm`` f''(q) (into d2) at
+    q = r / h of the m pairs of a neighbour list on one smoothing length (``norm`` = sigma / h^4 in 2D; paper Eqs.
+    (10)-(13)).  One loop per kernel: inside each the compiler knows ``code``, folds the other kernels out of
+    grad_factor and the loop is branch-free and vectorises."""
+    # inside each branch LLVM knows code's value from the test itself; a literal instead would compile grad_factor
+    # once per kernel and lengthen the first compile
+    if code == 3:
+        for j in range(m):
+            fg[j] = norm * grad_factor(code, math.sqrt(nr2[j]) * inv_h)
+    elif code == 2:
+        for j in range(m):
+            fg[j] = norm * grad_factor(code, math.sqrt(nr2[j]) * inv_h)
+    elif code == 1:
+        for j in range(m):
+            fg[j] = norm * grad_factor(code, math.sqrt(nr2[j]) * inv_h)
+    else:
+        for j in range(m):
+            fg[j] = norm * grad_factor(code, math.sqrt(nr2[j]) * inv_h)
+    if need_d2:
+        for j in range(m):
+            d2[j] = norm * shape(code, math.sqrt(nr2[j]) * inv_h)[2]
+
+
+@nb.njit(inline="always")
 def mixed_gradients(code, nhs, nr2, m, need_d2, fg, d2):
     """F = (1/r) dW/dr (into fg) and, with ``need_d2``, d2W/dr2 (into d2) of the m pairs of a neighbour list at
     h_ab = (h_a + h_b) / 2 (``nhs``: h_a + h_b per pair, beside ``nr2``; 2D): the pair's kernel of the pair loop with

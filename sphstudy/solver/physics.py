@@ -54,3 +54,29 @@ def viscous_pair(visc_code, dim, m_b, vol_b, rho_a, rho_b, mu, mu_over_rho_a, vx
         return pre * (-vx * a + vdotx / 3.0 * rx * g), pre * (-vy * a + vdotx / 3.0 * ry * g)
     a = dim * f_grad + r2 * g
     return -pre * vx * a, -pre * vy * a
+
+
+@nb.njit(cache=True, error_model="numpy")
+def wall_pair_velocity(wall_code, beta_max, fluid_first, w0, w1, w2, vx, vy, rx, ry, vfx, vfy):
+    """v_ab of the viscous term for a pair of a FLUID and a wall (BOUNDARY) particle; x_ab = (rx, ry) and
+    (vx, vy) = v_a - v_b with a the first of the pair, ``fluid_first`` where a is the fluid one, (vfx, vfy) the fluid
+    particle's velocity, (w0, w1, w2) the wall particle's row of the wall array.
+
+    wall_code 1 (Adami, Hu & Adams 2012, Eq. (23)): the wall particle's velocity in the viscous term is the
+    extrapolated (w0, w1) = 2 u_wall - (Shepard average of the fluid's), against the fluid's own.
+    wall_code 0 (Morris et al. 1997, Takeda et al. 1994; paper Section 2.4.1): beta (v_a - v_b), beta = min(beta_max,
+    1 + d_w / d_f), d_w = w2 the wall particle's depth below the surface and d_f the fluid particle's distance above
+    the tangent plane through the wall particle's surface point, (w0, w1) its normal.  Scalars only, so that both
+    engines' walks call it (an array argument would cost reference counts in the CPU's loops)."""
+    if wall_code == 1:
+        if fluid_first:
+            return vfx - w0, vfy - w1
+        return w0 - vfx, w1 - vfy
+    if fluid_first:
+        d_fluid = rx * w0 + ry * w1 - w2
+    else:
+        d_fluid = -(rx * w0 + ry * w1) - w2
+    beta = beta_max
+    if d_fluid > 0.0:
+        beta = min(beta_max, 1.0 + w2 / d_fluid)
+    return vx * beta, vy * beta

@@ -18,7 +18,7 @@ from ..filters import kernel_sum_density_row
 from ..forces import uniform_pressure_row
 from ..kernels import SIGMA, grad_factor, shape
 from ..neighbours import cell_row
-from ..physics import viscous_pair
+from ..physics import viscous_pair, wall_pair_velocity
 from ..shifting import delta_plus_shift_row, shift_mean_row
 from ..walls import adami_wall_row
 
@@ -126,25 +126,13 @@ def _pair_sums_one(a, fields, skind, wall, cell_start, cell_sorted, nx, ny, reac
                 apx -= pcoef * gx
                 apy -= pcoef * gy
                 if kind_b == BOUNDARY or not is_fluid_a:
-                    if wall_code == 1:
-                        if is_fluid_a:
-                            vx = vxa - wall[b, 0]
-                            vy = vya - wall[b, 1]
-                        else:
-                            vx = wall[a, 0] - fields[b, VX]
-                            vy = wall[a, 1] - fields[b, VY]
+                    # one call a side: the device code types a row index chosen between a and b poorly
+                    if is_fluid_a:
+                        vx, vy = wall_pair_velocity(wall_code, beta_max, True, wall[b, 0], wall[b, 1], wall[b, 2], vx,
+                                                    vy, rx, ry, vxa, vya)
                     else:
-                        if is_fluid_a:
-                            d_wall = wall[b, 2]
-                            d_fluid = rx * wall[b, 0] + ry * wall[b, 1] - d_wall
-                        else:
-                            d_wall = wall[a, 2]
-                            d_fluid = -(rx * wall[a, 0] + ry * wall[a, 1]) - d_wall
-                        beta = beta_max
-                        if d_fluid > 0.0:
-                            beta = min(beta_max, 1.0 + d_wall / d_fluid)
-                        vx *= beta
-                        vy *= beta
+                        vx, vy = wall_pair_velocity(wall_code, beta_max, False, wall[a, 0], wall[a, 1], wall[a, 2], vx,
+                                                    vy, rx, ry, fields[b, VX], fields[b, VY])
                 else:
                     sum_diff += vol_b * (fields[b, RHO] - rho_a) * f_grad
                     if kind_b == FLUID and r2 < r2min:

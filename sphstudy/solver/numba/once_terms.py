@@ -6,7 +6,7 @@ import numba as nb
 import numpy as np
 
 from ..cells import MASS, P_RHO2, RHO, VOL, VX, VY
-from ..physics import viscous_pair
+from ..physics import viscous_pair, wall_pair_velocity
 from .step import FASTMATH
 
 FLUID, BOUNDARY, INFLOW, OUTFLOW = 0, 1, 2, 3
@@ -189,25 +189,11 @@ def general_pairs(a, m, nbr, cb, cx, cy, fg, d2, nr2, xa, ya, vxa, vya, rho_a, m
         q = vx * gx + vy * gy
         pp = pa_term + fields[b, P_RHO2]
         if kind_a == BOUNDARY or kind_b == BOUNDARY:
-            if wall_code == 1:
-                if kind_b == BOUNDARY:
-                    vx = vxa - wall[b, 0]
-                    vy = vya - wall[b, 1]
-                else:
-                    vx = wall[a, 0] - fields[b, VX]
-                    vy = wall[a, 1] - fields[b, VY]
-            else:
-                if kind_b == BOUNDARY:
-                    d_wall = wall[b, 2]
-                    d_fluid = rx * wall[b, 0] + ry * wall[b, 1] - d_wall
-                else:
-                    d_wall = wall[a, 2]
-                    d_fluid = -(rx * wall[a, 0] + ry * wall[a, 1]) - d_wall
-                beta = beta_max
-                if d_fluid > 0.0:
-                    beta = min(beta_max, 1.0 + d_wall / d_fluid)
-                vx *= beta
-                vy *= beta
+            fluid_first = kind_b == BOUNDARY
+            w = b if fluid_first else np.uint64(a)
+            vx, vy = wall_pair_velocity(wall_code, beta_max, fluid_first, wall[w, 0], wall[w, 1], wall[w, 2], vx, vy,
+                                        rx, ry, vxa if fluid_first else fields[b, VX],
+                                        vya if fluid_first else fields[b, VY])
         else:
             d_rho = (rho_b - rho_a) * f_grad
             if kind_a == FLUID:

@@ -24,7 +24,7 @@ import numba as nb
 import numpy as np
 
 from ..cells import MASS, P_RHO2, RHO, VOL, VX, VY, X, Y
-from ..kernels import SIGMA, grad_factor, mixed_gradients, shape
+from ..kernels import SIGMA, mixed_gradients, uniform_gradients
 from ..neighbours import cell_segments
 from .once_terms import (
     APX,
@@ -188,21 +188,8 @@ def _stripe(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, reach,
                     m += (r2 < support2) & (r2 != 0.0) & (cb[k] > ua) & (skind[cb[k]] == FLUID)
             if variable_h:
                 mixed_gradients(kernel_code, nhs, nr2, m, need_d2, fg, d2)
-            elif kernel_code == 3:
-                for j in range(m):
-                    fg[j] = norm * grad_factor(kernel_code, np.sqrt(nr2[j]) * inv_h)
-            elif kernel_code == 2:
-                for j in range(m):
-                    fg[j] = norm * grad_factor(kernel_code, np.sqrt(nr2[j]) * inv_h)
-            elif kernel_code == 1:
-                for j in range(m):
-                    fg[j] = norm * grad_factor(kernel_code, np.sqrt(nr2[j]) * inv_h)
             else:
-                for j in range(m):
-                    fg[j] = norm * grad_factor(kernel_code, np.sqrt(nr2[j]) * inv_h)
-            if need_d2 and not variable_h:
-                for j in range(m):
-                    d2[j] = norm * shape(kernel_code, np.sqrt(nr2[j]) * inv_h)[2]
+                uniform_gradients(kernel_code, nr2, m, need_d2, norm, inv_h, fg, d2)
             if m == 0:
                 continue
             recv_a = kind_a == FLUID or kind_a == BOUNDARY

@@ -18,9 +18,9 @@ import numba as nb
 import numpy as np
 
 from ..cells import MASS, P_RHO2, RHO, VOL, VX, VY, X, Y
-from ..kernels import SIGMA, grad_factor, mixed_gradients, shape
+from ..kernels import SIGMA, mixed_gradients, uniform_gradients
 from ..neighbours import cell_segments, read_list, within_mixed_support
-from ..physics import viscous_pair
+from ..physics import viscous_pair, wall_pair_velocity
 
 FLUID, BOUNDARY, INFLOW, OUTFLOW, DEAD = 0, 1, 2, 3, 4
 
@@ -54,7 +54,6 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
     inv_h = 1.0 / h
     sigma = SIGMA[kernel_code, 1] / (h * h)
     norm_f = sigma * inv_h * inv_h
-    norm_d2 = sigma * inv_h * inv_h
     support2 = support * support
     variable_h = sh.shape[0] > 0  # a smoothing length per particle: pairs reach kappa (h_a + h_b) / 2
     kappa_q = 0.25 * (support * inv_h) ** 2
@@ -175,26 +174,11 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
                         m += (r2 < support2) & (r2 != 0.0) & (skind[cb[k]] == FLUID)
 
                 # pass 2: F = (1/r) dW/dr and, for Eqs. (8)-(9), d2W/dr2; one loop per kernel
-                # (paper Eqs. (10)-(13)).  Inside each branch LLVM knows the value of kernel_code and
-                # folds the other kernels out of the inlined grad_factor, so each loop is branch-free
-                # and vectorises; passing literals instead would compile grad_factor once per kernel.
+                # (paper Eqs. (10)-(13); kernels.uniform_gradients), each branch-free and vectorised
                 if variable_h:
                     mixed_gradients(kernel_code, nhs, nr2, m, need_d2, fg, d2)
-                elif kernel_code == 3:
-                    for j in range(m):
-                        fg[j] = norm_f * grad_factor(kernel_code, np.sqrt(nr2[j]) * inv_h)
-                elif kernel_code == 2:
-                    for j in range(m):
-                        fg[j] = norm_f * grad_factor(kernel_code, np.sqrt(nr2[j]) * inv_h)
-                elif kernel_code == 1:
-                    for j in range(m):
-                        fg[j] = norm_f * grad_factor(kernel_code, np.sqrt(nr2[j]) * inv_h)
                 else:
-                    for j in range(m):
-                        fg[j] = norm_f * grad_factor(kernel_code, np.sqrt(nr2[j]) * inv_h)
-                if need_d2 and not variable_h:
-                    for j in range(m):
-                        d2[j] = norm_d2 * shape(kernel_code, np.sqrt(nr2[j]) * inv_h)[2]
+                    uniform_gradients(kernel_code, nr2, m, need_d2, norm_f, inv_h, fg, d2)
                 if list_mode == 1:
                     if fill + m <= lst_b.shape[1]:
                         lst_start[a] = fill
@@ -340,27 +324,10 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
                     apx -= pcoef * gx
                     apy -= pcoef * gy
                     if kind_b == BOUNDARY or not is_fluid_a:
-                        if wall_code == 1:
-                            # Adami et al. (2012) Eq. (23): the wall particle's velocity in the viscous term
-                            # is 2 u_wall - (Shepard average of the fluid's), held in its wall row
-                            if is_fluid_a:
-                                vx = vxa - wall[b, 0]
-                                vy = vya - wall[b, 1]
-                            else:
-                                vx = wall[a, 0] - fields[b, VX]
-                                vy = wall[a, 1] - fields[b, VY]
-                        else:
-                            if is_fluid_a:
-                                d_wall = wall[b, 2]
-                                d_fluid = rx * wall[b, 0] + ry * wall[b, 1] - d_wall
-                            else:
-                                d_wall = wall[a, 2]
-                                d_fluid = -(rx * wall[a, 0] + ry * wall[a, 1]) - d_wall
-                            beta = beta_max
-                            if d_fluid > 0.0:
-                                beta = min(beta_max, 1.0 + d_wall / d_fluid)
-                            vx *= beta
-                            vy *= beta
+                        w = b if is_fluid_a else np.uint64(a)
+                        vx, vy = wall_pair_velocity(wall_code, beta_max, is_fluid_a, wall[w, 0], wall[w, 1], wall[w, 2],
+                                                    vx, vy, rx, ry, vxa if is_fluid_a else fields[b, VX],
+                                                    vya if is_fluid_a else fields[b, VY])
                     else:
                         # delta-SPH diffusion between fluid-phase particles only (not across the wall)
                         sum_diff += vol_b * (fields[b, RHO] - rho_a) * f_grad
