@@ -169,11 +169,12 @@ def within_support(xa, ya, cx, cy, ncand, support2, nbr, nr2):
 
 
 @nb.njit(inline="always")
-def within_mixed_support(xa, ya, ha, cx, cy, ch, cb, skind, ncand, kappa_q, fluid_only, nbr, nr2, nhs):
+def within_mixed_support(xa, ya, ha, cx, cy, ch, cb, skind, ncand, kappa_q, fluid_only, nbr, nr2, nhs, first):
     """``within_support`` for smoothing lengths per particle (``ch``: the candidates'): the candidates k with
-    0 < r^2 < (kappa h_ab)^2, h_ab = (h_a + h_b) / 2, written kappa_q (h_a + h_b)^2; with ``fluid_only`` the FLUID
-    ones alone (kind 0).  Returns their number.  As the uniform walk's: a loop for each case and unsigned indices,
-    so that neither loop carries a branch or a negative-index check and both vectorise."""
+    0 < r^2 < (kappa h_ab)^2, h_ab = (h_a + h_b) / 2, written kappa_q (h_a + h_b)^2, and sorted index cb[k] >= ``first``
+    (unsigned; 0: all, a + 1: those after a, the walk that takes each pair once); with ``fluid_only`` the FLUID ones
+    alone (kind 0).  Returns their number.  As the uniform walk's: a loop for each case and unsigned indices, so that
+    neither loop carries a branch or a negative-index check and both vectorise."""
     m = 0
     if fluid_only:
         for k in range(np.uint64(ncand)):
@@ -184,7 +185,7 @@ def within_mixed_support(xa, ya, ha, cx, cy, ch, cb, skind, ncand, kappa_q, flui
             nbr[m] = k
             nr2[m] = r2
             nhs[m] = s_ab
-            m += (r2 < kappa_q * s_ab * s_ab) & (r2 != 0.0) & (skind[cb[k]] == 0)
+            m += (r2 < kappa_q * s_ab * s_ab) & (r2 != 0.0) & (cb[k] >= first) & (skind[cb[k]] == 0)
     else:
         for k in range(np.uint64(ncand)):
             rx = xa - cx[k]
@@ -194,7 +195,7 @@ def within_mixed_support(xa, ya, ha, cx, cy, ch, cb, skind, ncand, kappa_q, flui
             nbr[m] = k
             nr2[m] = r2
             nhs[m] = s_ab
-            m += (r2 < kappa_q * s_ab * s_ab) & (r2 != 0.0)
+            m += (r2 < kappa_q * s_ab * s_ab) & (r2 != 0.0) & (cb[k] >= first)
     return m
 
 

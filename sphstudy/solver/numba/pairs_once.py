@@ -25,7 +25,7 @@ import numpy as np
 
 from ..cells import MASS, P_RHO2, RHO, VOL, VX, VY, X, Y
 from ..kernels import SIGMA, mixed_gradients, uniform_gradients
-from ..neighbours import cell_segments
+from ..neighbours import cell_segments, within_mixed_support
 from .once_terms import (
     APX,
     APY,
@@ -69,33 +69,6 @@ def stripe_rows(ny, reach, periodic_y):
     if periodic_y and count % 2 == 1 and count > 1:
         count -= 1
     return count, height
-
-
-@nb.njit(inline="always")
-def _later_within_mixed_support(ua, xa, ya, ha, cx, cy, ch, cb, skind, ncand, kappa_q, fluid_only, nbr, nr2, nhs):
-    """sphstudy.solver.neighbours.within_mixed_support over the candidates after sorted particle ``ua`` alone."""
-    m = 0
-    if fluid_only:
-        for k in range(np.uint64(ncand)):
-            rx = xa - cx[k]
-            ry = ya - cy[k]
-            r2 = rx * rx + ry * ry
-            s_ab = ha + ch[k]
-            nbr[m] = k
-            nr2[m] = r2
-            nhs[m] = s_ab
-            m += (r2 < kappa_q * s_ab * s_ab) & (r2 != 0.0) & (cb[k] > ua) & (skind[cb[k]] == FLUID)
-    else:
-        for k in range(np.uint64(ncand)):
-            rx = xa - cx[k]
-            ry = ya - cy[k]
-            r2 = rx * rx + ry * ry
-            s_ab = ha + ch[k]
-            nbr[m] = k
-            nr2[m] = r2
-            nhs[m] = s_ab
-            m += (r2 < kappa_q * s_ab * s_ab) & (r2 != 0.0) & (cb[k] > ua)
-    return m
 
 
 @nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -168,8 +141,8 @@ def _stripe(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, reach,
             # pairs with later particles inside the support; a particle that is not FLUID pairs with the fluid only
             m = 0
             if variable_h:
-                m = _later_within_mixed_support(ua, xa, ya, sh[a], cx, cy, ch, cb, skind, ncand, kappa_q,
-                                                not is_fluid_a, nbr, nr2, nhs)
+                m = within_mixed_support(xa, ya, sh[a], cx, cy, ch, cb, skind, ncand, kappa_q, not is_fluid_a, nbr,
+                                         nr2, nhs, ua + np.uint64(1))
             elif is_fluid_a:
                 for k in range(np.uint64(ncand)):
                     rx = xa - cx[k]

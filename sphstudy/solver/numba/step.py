@@ -155,7 +155,7 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
                 ha = sh[a] if variable_h else h
                 if variable_h:
                     m = within_mixed_support(xa, ya, ha, cx, cy, ch, cb, skind, ncand, kappa_q, not is_fluid_a, nbr,
-                                             nr2, nhs)
+                                             nr2, nhs, np.uint64(0))
                 elif is_fluid_a:
                     for k in range(np.uint64(ncand)):
                         rx = xa - cx[k]
