@@ -257,17 +257,24 @@ def stray_groups(p, rows: np.ndarray, levels: np.ndarray, regions: Regions, take
     return np.array(out, dtype=np.int64).reshape(-1, 4)
 
 
-def refine(p, regions: Regions, h0: float, extra: dict, lo, length, periodic) -> tuple[int, int]:
+def fluid_levels(p, regions: Regions) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(rows, levels, target levels) of the FLUID particles: their level and the level their position needs, what
+    ``daughters_needed`` and ``refine`` read, computed once a step for both."""
+    fluid = np.flatnonzero(p.kind[: p.n] == FLUID)
+    return fluid, regions.levels_of(p.mass[fluid]), regions.target_levels(p.pos[fluid])
+
+
+def refine(p, regions: Regions, h0: float, extra: dict, lo, length, periodic, found=None) -> tuple[int, int]:
     """One pass of split and merge over the FLUID particles: those coarser than their position's level split,
     those finer merge in fours (module docstring); then every particle's h from its level and position.  ``p``
-    must have room for the daughters (``daughters_needed``).  Returns (splits, merges)."""
+    must have room for the daughters (``daughters_needed``); ``found``: ``fluid_levels`` of p, if the caller has
+    them.  Returns (splits, merges)."""
     n = p.n
-    fluid = np.flatnonzero(p.kind[:n] == FLUID)
+    fluid, fluid_level, target = fluid_levels(p, regions) if found is None else found
     levels = np.zeros(n, dtype=np.int64)
-    levels[fluid] = regions.levels_of(p.mass[fluid])
-    target = regions.target_levels(p.pos[fluid])
-    coarse = fluid[levels[fluid] > target]
-    fine = fluid[levels[fluid] < target]
+    levels[fluid] = fluid_level
+    coarse = fluid[fluid_level > target]
+    fine = fluid[fluid_level < target]
     groups = merge_candidates(p, fine, levels, regions.dx0, lo)
     taken = np.zeros(n, dtype=bool)
     taken[groups.ravel()] = True
@@ -294,10 +301,11 @@ def coarsen(p, regions: Regions, h0: float, lo) -> None:
     regions.set_smoothing(p, h0)
 
 
-def daughters_needed(p, regions: Regions) -> int:
-    """Rows the next ``refine`` appends: three per FLUID particle coarser than its position's level."""
-    fluid = np.flatnonzero(p.kind[: p.n] == FLUID)
-    return 3 * int(np.count_nonzero(regions.levels_of(p.mass[fluid]) > regions.target_levels(p.pos[fluid])))
+def daughters_needed(p, regions: Regions, found=None) -> int:
+    """Rows the next ``refine`` appends: three per FLUID particle coarser than its position's level (``found``:
+    ``fluid_levels`` of p, if the caller has them)."""
+    _fluid, level, target = fluid_levels(p, regions) if found is None else found
+    return 3 * int(np.count_nonzero(level > target))
 
 
 def level_counts(p, regions: Regions) -> np.ndarray:

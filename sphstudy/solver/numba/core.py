@@ -14,7 +14,7 @@ from ..integrator import kdk_density, kdk_drift, kdk_kick, max_fluid_norm, time_
 from ..mixed_density import lattice_kernel_sum, mixed_summation_density
 from ..particles import Box, Particles  # noqa: F401 - re-exported: callers import them from core
 from ..physics import pressure
-from ..refinement import daughters_needed, refine
+from ..refinement import daughters_needed, fluid_levels, refine
 from ..settings import SolverSettings, solver_settings  # noqa: F401 - re-exported: callers import them from core
 from ..shifting import R_CLUMP, SHIFT_WALL_RULES, apply_shift, fickian_shift
 from ..walls import adami_wall_state
@@ -317,12 +317,13 @@ class Solver:
         """Split and merge the FLUID particles that crossed a level's edge (sphstudy.solver.refinement, Vacondio et al.
         2013); the rows that merges leave DEAD are compacted away once they are an eighth of the rows."""
         p = self.p
-        need = daughters_needed(p, self.regions)
+        found = fluid_levels(p, self.regions)  # the rows keep their places while the arrays grow
+        need = daughters_needed(p, self.regions, found)
         if p.pos.shape[0] < p.n + need:
             p.ensure_capacity(need)
             self.resize()
         extra = {name: getattr(self, name) for name in self.PER_PARTICLE}
-        splits, merges = refine(p, self.regions, self.settings.h, extra, self._lo, self._len, self._periodic)
+        splits, merges = refine(p, self.regions, self.settings.h, extra, self._lo, self._len, self._periodic, found)
         self.smoothing_changed()  # h follows the particles' positions every step (Regions.smoothing)
         # the right-hand side stays current: daughters carry their parent's rates and a merged particle the
         # mass-weighted mean of its group's (an error of the first kick's half step at the few changed particles,
