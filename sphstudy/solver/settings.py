@@ -58,8 +58,8 @@ class SolverSettings:
     # the neighbour search's cells are cell_support / CELL_REACH wide (0: the run's support); with refinement
     # twice the finest support, so that the far field's cells hold their particles (docs/numerics.md)
     cell_support: float = 0.0
-    # the pair passes on one smoothing length evaluate each pair once and add it to both particles (the same sums
-    # in another order, 1.4-1.6 times faster; docs/numerics.md); False: the gather walk of each particle's pairs
+    # the pair passes that keep no neighbour lists evaluate each pair once and add it to both particles: the same
+    # sums in another order, and the faster walk (docs/numerics.md); False: the gather of each particle's pairs
     pairs_once: bool = True
     # storage of the cell-ordered fields the pair walks read (the particles' state and the arithmetic stay float64):
     # float32 halves their memory traffic, measured slower on the CPU (docs/numerics.md, "The compiled step")

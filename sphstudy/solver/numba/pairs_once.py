@@ -1,5 +1,6 @@
 """Each pair once: the pair sums of paper Eqs. (1) and (2) evaluated once per pair of neighbours and added to both
-particles, for the passes on one smoothing length that keep no neighbour lists.
+particles, for the passes that keep no neighbour lists (one smoothing length, or one per particle with each pair at
+h_ab = (h_a + h_b) / 2, Vacondio et al. 2013).
 
 The pair terms are antisymmetric (pressure, Morris et al. 1997 viscosity and the other viscosities of paper
 Eqs. (6)-(9), the delta-SPH diffusion) or symmetric (the continuity sum, the renormalisation matrix), each
