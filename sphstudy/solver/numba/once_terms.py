@@ -20,7 +20,7 @@ COLUMNS = 8
 @nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
 def density_pairs_fluid(a, m, nbr, cb, cx, cy, fg, xa, ya, vxa, vya, rho_a, vol_a, renormalise, fields, grad_sorted,
                          acc):
-    """``_density_pairs`` where a and all its pairs are FLUID: no tests of kind, a loop with the renormalisation's
+    """``density_pairs`` where a and all its pairs are FLUID: no tests of kind, a loop with the renormalisation's
     sums and one without."""
     gax = grad_sorted[a, 0]
     gay = grad_sorted[a, 1]
@@ -158,9 +158,10 @@ def fluid_phase(is_fluid_a, kind_a):
 @nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
 def general_pairs(a, m, nbr, cb, cx, cy, fg, d2, nr2, xa, ya, vxa, vya, rho_a, m_a, vol_a, kind_a, recv_a, fields,
                    skind, wall, visc_code, mu, beta_max, wall_code, acc):
-    """The full pass's pairs of a with tests of kind: the wall's velocity in the viscous term (Adami et al. 2012
-    Eq. (23) with ``wall_code`` 1, the no-slip factor of Morris et al. 1997 with 0), the delta-SPH term and the
-    closest-fluid distance within the fluid phase, each side only for a particle that is acted upon."""
+    """The full pass's pairs of a (paper Eqs. (1)-(2)) with tests of kind: the wall's velocity in the viscous term
+    (physics.wall_pair_velocity: Adami et al. 2012 Eq. (23) with ``wall_code`` 1, the no-slip factor of Morris et
+    al. 1997 with 0), the delta-SPH term and the closest-fluid distance within the fluid phase, each side only for
+    a particle that is acted upon."""
     pa_term = fields[a, P_RHO2]
     mu_over_rho_a = mu / rho_a
     div = 0.0
