@@ -166,9 +166,11 @@ class Solver:
                              float(self.body_accel[0]), float(self.body_accel[1]), order, p.rho)
         pair_pass(self, sorted_fields, cells, (sh, sreach, reach), False, self.delta_hc if lists is None else 0.0,
                   self._no_grad, False, 0 if lists is None else 2, lists)
-        uniform_pressure_accel(sorted_fields[0], sorted_fields[1], cell_start, cell_sorted, self._ncell, CELL_REACH,
-                               self._periodic, self._len, k_code, s.h, s.support, sh, sreach, order,
-                               pressure(e_code, s.rho0, s.rho0, s.cs, s.p0), self.acc_uniform)
+        p_rest = pressure(e_code, s.rho0, s.rho0, s.cs, s.p0)
+        if p_rest != 0.0:  # without a rest pressure its share of the force is zero (acc_uniform stays so)
+            uniform_pressure_accel(sorted_fields[0], sorted_fields[1], cell_start, cell_sorted, self._ncell, CELL_REACH,
+                                   self._periodic, self._len, k_code, s.h, s.support, sh, sreach, order, p_rest,
+                                   self.acc_uniform)
         if s.kernel_correction == "all":
             correct_accelerations(s, sorted_fields, cell_start, cell_sorted, self._ncell, CELL_REACH, self._periodic,
                                   self._len, self.codes, self.wall_code, order, self.acc_p, self.acc_v)
