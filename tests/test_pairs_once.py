@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from test_rhs_reference import channel_scene, settings_for
 
+from sphstudy.solver.cells import build_cells
 from sphstudy.solver.numba.core import Box, Particles, Solver, SolverSettings
 from sphstudy.solver.numba.pairs_once import R2MIN, stripe_rows
 
@@ -61,17 +62,39 @@ def test_each_pair_once_gives_the_gathers_sums(extra, viscosity):
     assert_same_sums(gather, passes(fields, box, settings, density), f"{viscosity} {extra}")
 
 
-@pytest.mark.parametrize("extra", [{}, {"density": "delta", "integrator": "kdk", "delta_form": "antuono",
-                                        "wall": "adami"}], ids=["paper", "antuono_adami"])
-def test_each_pair_once_with_a_smoothing_length_per_particle(extra):
-    """The reference scene with h growing 1.5 times from left to right (each pair at h_ab = (h_a + h_b) / 2, the
-    delta-SPH term at the particle's own h): the once walk's sums are the gather's."""
-    fields, box = channel_scene()
+ANTUONO_ADAMI = {"density": "delta", "integrator": "kdk", "delta_form": "antuono", "wall": "adami"}
+
+
+def mixed_h_scene(ny: int = 12, periodic_y: bool = False):
+    """The reference scene (``ny`` fluid rows; with ``periodic_y`` no walls, y periodic) with h growing 1.5 times from
+    left to right and across the rows, so that each pair's h_ab = (h_a + h_b) / 2 differs from either's."""
+    fields, box = channel_scene(ny=ny, periodic_y=periodic_y)
+    h = settings_for("quintic", "morris", "linear").h
+    x, y = fields["pos"][:, 0] / box.length[0], (fields["pos"][:, 1] - box.lo[1]) / box.length[1]
+    return {**fields, "h": h * (1.0 + 0.25 * x + 0.25 * np.abs(np.sin(np.pi * y)))}, box
+
+
+def stripe_count(fields, box, settings) -> int:
+    """The number of stripes the once walk cuts the scene's cell rows into."""
+    solver = Solver(settings, box, Particles(**{k: v.copy() for k, v in fields.items()}))
+    p = solver.p
+    order, _start, cell_sorted, _ = build_cells(p.pos, p.kind, p.n, solver._lo, solver._ncell, solver._cell_size)
+    return stripe_rows(solver._ncell[1], solver.sorted_h(order, cell_sorted)[2], box.periodic[1])[0]
+
+
+@pytest.mark.parametrize("extra", [{}, ANTUONO_ADAMI], ids=["paper", "antuono_adami"])
+@pytest.mark.parametrize("ny,periodic_y", [(12, False), (60, False), (60, True)])
+def test_each_pair_once_with_a_smoothing_length_per_particle(extra, ny, periodic_y):
+    """The reference scene with a smoothing length per particle (each pair at h_ab, the delta-SPH term at the
+    particle's own h), on one stripe and on four or more (walls, the disk and both buffers in every phase's stripes,
+    across a periodic lower edge): the once walk's sums are the gather's."""
+    fields, box = mixed_h_scene(ny, periodic_y)
     settings = dataclasses.replace(settings_for("quintic", "morris", "linear"), **extra)
-    fields = {**fields, "h": settings.h * (1.0 + 0.5 * fields["pos"][:, 0] / box.length[0])}
+    if ny > 12:
+        assert stripe_count(fields, box, settings) >= 4
     density = "integrator" in extra
     gather = passes(fields, box, dataclasses.replace(settings, pairs_once=False), density)
-    assert_same_sums(gather, passes(fields, box, settings, density), f"variable h {extra}")
+    assert_same_sums(gather, passes(fields, box, settings, density), f"variable h {extra} ny {ny} {periodic_y}")
 
 
 def periodic_box(n_side: int, seed: int = 3):
@@ -101,16 +124,29 @@ def test_the_pair_terms_conserve_momentum():
     assert np.all(np.abs(total) < 1e-13 * scale), (total, scale)
 
 
-@pytest.mark.parametrize("ny,periodic", [(3, True), (8, True), (21, True), (21, False), (40, True)])
-def test_the_stripes_cover_the_rows_and_are_even_where_y_wraps(ny, periodic):
-    """Each stripe holds at least 2 reach rows (one pair's rows reach into the next stripe only), they cover the
-    grid, and where y is periodic their number is even (a pair across the lower edge writes the last stripe)."""
-    count, height = stripe_rows(ny, 2, periodic)
-    bounds = [(s * height, ny if s == count - 1 else (s + 1) * height) for s in range(count)]
-    assert bounds[0][0] == 0 and bounds[-1][1] == ny
-    assert all(lo < hi and (hi - lo >= 4 or count == 1) for lo, hi in bounds)
-    assert all(bounds[s][1] == bounds[s + 1][0] for s in range(count - 1))
-    assert count == 1 or not periodic or count % 2 == 0
+def test_the_stripes_of_one_phase_write_disjoint_rows():
+    """For every grid height and reach a walk can have (a periodic axis holds at least 2 reach + 1 cells): the stripes
+    cover the rows, and the rows each writes (its own, the reach rows above it, and for the first stripe of a periodic
+    axis the last reach rows, which a pair across the lower edge reaches) are disjoint within each parity, the
+    stripes that run side by side."""
+    for reach in range(1, 5):
+        for periodic in (False, True):
+            for ny in range(2 * reach + 1 if periodic else 1, 80):
+                count, height = stripe_rows(ny, reach, periodic)
+                bounds = [(s * height, ny if s == count - 1 else (s + 1) * height) for s in range(count)]
+                assert bounds[0][0] == 0 and bounds[-1][1] == ny
+                assert all(bounds[s][1] == bounds[s + 1][0] for s in range(count - 1))
+                writes = []
+                for lo, hi in bounds:
+                    rows = set(range(lo, min(hi + reach, ny)))
+                    if periodic and lo < reach:
+                        rows |= set(range(ny - reach, ny))
+                    writes.append(rows)
+                for parity in range(2):
+                    same = writes[parity::2]
+                    for i in range(len(same)):
+                        for j in range(i + 1, len(same)):
+                            assert not same[i] & same[j], (ny, reach, periodic, parity, i, j)
 
 
 THREADS_CHECK = """
@@ -120,19 +156,27 @@ import numpy as np
 sys.path.insert(0, sys.argv[1])
 from test_pairs_once import passes, periodic_box
 assert numba.config.NUMBA_NUM_THREADS == 2, numba.config.NUMBA_NUM_THREADS
-fields, box, settings = periodic_box(44)
-numba.set_num_threads(1)
-one = passes(fields, box, settings)
-numba.set_num_threads(2)
-two = passes(fields, box, settings)
-for i, (x, y) in enumerate(zip(one, two, strict=True)):
-    assert np.array_equal(x, y), f"output {i} differs between 1 and 2 threads"
+from test_pairs_once import ANTUONO_ADAMI, mixed_h_scene, settings_for
+import dataclasses
+cases = [(*periodic_box(44), False)]
+for periodic_y in (False, True):
+    fields, box = mixed_h_scene(60, periodic_y)
+    cases.append((fields, box, dataclasses.replace(settings_for("quintic", "takeda", "linear"), **ANTUONO_ADAMI), True))
+for fields, box, settings, density in cases:
+    numba.set_num_threads(1)
+    one = passes(fields, box, settings, density)
+    numba.set_num_threads(2)
+    two = passes(fields, box, settings, density)
+    for i, (x, y) in enumerate(zip(one, two, strict=True)):
+        assert np.array_equal(x, y), f"output {i} differs between 1 and 2 threads"
 print("same")
 """
 
 
 def test_the_stripes_give_the_same_bits_on_any_thread_count():
-    """A periodic box of 26 cell rows (six stripes, three in parallel a phase): 1 and 2 threads give the same bits."""
+    """A periodic box of 26 cell rows (six stripes, three in parallel a phase), and the walled and the periodic scene
+    with walls or not, the disk, both buffers and a smoothing length per particle on four or more stripes (the full
+    and the density pass): 1 and 2 threads give the same bits."""
     env = {**os.environ, "NUMBA_NUM_THREADS": "2"}
     p = subprocess.run([sys.executable, "-c", THREADS_CHECK, str(Path(__file__).parent)], capture_output=True,
                        text=True, env=env, timeout=600)

@@ -25,10 +25,11 @@ DX = 0.1
 RTOL = 1e-10
 
 
-def channel_scene(seed: int = 0):
-    """Periodic-in-x channel: jittered fluid, resting bottom wall, moving top wall, rotating disk."""
+def channel_scene(seed: int = 0, ny: int = 12, periodic_y: bool = False):
+    """Periodic-in-x channel: jittered fluid, resting bottom wall, moving top wall, rotating disk; ``ny`` fluid rows;
+    with ``periodic_y`` no walls and y periodic too."""
     rng = np.random.default_rng(seed)
-    nx, ny, layers = 16, 12, 4
+    nx, layers = 16, 0 if periodic_y else 4
     lx, ly = nx * DX, ny * DX
     xs = (np.arange(nx) + 0.5) * DX
     gx, gy = np.meshgrid(xs, (np.arange(ny) + 0.5) * DX)
@@ -69,7 +70,7 @@ def channel_scene(seed: int = 0):
     n = len(pos)
     rho = 1.0 + 0.02 * rng.standard_normal(n)
     mass = DX * DX * (1.0 + 0.05 * rng.uniform(-1, 1, n))
-    box = Box(lo=(0.0, -layers * DX), length=(lx, ly + 2 * layers * DX), periodic=(True, False))
+    box = Box(lo=(0.0, -layers * DX), length=(lx, ly + 2 * layers * DX), periodic=(True, periodic_y))
     return dict(pos=pos, vel=vel, rho=rho, mass=mass, kind=kind, normal=normal, depth=depth), box
 
 

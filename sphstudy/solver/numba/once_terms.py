@@ -86,8 +86,8 @@ def density_pairs_fluid(a, m, nbr, cb, cx, cy, fg, xa, ya, vxa, vya, rho_a, vol_
 
 
 @nb.njit(inline="always", fastmath=FASTMATH, error_model="numpy")
-def density_pairs(a, m, nbr, cb, cx, cy, fg, xa, ya, vxa, vya, rho_a, vol_a, is_fluid_a, recv_a, all_near_fluid,
-                   renormalise, fields, skind, grad_sorted, acc):
+def density_pairs(a, m, nbr, cb, cx, cy, fg, xa, ya, vxa, vya, rho_a, vol_a, is_fluid_a, recv_a, renormalise, fields,
+                   skind, grad_sorted, acc):
     """The density pass's pairs of a: Eq. (1), the delta-SPH term over the fluid phase (with the Antuono et al.
     2010 gradients of ``grad_sorted``; zeros: Molteni & Colagrossi 2009) and the sums of the renormalised density
     gradient (Randles & Libersky 1996), both sides of each pair."""
@@ -113,7 +113,7 @@ def density_pairs(a, m, nbr, cb, cx, cy, fg, xa, ya, vxa, vya, rho_a, vol_a, is_
             div += vol_b * q
         if kind_b == FLUID or kind_b == BOUNDARY:
             acc[b, DIV] += vol_a * q
-        if all_near_fluid or (fluid_phase(is_fluid_a, skind[a]) and kind_b != BOUNDARY):
+        if fluid_phase(is_fluid_a, skind[a]) and kind_b != BOUNDARY:
             d_rho = fields[b, RHO] - rho_a
             t = (d_rho + 0.5 * ((gax + grad_sorted[b, 0]) * rx + (gay + grad_sorted[b, 1]) * ry)) * f_grad
             if is_fluid_a:
@@ -160,8 +160,8 @@ def general_pairs(a, m, nbr, cb, cx, cy, fg, d2, nr2, xa, ya, vxa, vya, rho_a, m
                    skind, wall, visc_code, mu, beta_max, wall_code, acc):
     """The full pass's pairs of a (paper Eqs. (1)-(2)) with tests of kind: the wall's velocity in the viscous term
     (physics.wall_pair_velocity: Adami et al. 2012 Eq. (23) with ``wall_code`` 1, the no-slip factor of Morris et
-    al. 1997 with 0), the delta-SPH term and the closest-fluid distance within the fluid phase, each side only for
-    a particle that is acted upon."""
+    al. 1997 with 0), the delta-SPH term within the fluid phase (Molteni & Colagrossi 2009) and the closest distance
+    between FLUID particles, each side only for a particle that is acted upon."""
     pa_term = fields[a, P_RHO2]
     mu_over_rho_a = mu / rho_a
     div = 0.0

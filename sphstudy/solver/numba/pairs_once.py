@@ -177,7 +177,7 @@ def _stripe(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, reach,
                                      grad_sorted, acc)
             elif density_only:
                 density_pairs(a, m, nbr, cb, cx, cy, fg, xa, ya, vxa, vya, rho_a, vol_a, is_fluid_a, recv_a,
-                               is_fluid_a and all_fluid, renormalise, fields, skind, grad_sorted, acc)
+                               renormalise, fields, skind, grad_sorted, acc)
             elif is_fluid_a and all_fluid and visc_code == 0:
                 # all FLUID, the Morris viscosity (the paper's): no tests of kind, one division a pair
                 pa_term = fields[a, P_RHO2]
