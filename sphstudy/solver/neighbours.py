@@ -169,6 +169,31 @@ def within_support(xa, ya, cx, cy, ncand, support2, nbr, nr2):
 
 
 @nb.njit(inline="always")
+def within_pair_support(xa, ya, cx, cy, cb, skind, ncand, support2, fluid_only, nbr, nr2, first):
+    """``within_support`` for the pair walks on one smoothing length: the candidates k with 0 < r^2 < support^2 and
+    sorted index cb[k] >= ``first`` (unsigned; 0: all, a + 1: those after a, the walk that takes each pair once); with
+    ``fluid_only`` the FLUID ones alone (kind 0).  Returns their number; a loop for each case, neither with a branch."""
+    m = 0
+    if fluid_only:
+        for k in range(np.uint64(ncand)):
+            rx = xa - cx[k]
+            ry = ya - cy[k]
+            r2 = rx * rx + ry * ry
+            nbr[m] = k
+            nr2[m] = r2
+            m += (r2 < support2) & (r2 != 0.0) & (cb[k] >= first) & (skind[cb[k]] == 0)
+    else:
+        for k in range(np.uint64(ncand)):
+            rx = xa - cx[k]
+            ry = ya - cy[k]
+            r2 = rx * rx + ry * ry
+            nbr[m] = k
+            nr2[m] = r2
+            m += (r2 < support2) & (r2 != 0.0) & (cb[k] >= first)
+    return m
+
+
+@nb.njit(inline="always")
 def within_mixed_support(xa, ya, ha, cx, cy, ch, cb, skind, ncand, kappa_q, fluid_only, nbr, nr2, nhs, first):
     """``within_support`` for smoothing lengths per particle (``ch``: the candidates'): the candidates k with
     0 < r^2 < (kappa h_ab)^2, h_ab = (h_a + h_b) / 2, written kappa_q (h_a + h_b)^2, and sorted index cb[k] >= ``first``

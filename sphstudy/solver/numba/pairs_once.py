@@ -26,7 +26,7 @@ import numpy as np
 
 from ..cells import MASS, P_RHO2, RHO, VOL, VX, VY, X, Y
 from ..kernels import SIGMA, mixed_gradients, uniform_gradients
-from ..neighbours import cell_segments, within_mixed_support
+from ..neighbours import cell_segments, within_mixed_support, within_pair_support
 from .once_terms import (
     APX,
     APY,
@@ -144,22 +144,9 @@ def _stripe(a0, a1, fields, skind, wall, cell_start, cell_sorted, nx, ny, reach,
             if variable_h:
                 m = within_mixed_support(xa, ya, sh[a], cx, cy, ch, cb, skind, ncand, kappa_q, not is_fluid_a, nbr,
                                          nr2, nhs, ua + np.uint64(1))
-            elif is_fluid_a:
-                for k in range(np.uint64(ncand)):
-                    rx = xa - cx[k]
-                    ry = ya - cy[k]
-                    r2 = rx * rx + ry * ry
-                    nbr[m] = k
-                    nr2[m] = r2
-                    m += (r2 < support2) & (r2 != 0.0) & (cb[k] > ua)
             else:
-                for k in range(np.uint64(ncand)):
-                    rx = xa - cx[k]
-                    ry = ya - cy[k]
-                    r2 = rx * rx + ry * ry
-                    nbr[m] = k
-                    nr2[m] = r2
-                    m += (r2 < support2) & (r2 != 0.0) & (cb[k] > ua) & (skind[cb[k]] == FLUID)
+                m = within_pair_support(xa, ya, cx, cy, cb, skind, ncand, support2, not is_fluid_a, nbr, nr2,
+                                        ua + np.uint64(1))
             if variable_h:
                 mixed_gradients(kernel_code, nhs, nr2, m, need_d2, fg, d2)
             else:

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..cells import MASS, P_RHO2, RHO, VOL, VX, VY, X, Y
 from ..kernels import SIGMA, mixed_gradients, uniform_gradients
-from ..neighbours import cell_segments, read_list, within_mixed_support
+from ..neighbours import cell_segments, read_list, within_mixed_support, within_pair_support
 from ..physics import viscous_pair, wall_pair_velocity
 
 FLUID, BOUNDARY, INFLOW, OUTFLOW, DEAD = 0, 1, 2, 3, 4
@@ -156,22 +156,9 @@ def _pair_block(a0, a1, fields, skind, wall, cell_start, cell_sorted, ncell, rea
                 if variable_h:
                     m = within_mixed_support(xa, ya, ha, cx, cy, ch, cb, skind, ncand, kappa_q, not is_fluid_a, nbr,
                                              nr2, nhs, np.uint64(0))
-                elif is_fluid_a:
-                    for k in range(np.uint64(ncand)):
-                        rx = xa - cx[k]
-                        ry = ya - cy[k]
-                        r2 = rx * rx + ry * ry
-                        nbr[m] = k
-                        nr2[m] = r2
-                        m += (r2 < support2) & (r2 != 0.0)
                 else:
-                    for k in range(np.uint64(ncand)):
-                        rx = xa - cx[k]
-                        ry = ya - cy[k]
-                        r2 = rx * rx + ry * ry
-                        nbr[m] = k
-                        nr2[m] = r2
-                        m += (r2 < support2) & (r2 != 0.0) & (skind[cb[k]] == FLUID)
+                    m = within_pair_support(xa, ya, cx, cy, cb, skind, ncand, support2, not is_fluid_a, nbr, nr2,
+                                            np.uint64(0))
 
                 # pass 2: F = (1/r) dW/dr and, for Eqs. (8)-(9), d2W/dr2; one loop per kernel
                 # (paper Eqs. (10)-(13); kernels.uniform_gradients), each branch-free and vectorised
